@@ -1,0 +1,88 @@
+cmake_minimum_required(VERSION 3.16)
+project(flock_slam LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra)
+# Simulated bags are regenerated bit for bit: no fused multiply-add
+# contraction, whose use differs between compilers and architectures.
+add_compile_options(-ffp-contract=off)
+
+find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros)
+find_package(rostest REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(Eigen3 REQUIRED)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES flock_slam_core flock_slam_ros
+  CATKIN_DEPENDS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros
+)
+
+# --- ROS-free core -----------------------------------------------------------
+add_library(flock_slam_core
+  src/geometry/laser_scan.cpp
+  src/geometry/pose2.cpp
+  src/geometry/pose_timeline.cpp
+  src/geometry/time.cpp
+  src/io/cli.cpp
+  src/io/map_image.cpp
+  src/io/tum.cpp
+  src/sim/random.cpp
+  src/sim/scenario.cpp
+  src/sim/simulator.cpp
+  src/sim/world.cpp
+)
+target_include_directories(flock_slam_core PUBLIC include)
+target_link_libraries(flock_slam_core PUBLIC yaml-cpp)
+
+# --- ROS adapters ------------------------------------------------------------
+add_library(flock_slam_ros
+  src/ros/bag_reader.cpp
+  src/ros/conversions.cpp
+  src/ros/sim_bag_writer.cpp
+)
+target_include_directories(flock_slam_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(flock_slam_ros PUBLIC flock_slam_core ${catkin_LIBRARIES})
+
+# --- Executables: one thin main each -----------------------------------------
+foreach(tool sim odom)
+  add_executable(flock_${tool} src/nodes/flock_${tool}.cpp)
+  target_link_libraries(flock_${tool} flock_slam_ros)
+  install(TARGETS flock_${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endforeach()
+
+install(TARGETS flock_slam_core flock_slam_ros
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
+install(DIRECTORY include/flock_slam/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(PROGRAMS scripts/flock_eval DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY bags config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# --- Tests -------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  # The workspace reaches the package through a symlink: resolve it so that
+  # ../shared (the datasets beside the clone) is found.
+  get_filename_component(FLOCK_REAL_SOURCE_DIR "${PROJECT_SOURCE_DIR}" REALPATH)
+  set(FLOCK_TEST_DEFINITIONS
+    FLOCK_SOURCE_DIR="${FLOCK_REAL_SOURCE_DIR}"
+    FLOCK_DATASETS_DIR="${FLOCK_REAL_SOURCE_DIR}/../shared/datasets")
+  macro(flock_gtest name source)
+    catkin_add_gtest(${name} ${source} WORKING_DIRECTORY ${FLOCK_REAL_SOURCE_DIR})
+    target_link_libraries(${name} ${ARGN} gtest_main)
+    target_compile_definitions(${name} PRIVATE ${FLOCK_TEST_DEFINITIONS})
+  endmacro()
+  flock_gtest(geometry_test test/geometry/geometry_test.cpp flock_slam_core)
+  flock_gtest(io_test test/io/io_test.cpp flock_slam_core)
+  flock_gtest(sim_test test/sim/sim_test.cpp flock_slam_core)
+  flock_gtest(bag_reader_test test/ros/bag_reader_test.cpp flock_slam_ros)
+  flock_gtest(tools_test test/ros/tools_test.cpp flock_slam_ros)
+  add_dependencies(tools_test flock_sim flock_odom)
+  add_rostest_gtest(playback_test test/ros/playback.test test/ros/playback_test.cpp)
+  target_link_libraries(playback_test ${catkin_LIBRARIES})
+  target_compile_definitions(tools_test PRIVATE
+    FLOCK_SIM_EXE="$<TARGET_FILE:flock_sim>" FLOCK_ODOM_EXE="$<TARGET_FILE:flock_odom>")
+endif()

@@ -1,0 +1,52 @@
+# flock_slam: one Makefile for a fresh Debian 12 machine.
+#   make demo   - install, build, run the main job on the shipped data (out/demo/)
+#   make test   - install, build, run every test (GoogleTest, rostest, pytest)
+# Other targets: deps, build, bags, bench-odom, clean.
+
+SHELL := /bin/bash
+# Debian's ROS lives in /usr: its python3 must come first, not another one on PATH.
+export PATH := /usr/bin:/bin:/usr/sbin:/sbin:$(PATH)
+export ROS_IP := 127.0.0.1
+export ROS_MASTER_URI ?= http://127.0.0.1:11311
+
+WS := $(CURDIR)/.ws
+BUILD_TYPE ?= Release
+JOBS ?= 2
+
+# Every Debian package the project needs, to build, run and test.
+DEPS_BUILD := g++ make cmake catkin python3-catkin-pkg python3-empy \
+  libroscpp-dev librosbag-dev libsensor-msgs-dev libnav-msgs-dev libgeometry-msgs-dev \
+  libtf2-msgs-dev libtf2-ros-dev libstd-msgs-dev ros-message-generation ros-message-runtime \
+  libyaml-cpp-dev libeigen3-dev
+DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
+  python3-roslaunch ros-core
+DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest
+DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
+
+.PHONY: deps build test demo bags bench-odom clean
+
+deps:
+	@scripts/install_deps.sh $(DEPS)
+
+build:
+	@mkdir -p $(WS)/src
+	@ln -sfn ../.. $(WS)/src/flock_slam
+	cd $(WS) && catkin_make -DCMAKE_BUILD_TYPE=$(BUILD_TYPE) -DPYTHON_EXECUTABLE=/usr/bin/python3 -j$(JOBS) \
+	  | grep -vE '^(-- |\[ *[0-9]+%\] (Built|Linking|Building)|make\[[0-9]+\]: (Entering|Leaving))' ; exit $${PIPESTATUS[0]}
+
+test: deps build
+	@scripts/run_tests.sh
+
+demo: deps build
+	@scripts/demo.sh
+
+# Regenerates the simulated bags in bags/ bit for bit from bags/scenarios/.
+bags: build
+	@scripts/make_bags.sh
+
+# The odometry-only figures of docs/benchmarks.md.
+bench-odom: build
+	@scripts/bench_odometry.sh
+
+clean:
+	rm -rf $(WS) out

@@ -1,0 +1,33 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>flock_slam</name>
+  <version>0.1.0</version>
+  <description>
+    SLAM for a flock of low-cost robots: a vinySLAM-style core (Monte-Carlo
+    scan matching over a Dempster-Shafer occupancy grid) behind a correlation
+    scan filter, and map merging between robots that meet. This package also
+    holds its lidar simulator and evaluation tools.
+  </description>
+  <maintainer email="flock-slam@example.com">flock_slam developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+
+  <depend>roscpp</depend>
+  <depend>rosbag</depend>
+  <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>tf2_msgs</depend>
+  <depend>tf2_ros</depend>
+  <depend>yaml-cpp</depend>
+  <depend>eigen</depend>
+
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>gtest</test_depend>
+  <test_depend>python3-pytest</test_depend>
+</package>

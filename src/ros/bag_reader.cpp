@@ -1,0 +1,225 @@
+#include "flock_slam/ros/bag_reader.h"
+
+#include <nav_msgs/Odometry.h>
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/LaserScan.h>
+#include <tf2_msgs/TFMessage.h>
+
+#include <set>
+#include <stdexcept>
+
+#include "flock_slam/ros/conversions.h"
+
+namespace flock_slam::ros_bridge {
+namespace {
+
+constexpr const char* kScanType = "sensor_msgs/LaserScan";
+constexpr const char* kOdomType = "nav_msgs/Odometry";
+
+std::string list_of(const std::map<std::string, std::string>& types, const std::string& type) {
+  std::string list;
+  for (const auto& [topic, t] : types) {
+    if (type.empty() || t == type) list += (list.empty() ? "" : ", ") + topic;
+  }
+  return list.empty() ? "none" : list;
+}
+
+std::string only_topic_of_type(const std::map<std::string, std::string>& types, const std::string& type,
+                               const std::string& path, const char* option) {
+  std::vector<std::string> found;
+  for (const auto& [topic, t] : types) {
+    if (t == type) found.push_back(topic);
+  }
+  if (found.size() == 1) return found.front();
+  if (found.empty()) {
+    throw std::runtime_error("bag '" + path + "' has no " + type + " topic (topics: " +
+                             list_of(types, "") + ")");
+  }
+  throw std::runtime_error("bag '" + path + "' has several " + type + " topics (" +
+                           list_of(types, type) + "): choose one with " + option);
+}
+
+struct StaticTransform {
+  std::string parent;
+  geometry::Pose2 pose;
+};
+
+}  // namespace
+
+struct BagReader::Iterator {
+  rosbag::View::iterator current;
+  rosbag::View::iterator end;
+};
+
+BagReader::BagReader(const std::string& path, const BagReaderOptions& options)
+    : path_(path),
+      bag_(std::make_unique<rosbag::Bag>()),
+      max_extrapolation_ns_(geometry::from_seconds(options.max_extrapolation_s)),
+      tf_topic_(options.tf_topic),
+      tf_static_topic_(options.tf_static_topic) {
+  try {
+    bag_->open(path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& error) {
+    throw std::runtime_error("cannot open bag '" + path + "': " + error.what());
+  }
+  {
+    rosbag::View all(*bag_);
+    for (const rosbag::ConnectionInfo* info : all.getConnections()) {
+      topic_types_[info->topic] = info->datatype;
+    }
+    for (const auto& [topic, type] : topic_types_) {
+      rosbag::View one(*bag_, rosbag::TopicQuery(topic));
+      topic_counts_[topic] = one.size();
+    }
+  }
+  if (options.scan_topic.empty()) {
+    scan_topic_ = only_topic_of_type(topic_types_, kScanType, path, "--scan-topic");
+  } else {
+    scan_topic_ = options.scan_topic;
+    const auto it = topic_types_.find(scan_topic_);
+    if (it == topic_types_.end() || it->second != kScanType) {
+      throw std::runtime_error("bag '" + path + "' has no LaserScan topic '" + scan_topic_ +
+                               "' (LaserScan topics: " + list_of(topic_types_, kScanType) + ")");
+    }
+  }
+  scan_messages_ = topic_counts_[scan_topic_];
+  if (scan_messages_ == 0) throw std::runtime_error("bag '" + path + "': topic " + scan_topic_ + " is empty");
+  resolve_frames(options);
+  load_odometry(options);
+  scan_view_ = std::make_unique<rosbag::View>(*bag_, rosbag::TopicQuery(scan_topic_));
+  iterator_ = std::make_unique<Iterator>(Iterator{scan_view_->begin(), scan_view_->end()});
+}
+
+BagReader::~BagReader() = default;
+
+void BagReader::resolve_frames(const BagReaderOptions& options) {
+  {
+    rosbag::View first(*bag_, rosbag::TopicQuery(scan_topic_));
+    const auto scan = first.begin()->instantiate<sensor_msgs::LaserScan>();
+    if (!scan) throw std::runtime_error("bag '" + path_ + "': cannot decode " + scan_topic_);
+    laser_frame_ = scan->header.frame_id;
+  }
+  std::map<std::string, StaticTransform> statics;
+  rosbag::View tf_static(*bag_, rosbag::TopicQuery(tf_static_topic_));
+  for (const rosbag::MessageInstance& m : tf_static) {
+    const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+    if (!msg) continue;
+    for (const auto& t : msg->transforms) {
+      statics[t.child_frame_id] = {t.header.frame_id, to_pose2(t.transform)};
+    }
+  }
+  base_frame_ = options.base_frame;
+  if (base_frame_.empty()) {
+    const auto it = statics.find(laser_frame_);
+    base_frame_ = it == statics.end() ? laser_frame_ : it->second.parent;
+  }
+  // base → laser through the static tree (several hops allowed).
+  geometry::Pose2 laser_in_base;
+  std::string frame = laser_frame_;
+  std::set<std::string> seen;
+  while (frame != base_frame_) {
+    const auto it = statics.find(frame);
+    if (it == statics.end() || !seen.insert(frame).second) {
+      throw std::runtime_error("bag '" + path_ + "': no static transform chain from base frame '" +
+                               base_frame_ + "' to laser frame '" + laser_frame_ + "' in " +
+                               tf_static_topic_);
+    }
+    laser_in_base = it->second.pose * laser_in_base;
+    frame = it->second.parent;
+  }
+  mount_ = laser_in_base;
+}
+
+void BagReader::load_odometry(const BagReaderOptions& options) {
+  static const std::set<std::string> kSources = {"auto", "tf", "odom_topic", "none"};
+  if (!kSources.count(options.odom_source)) {
+    throw std::runtime_error("odom_source '" + options.odom_source +
+                             "' is not one of: auto, tf, odom_topic, none");
+  }
+  odom_source_ = options.odom_source;
+  if (odom_source_ == "none") return;
+  odom_frame_ = options.odom_frame;
+
+  geometry::PoseTimeline from_tf;
+  std::string tf_parent;
+  if (odom_source_ != "odom_topic" && topic_types_.count(tf_topic_)) {
+    rosbag::View tf(*bag_, rosbag::TopicQuery(tf_topic_));
+    for (const rosbag::MessageInstance& m : tf) {
+      const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+      if (!msg) continue;
+      for (const auto& t : msg->transforms) {
+        if (t.child_frame_id != base_frame_) continue;
+        if (!odom_frame_.empty() && t.header.frame_id != odom_frame_) continue;
+        if (tf_parent.empty()) tf_parent = t.header.frame_id;
+        if (t.header.frame_id != tf_parent) {
+          throw std::runtime_error("bag '" + path_ + "': '" + base_frame_ + "' has two parents in " +
+                                   tf_topic_ + " ('" + tf_parent + "', '" + t.header.frame_id +
+                                   "'): choose one with --odom-frame");
+        }
+        from_tf.add(to_stamp(t.header.stamp), to_pose2(t.transform));
+      }
+    }
+  }
+  if (!from_tf.empty()) {
+    odom_source_ = "tf";
+    odom_frame_ = tf_parent;
+    odometry_ = from_tf;
+  } else if (odom_source_ == "tf") {
+    throw std::runtime_error("bag '" + path_ + "': no transform to '" + base_frame_ + "' in " + tf_topic_ +
+                             (odom_frame_.empty() ? std::string() : " from '" + odom_frame_ + "'"));
+  } else {
+    std::string topic = options.odom_topic;
+    if (topic.empty()) {
+      try {
+        topic = only_topic_of_type(topic_types_, kOdomType, path_, "--odom-topic");
+      } catch (const std::runtime_error& error) {
+        throw std::runtime_error(std::string(error.what()) + "; no odometry in " + tf_topic_ +
+                                 " either (use --odom-source none to run without odometry)");
+      }
+    } else if (!topic_types_.count(topic) || topic_types_[topic] != kOdomType) {
+      throw std::runtime_error("bag '" + path_ + "' has no Odometry topic '" + topic +
+                               "' (Odometry topics: " + list_of(topic_types_, kOdomType) + ")");
+    }
+    rosbag::View odom(*bag_, rosbag::TopicQuery(topic));
+    for (const rosbag::MessageInstance& m : odom) {
+      const auto msg = m.instantiate<nav_msgs::Odometry>();
+      if (!msg) continue;
+      if (odom_frame_.empty()) odom_frame_ = msg->header.frame_id;
+      odometry_.add(to_stamp(msg->header.stamp), to_pose2(msg->pose.pose));
+    }
+    odom_source_ = "odom_topic";
+    if (odometry_.empty()) throw std::runtime_error("bag '" + path_ + "': odometry topic " + topic + " is empty");
+  }
+  stats_.odom_samples = odometry_.size();
+}
+
+std::optional<ScanRecord> BagReader::next() {
+  while (iterator_->current != iterator_->end) {
+    const rosbag::MessageInstance& m = *iterator_->current;
+    const auto msg = m.instantiate<sensor_msgs::LaserScan>();
+    ++iterator_->current;
+    if (!msg) continue;
+    ++stats_.scans_read;
+    ScanRecord record;
+    try {
+      record.scan = from_msg(*msg, mount_);
+    } catch (const std::invalid_argument&) {
+      ++stats_.scans_malformed;
+      continue;
+    }
+    if (odom_source_ != "none") {
+      const auto pose = odometry_.at(record.scan.stamp_ns, max_extrapolation_ns_);
+      if (!pose) {
+        ++stats_.scans_without_odom;
+        continue;
+      }
+      record.has_odom = true;
+      record.odom_pose = *pose;
+    }
+    return record;
+  }
+  return std::nullopt;
+}
+
+}  // namespace flock_slam::ros_bridge

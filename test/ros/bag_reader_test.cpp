@@ -1,0 +1,222 @@
+#include <gtest/gtest.h>
+
+#include <rosbag/bag.h>
+#include <sensor_msgs/LaserScan.h>
+
+#include <cmath>
+
+#include "../test_util.h"
+#include "flock_slam/io/map_image.h"
+#include "flock_slam/ros/bag_reader.h"
+#include "flock_slam/ros/sim_bag_writer.h"
+#include "flock_slam/sim/scenario.h"
+#include "flock_slam/sim/simulator.h"
+
+namespace flock_slam::ros_bridge {
+namespace {
+
+using flock_slam::testing::datasets_dir;
+using flock_slam::testing::exists;
+using flock_slam::testing::source_dir;
+using flock_slam::testing::temp_dir;
+using flock_slam::testing::write_file;
+
+struct FreiburgLog {
+  const char* name;
+  std::size_t scans;
+  std::size_t beams;
+  std::size_t odometry;
+  double mount_x_m;
+};
+
+// The counts documented in ../shared/datasets/README.md.
+const FreiburgLog kLogs[] = {
+    {"intel", 13631, 180, 26915, 0.0},
+    {"aces", 7374, 180, 7375, 0.0},
+    {"fr079", 4934, 360, 8951, 0.04},
+    {"mit-csail", 1988, 361, 1988, 0.0},
+};
+
+TEST(BagReader, FreiburgLogsYieldTheDocumentedCounts) {
+  const std::string folder = datasets_dir() + "/freiburg";
+  if (!exists(folder + "/intel.sort.bag")) {
+    GTEST_SKIP() << "Freiburg logs not found in " << folder << " (set FLOCK_DATASETS to run this test)";
+  }
+  for (const FreiburgLog& log : kLogs) {
+    SCOPED_TRACE(log.name);
+    BagReader reader(folder + "/" + log.name + ".sort.bag", BagReaderOptions());
+    EXPECT_EQ(reader.scan_topic(), "/scan");
+    EXPECT_EQ(reader.scan_messages(), log.scans);
+    EXPECT_EQ(reader.topic_counts().at("/odom"), log.odometry);
+    EXPECT_EQ(reader.topic_counts().at("/tf"), log.odometry);
+    EXPECT_EQ(reader.laser_frame(), "laser");
+    EXPECT_EQ(reader.base_frame(), "base_link");
+    EXPECT_EQ(reader.odom_frame(), "odom");
+    EXPECT_EQ(reader.odom_source(), "tf");
+    EXPECT_NEAR(reader.mount().x(), log.mount_x_m, 1e-9);
+    std::size_t yielded = 0, no_return = 0, beams = 0;
+    geometry::StampNs previous = 0;
+    while (const auto record = reader.next()) {
+      ASSERT_EQ(record->scan.beams.size(), log.beams);
+      EXPECT_TRUE(record->has_odom);
+      EXPECT_GE(record->scan.stamp_ns, previous);
+      previous = record->scan.stamp_ns;
+      no_return += record->scan.count(geometry::BeamStatus::kNoReturn);
+      beams += record->scan.beams.size();
+      ++yielded;
+    }
+    // Every scan lies within (or within 0.1 s of) the odometry span.
+    EXPECT_EQ(yielded, log.scans);
+    EXPECT_EQ(reader.stats().scans_without_odom + reader.stats().scans_malformed, 0u);
+    // Readings at 80 m or more are "no return", and every log has some.
+    EXPECT_GT(no_return, 0u);
+    EXPECT_LT(no_return, beams / 2);
+  }
+}
+
+TEST(BagReader, OdometryFromTheBagOdomTopicAgreesWithTf) {
+  const std::string bag = datasets_dir() + "/freiburg/mit-csail.sort.bag";
+  if (!exists(bag)) GTEST_SKIP() << "Freiburg logs not found (" << bag << ")";
+  BagReaderOptions tf_options;
+  tf_options.odom_source = "tf";
+  BagReaderOptions topic_options;
+  topic_options.odom_source = "odom_topic";
+  BagReader from_tf(bag, tf_options), from_topic(bag, topic_options);
+  EXPECT_EQ(from_topic.odom_source(), "odom_topic");
+  int compared = 0;
+  while (const auto a = from_tf.next()) {
+    const auto b = from_topic.next();
+    ASSERT_TRUE(b.has_value());
+    EXPECT_NEAR(a->odom_pose.x(), b->odom_pose.x(), 1e-6);
+    EXPECT_NEAR(a->odom_pose.y(), b->odom_pose.y(), 1e-6);
+    ++compared;
+  }
+  EXPECT_EQ(compared, 1988);
+}
+
+// A short simulated bag whose scan stamps coincide with odometry samples,
+// so the reader must return the simulator's odometry exactly.
+class SimulatedBag : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = temp_dir();
+    write_file(dir_ + "/s.yaml",
+               "world: " + source_dir() + "/bags/worlds/office.yaml\nduration_s: 8\n"
+               "lidar: {beams: 100, rate_hz: 10, mount: [0.2, 0.05, 10]}\n"
+               "odometry: {rate_hz: 50, scale_error: 0.05, heading_bias_rad_per_m: 0.02}\n"
+               "robots:\n"
+               "  - {name: robot1, start: [8, 5, 0], route: [[15, 5], [15, 9]]}\n"
+               "  - {name: robot2, start: [5, 14, -90], route: [[5, 8]]}\n");
+    scenario_ = sim::load_scenario(dir_ + "/s.yaml");
+    SimBagWriter writer(dir_ + "/s.bag", scenario_, true);
+    result_ = sim::simulate(scenario_, sim::World::load(scenario_.world_yaml), &writer);
+  }
+  std::string dir_;
+  sim::Scenario scenario_;
+  sim::SimulationResult result_;
+};
+
+TEST_F(SimulatedBag, ReaderReturnsTheSimulatedOdometryAndMount) {
+  EXPECT_THROW(BagReader(dir_ + "/s.bag", BagReaderOptions()), std::runtime_error);  // two scan topics
+  for (int r = 0; r < 2; ++r) {
+    const std::string name = "robot" + std::to_string(r + 1);
+    BagReaderOptions options;
+    options.scan_topic = "/" + name + "/scan";
+    BagReader reader(dir_ + "/s.bag", options);
+    EXPECT_EQ(reader.laser_frame(), name + "/laser");
+    EXPECT_EQ(reader.base_frame(), name + "/base_link");
+    EXPECT_EQ(reader.odom_frame(), name + "/odom");
+    EXPECT_NEAR(reader.mount().x(), 0.2, 1e-9);
+    EXPECT_NEAR(reader.mount().y(), 0.05, 1e-9);
+    EXPECT_NEAR(reader.mount().theta(), 10 * M_PI / 180, 1e-6);
+    const auto& odometry = result_.robots[r].odometry;
+    std::size_t i = 0;
+    while (const auto record = reader.next()) {
+      ASSERT_LT(i, odometry.size());
+      EXPECT_EQ(record->scan.stamp_ns, odometry[i].stamp_ns);
+      EXPECT_NEAR(record->odom_pose.x(), odometry[i].pose.x(), 1e-9);
+      EXPECT_NEAR(record->odom_pose.y(), odometry[i].pose.y(), 1e-9);
+      EXPECT_NEAR(std::sin(record->odom_pose.theta() - odometry[i].pose.theta()), 0.0, 1e-9);
+      EXPECT_EQ(record->scan.beams.size(), 100u);
+      ++i;
+    }
+    EXPECT_EQ(i, odometry.size());
+  }
+}
+
+TEST_F(SimulatedBag, BadTopicsAndFramesAreNamed) {
+  BagReaderOptions options;
+  options.scan_topic = "/scan";
+  try {
+    BagReader(dir_ + "/s.bag", options);
+    ADD_FAILURE() << "a missing topic was accepted";
+  } catch (const std::runtime_error& error) {
+    const std::string what = error.what();
+    EXPECT_NE(what.find("/robot1/scan"), std::string::npos) << what;  // lists what is there
+    EXPECT_NE(what.find("/robot2/scan"), std::string::npos) << what;
+  }
+  options.scan_topic = "/robot1/odom";  // exists, but is not a LaserScan
+  EXPECT_THROW(BagReader(dir_ + "/s.bag", options), std::runtime_error);
+  options.scan_topic = "/robot1/scan";
+  options.base_frame = "no_such_frame";
+  EXPECT_THROW(BagReader(dir_ + "/s.bag", options), std::runtime_error);
+  options.base_frame.clear();
+  options.odom_source = "wheels";
+  EXPECT_THROW(BagReader(dir_ + "/s.bag", options), std::runtime_error);
+  options.odom_source = "none";
+  BagReader without_odom(dir_ + "/s.bag", options);
+  const auto record = without_odom.next();
+  ASSERT_TRUE(record.has_value());
+  EXPECT_FALSE(record->has_odom);
+}
+
+TEST(BagReader, MissingFileAndEmptyBagAreClearErrors) {
+  const std::string dir = temp_dir();
+  try {
+    BagReader(dir + "/missing.bag", BagReaderOptions());
+    ADD_FAILURE() << "a missing bag was accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("cannot open bag"), std::string::npos);
+  }
+  {
+    rosbag::Bag empty;
+    empty.open(dir + "/empty.bag", rosbag::bagmode::Write);
+    empty.close();
+  }
+  try {
+    BagReader(dir + "/empty.bag", BagReaderOptions());
+    ADD_FAILURE() << "an empty bag was accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("no sensor_msgs/LaserScan topic"), std::string::npos)
+        << error.what();
+  }
+  write_file(dir + "/garbage.bag", "this is not a bag");
+  EXPECT_THROW(BagReader(dir + "/garbage.bag", BagReaderOptions()), std::runtime_error);
+}
+
+TEST(BagReader, ScanWithoutOdometryIsAnError) {
+  const std::string dir = temp_dir();
+  {
+    rosbag::Bag bag;
+    bag.open(dir + "/scan_only.bag", rosbag::bagmode::Write);
+    sensor_msgs::LaserScan scan;
+    scan.header.frame_id = "laser";
+    scan.header.stamp = ros::Time(10, 0);
+    scan.range_min = 0.1f;
+    scan.range_max = 10.0f;
+    scan.angle_increment = 0.1f;
+    scan.ranges = {1.0f, 2.0f};
+    bag.write("/scan", scan.header.stamp, scan);
+    bag.close();
+  }
+  EXPECT_THROW(BagReader(dir + "/scan_only.bag", BagReaderOptions()), std::runtime_error);
+  BagReaderOptions options;
+  options.odom_source = "none";
+  BagReader reader(dir + "/scan_only.bag", options);
+  EXPECT_EQ(reader.base_frame(), "laser");  // no mount known: the laser is the base
+  ASSERT_TRUE(reader.next().has_value());
+  EXPECT_FALSE(reader.next().has_value());
+}
+
+}  // namespace
+}  // namespace flock_slam::ros_bridge

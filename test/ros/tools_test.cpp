@@ -1,0 +1,126 @@
+// End-to-end checks of the command-line tools: determinism of flock_sim,
+// the shipped bags regenerated bit for bit, and clear failures on bad input.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <dirent.h>
+
+#include "../test_util.h"
+#include "flock_slam/io/tum.h"
+
+namespace {
+
+using flock_slam::testing::exists;
+using flock_slam::testing::read_file;
+using flock_slam::testing::source_dir;
+using flock_slam::testing::temp_dir;
+using flock_slam::testing::write_file;
+
+struct RunResult {
+  int exit_code = -1;
+  std::string output;  // stdout and stderr
+};
+
+RunResult run(const std::string& command) {
+  RunResult result;
+  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
+  if (!pipe) return result;
+  std::array<char, 4096> buffer;
+  std::size_t n;
+  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
+  const int status = pclose(pipe);
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return result;
+}
+
+const std::string kSim = FLOCK_SIM_EXE;
+const std::string kOdom = FLOCK_ODOM_EXE;
+
+std::string short_scenario(const std::string& dir, int seed) {
+  const std::string path = dir + "/short" + std::to_string(seed) + ".yaml";
+  write_file(path, "world: " + source_dir() + "/bags/worlds/office.yaml\nseed: " + std::to_string(seed) +
+                       "\nduration_s: 6\nlidar: {beams: 270, rate_hz: 20}\n"
+                       "odometry: {translation_noise_m_per_sqrt_m: 0.01}\n"
+                       "robots:\n  - {name: robot1, start: [8, 5, 0], route: [[12, 5]]}\n");
+  return path;
+}
+
+TEST(FlockSim, SameSeedGivesTheSameBytes) {
+  const std::string dir = temp_dir();
+  const RunResult a = run(kSim + " --scenario " + short_scenario(dir, 4) + " --out " + dir + "/a");
+  const RunResult b = run(kSim + " --scenario " + short_scenario(dir, 4) + " --out " + dir + "/b");
+  const RunResult c = run(kSim + " --scenario " + short_scenario(dir, 5) + " --out " + dir + "/c");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  ASSERT_EQ(b.exit_code, 0) << b.output;
+  ASSERT_EQ(c.exit_code, 0) << c.output;
+  EXPECT_GT(read_file(dir + "/a.bag").size(), 50000u);
+  EXPECT_EQ(read_file(dir + "/a.bag"), read_file(dir + "/b.bag"));
+  EXPECT_EQ(read_file(dir + "/a.robot1.gt.tum"), read_file(dir + "/b.robot1.gt.tum"));
+  EXPECT_NE(read_file(dir + "/a.bag"), read_file(dir + "/c.bag"));
+  // --seed overrides the scenario's seed.
+  const RunResult d = run(kSim + " --scenario " + short_scenario(dir, 5) + " --seed 4 --out " + dir + "/d");
+  ASSERT_EQ(d.exit_code, 0) << d.output;
+  EXPECT_EQ(read_file(dir + "/a.bag"), read_file(dir + "/d.bag"));
+}
+
+TEST(FlockSim, ShippedBagsRegenerateBitForBit) {
+  const std::string dir = temp_dir();
+  const std::string bags = source_dir() + "/bags";
+  for (const char* name : {"sim_single", "sim_two", "sim_three"}) {
+    SCOPED_TRACE(name);
+    ASSERT_TRUE(exists(bags + "/" + name + ".bag"));
+    const RunResult sim = run(kSim + " --scenario " + bags + "/scenarios/" + name + ".yaml --out " + dir + "/" + name);
+    ASSERT_EQ(sim.exit_code, 0) << sim.output;
+    EXPECT_TRUE(read_file(dir + "/" + name + ".bag") == read_file(bags + "/" + name + ".bag"))
+        << "bags/" << name << ".bag differs from what its scenario now produces: run 'make bags'";
+    EXPECT_EQ(read_file(dir + "/" + name + ".robot1.gt.tum"), read_file(bags + "/" + name + ".robot1.gt.tum"));
+  }
+  EXPECT_EQ(read_file(dir + "/sim_two.rendezvous.yaml"), read_file(bags + "/sim_two.rendezvous.yaml"));
+}
+
+TEST(FlockOdom, WritesOnePosePerScan) {
+  const std::string dir = temp_dir();
+  const RunResult odom = run(kOdom + " --bag " + source_dir() + "/bags/sim_single.bag --out " + dir + "/o.tum");
+  ASSERT_EQ(odom.exit_code, 0) << odom.output;
+  const auto trajectory = flock_slam::io::read_tum(dir + "/o.tum");
+  const auto truth = flock_slam::io::read_tum(source_dir() + "/bags/sim_single.robot1.gt.tum");
+  ASSERT_EQ(trajectory.size(), truth.size());
+  for (std::size_t i = 0; i < truth.size(); ++i) EXPECT_EQ(trajectory[i].stamp_ns, truth[i].stamp_ns);
+  // Odometry starts at the odom origin; the truth at the start pose.
+  EXPECT_NEAR(trajectory.front().pose.x(), 0.0, 1e-6);
+  EXPECT_NEAR(truth.front().pose.x(), 8.0, 1e-6);
+}
+
+TEST(Tools, BadInputFailsClearly) {
+  const std::string dir = temp_dir();
+  struct Case {
+    std::string command;
+    int exit_code;
+    std::string message;
+  };
+  write_file(dir + "/noworld.yaml", "world: " + dir + "/missing.yaml\nrobots:\n  - {start: [1, 1, 0], route: [[2, 2]]}\n");
+  write_file(dir + "/broken.yaml", "world: [unclosed\n");
+  const std::vector<Case> cases = {
+      {kOdom + " --bag " + dir + "/missing.bag --out " + dir + "/x.tum", 1, "cannot open bag"},
+      {kOdom + " --bag " + source_dir() + "/bags/sim_two.bag --out " + dir + "/x.tum", 1, "--scan-topic"},
+      {kOdom + " --bag " + source_dir() + "/bags/sim_single.bag --scan-topic /scan --out " + dir + "/x.tum", 1,
+       "/robot1/scan"},
+      {kOdom + " --bag " + source_dir() + "/bags/sim_single.bag", 2, "missing required option --out"},
+      {kOdom + " --bagg x", 2, "unknown option --bagg"},
+      {kSim + " --scenario " + dir + "/missing.yaml --out " + dir + "/s", 1, "cannot open scenario file"},
+      {kSim + " --scenario " + dir + "/noworld.yaml --out " + dir + "/s", 1, "cannot open map file"},
+      {kSim + " --scenario " + dir + "/broken.yaml --out " + dir + "/s", 1, "not valid YAML"},
+      {kSim + " --scenario " + short_scenario(dir, 1) + " --out " + dir + "/s --seed x", 2, "expects an integer"},
+  };
+  for (const Case& c : cases) {
+    const RunResult r = run(c.command);
+    EXPECT_EQ(r.exit_code, c.exit_code) << c.command << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.message), std::string::npos) << c.command << "\n" << r.output;
+  }
+  EXPECT_FALSE(exists(dir + "/s.bag"));  // nothing half-written on failure
+}
+
+}  // namespace
