@@ -24,14 +24,20 @@ catkin_package(
 
 # --- ROS-free core -----------------------------------------------------------
 add_library(flock_slam_core
+  src/common/random.cpp
   src/geometry/laser_scan.cpp
   src/geometry/pose2.cpp
   src/geometry/pose_timeline.cpp
   src/geometry/time.cpp
   src/io/cli.cpp
+  src/io/config_reader.cpp
   src/io/map_image.cpp
   src/io/tum.cpp
-  src/sim/random.cpp
+  src/map/cell.cpp
+  src/map/map_file.cpp
+  src/matching/scan_points.cpp
+  src/slam/agent.cpp
+  src/slam/config.cpp
   src/sim/scenario.cpp
   src/sim/simulator.cpp
   src/sim/world.cpp
@@ -49,7 +55,7 @@ target_include_directories(flock_slam_ros PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(flock_slam_ros PUBLIC flock_slam_core ${catkin_LIBRARIES})
 
 # --- Executables: one thin main each -----------------------------------------
-foreach(tool sim odom)
+foreach(tool sim odom offline)
   add_executable(flock_${tool} src/nodes/flock_${tool}.cpp)
   target_link_libraries(flock_${tool} flock_slam_ros)
   install(TARGETS flock_${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -78,6 +84,9 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(geometry_test test/geometry/geometry_test.cpp flock_slam_core)
   flock_gtest(io_test test/io/io_test.cpp flock_slam_core)
   flock_gtest(sim_test test/sim/sim_test.cpp flock_slam_core)
+  flock_gtest(map_test test/map/map_test.cpp flock_slam_core)
+  flock_gtest(matching_test test/matching/matching_test.cpp flock_slam_core)
+  flock_gtest(slam_test test/slam/slam_test.cpp flock_slam_core)
   flock_gtest(bag_reader_test test/ros/bag_reader_test.cpp flock_slam_ros)
   flock_gtest(tools_test test/ros/tools_test.cpp flock_slam_ros)
   add_dependencies(tools_test flock_sim flock_odom)

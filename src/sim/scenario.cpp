@@ -2,6 +2,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "flock_slam/io/config_reader.h"
+
 #include <cmath>
 #include <set>
 #include <stdexcept>
@@ -9,50 +11,10 @@
 namespace flock_slam::sim {
 namespace {
 
-class Reader {
+// The scenario's own sections on top of the strict YAML reader.
+class Reader : public io::ConfigReader {
  public:
-  explicit Reader(std::string path) : path_(std::move(path)) {}
-
-  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
-    throw std::runtime_error(path_ + ": " + where + ": " + what);
-  }
-
-  void check_keys(const YAML::Node& node, const std::string& where,
-                  const std::set<std::string>& allowed) const {
-    if (!node.IsMap()) fail(where, "expected a mapping");
-    for (const auto& item : node) {
-      const std::string key = item.first.as<std::string>();
-      if (!allowed.count(key)) {
-        std::string list;
-        for (const std::string& name : allowed) list += (list.empty() ? "" : ", ") + name;
-        fail(where, "unknown key '" + key + "' (valid: " + list + ")");
-      }
-    }
-  }
-
-  template <typename T>
-  void get(const YAML::Node& node, const char* key, const std::string& where, T* value) const {
-    if (!node[key]) return;
-    try {
-      *value = node[key].as<T>();
-    } catch (const YAML::Exception&) {
-      fail(where + "." + key, "has the wrong type");
-    }
-  }
-
-  double positive(const YAML::Node& node, const char* key, const std::string& where,
-                  double value) const {
-    get(node, key, where, &value);
-    if (!(value > 0.0) || !std::isfinite(value)) fail(where + "." + key, "must be positive");
-    return value;
-  }
-
-  double non_negative(const YAML::Node& node, const char* key, const std::string& where,
-                      double value) const {
-    get(node, key, where, &value);
-    if (!(value >= 0.0) || !std::isfinite(value)) fail(where + "." + key, "must be >= 0");
-    return value;
-  }
+  using io::ConfigReader::ConfigReader;
 
   geometry::Pose2 pose_deg(const YAML::Node& node, const char* key, const std::string& where,
                            geometry::Pose2 value) const {
@@ -104,9 +66,6 @@ class Reader {
         node, "rotation_noise_rad_per_sqrt_m", where, odometry.rotation_noise_rad_per_sqrt_m);
     return odometry;
   }
-
- private:
-  std::string path_;
 };
 
 std::string folder_of(const std::string& path) {
@@ -125,15 +84,8 @@ void check_rate(const Reader& reader, const std::string& where, double rate_hz, 
 }  // namespace
 
 Scenario load_scenario(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw std::runtime_error("cannot open scenario file '" + path + "'");
-  } catch (const YAML::Exception& error) {
-    throw std::runtime_error("'" + path + "' is not valid YAML: " + error.what());
-  }
   const Reader reader(path);
+  const YAML::Node root = reader.load("scenario");
   reader.check_keys(root, "scenario",
                     {"world", "seed", "start_time_s", "duration_s", "physics_rate_hz",
                      "rendezvous_distance_m", "rendezvous_sample_s", "lidar", "odometry",

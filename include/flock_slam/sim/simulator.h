@@ -10,11 +10,13 @@
 
 #include "flock_slam/geometry/time.h"
 #include "flock_slam/io/tum.h"
-#include "flock_slam/sim/random.h"
+#include "flock_slam/common/random.h"
 #include "flock_slam/sim/scenario.h"
 #include "flock_slam/sim/world.h"
 
 namespace flock_slam::sim {
+
+using common::Random;
 
 struct Velocity {
   double linear_mps = 0.0;

@@ -1,8 +1,8 @@
-#include "flock_slam/sim/random.h"
+#include "flock_slam/common/random.h"
 
 #include <cmath>
 
-namespace flock_slam::sim {
+namespace flock_slam::common {
 
 double Random::gaussian() {
   if (has_spare_) {
@@ -18,4 +18,4 @@ double Random::gaussian() {
   return radius * std::cos(2.0 * M_PI * u2);
 }
 
-}  // namespace flock_slam::sim
+}  // namespace flock_slam::common

@@ -1,13 +1,13 @@
-// The simulator's random source: a seeded 64-bit Mersenne Twister with its
-// own uniform and Gaussian transforms, so that a seed gives the same numbers
-// with any standard library (std::normal_distribution is not specified
-// bit for bit).
+// The random source of the simulator and the Monte-Carlo matcher: a seeded
+// 64-bit Mersenne Twister with its own uniform and Gaussian transforms, so
+// that a seed gives the same numbers with any standard library
+// (std::normal_distribution is not specified bit for bit).
 #pragma once
 
 #include <cstdint>
 #include <random>
 
-namespace flock_slam::sim {
+namespace flock_slam::common {
 
 class Random {
  public:
@@ -27,4 +27,4 @@ class Random {
   double spare_ = 0.0;
 };
 
-}  // namespace flock_slam::sim
+}  // namespace flock_slam::common

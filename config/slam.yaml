@@ -1,0 +1,43 @@
+# Single-agent SLAM (flock_offline --config, later flock_slam_node).
+# Every key with its default: deleting a line keeps the same behaviour.
+# Units are in the names; method.md sections in brackets.
+
+cell_model: tbm          # tbm (Dempster-Shafer, §2.1) | bayes (running mean, thesis eq. 3.5)
+cell_size_m: 0.05
+use_odometry: true       # prior = last pose + odometry step; false: last pose
+seed: 1                  # the Monte-Carlo matcher's random stream
+
+map_update:              # [§2.1] how one scan is added to the grid
+  hit_probability: 0.95  # occupancy of a hit before the beam split
+  hit_quality: 0.04      # observation masses (p*q, (1-p)*q, 1-q)
+  free_probability: 0.01
+  free_quality: 0.003
+  beam_split: true       # hit occupancy scaled by b/(a+b) of the cell's chord
+  min_hit_fraction: 0.5  # lower bound of b/(a+b)
+  blur_m: 0.3            # weakening occupied blur in front of each hit
+  blur_strength: 0.6     # the blur's peak as a share of the hit's occupancy
+  no_return_free_m: 3.0  # beams with no return free space this far
+  max_range_m: 0.0       # > 0: returns beyond are treated as no return
+
+scan_points:             # [§2.2] the points the matcher scores
+  weighted: true         # favour points straight ahead, times sqrt(range)
+  min_spacing_m: 0.0     # thin consecutive points closer than this
+  max_range_m: 0.0       # > 0: ignore returns beyond
+
+matcher:                 # [§2.3] Monte-Carlo scan matcher
+  budget_evaluations: 400
+  sigma_translation_m: 0.25   # spread of the first level, halved per level
+  sigma_rotation_rad: 0.2
+  failures_per_level: 60      # consecutive failures before halving
+  levels: 6
+  bilinear: true              # interpolate occupancy between cell centres
+  prior_translation_weight: 0.1   # cost per m² of leaving the prior
+  prior_rotation_weight: 0.1      # cost per rad²
+
+min_valid_points: 10     # fewer valid returns: the scan is ignored (with a warning)
+max_odom_jump_m: 2.0     # larger odometry steps between scans are ignored (warning)
+max_odom_jump_rad: 1.5
+min_update_travel_m: 0.0       # add a scan to the map only after this much motion
+min_update_rotation_rad: 0.0
+occupied_threshold: 0.65 # map.pgm: map_server's trinary thresholds
+free_threshold: 0.196

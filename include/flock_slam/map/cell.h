@@ -1,0 +1,93 @@
+// Occupancy cell models: the Transferable Belief Model cell (method.md §2.1)
+// and the Bayes running-mean cell (thesis eq. 3.5) it is compared with. A
+// grid (map/grid_map.h) is templated on the cell type; a string in the SLAM
+// config chooses one (slam/agent.h).
+#pragma once
+
+#include <algorithm>
+#include <cstdint>
+#include <string>
+
+namespace flock_slam::map {
+
+// A mass function over {occupied, free}: occupied, free (empty) and unknown
+// masses; the empty set's (conflict) mass is normalised away, so
+// occupied + empty + unknown = 1.
+struct Masses {
+  double occupied = 0.0;
+  double empty = 0.0;
+  double unknown = 1.0;
+
+  // Observation masses from a point probability p and a quality q:
+  // (p·q, (1−p)·q, 1−q) as in the original vinySLAM configuration.
+  static Masses from_probability(double p, double quality) {
+    return {p * quality, (1.0 - p) * quality, 1.0 - quality};
+  }
+  // Classical occupancy probability, eq. 3.6: o + u·o/(o+e); 0.5 when
+  // nothing is known.
+  double probability() const {
+    const double known = occupied + empty;
+    return known > 0.0 ? occupied + unknown * occupied / known : 0.5;
+  }
+};
+
+// Dempster's rule of combination with conflict normalisation (eq. 3.2–3.4).
+// When the two are in total conflict (K = 1) the first is returned.
+Masses combine(const Masses& a, const Masses& b);
+
+// TBM cell: 4 bytes, masses as 16-bit fixed point (unknown = 1 − o − e).
+class TbmCell {
+ public:
+  static constexpr const char* kName = "tbm";
+
+  Masses masses() const {
+    Masses m;
+    m.occupied = occupied_ * kScale;
+    m.empty = empty_ * kScale;
+    m.unknown = std::max(0.0, 1.0 - m.occupied - m.empty);
+    return m;
+  }
+  void set(const Masses& m);
+  void observe(const Masses& observation) { set(combine(masses(), observation)); }
+  double probability() const { return masses().probability(); }
+  bool known() const { return occupied_ != 0 || empty_ != 0; }
+
+  std::uint16_t raw_occupied() const { return occupied_; }
+  std::uint16_t raw_empty() const { return empty_; }
+  void set_raw(std::uint16_t occupied, std::uint16_t empty) {
+    occupied_ = occupied;
+    empty_ = empty;
+  }
+
+ private:
+  static constexpr double kScale = 1.0 / 65535.0;
+  std::uint16_t occupied_ = 0;
+  std::uint16_t empty_ = 0;
+};
+
+// Bayes running mean of point occupancies (eq. 3.5): p_n = p_{n-1} + (p − p_{n-1})/n,
+// with the observation's p = its masses' probability. 4 bytes: p as 16-bit
+// fixed point and a saturating 16-bit count.
+class BayesCell {
+ public:
+  static constexpr const char* kName = "bayes";
+
+  void observe(const Masses& observation);
+  double probability() const { return count_ == 0 ? 0.5 : probability_ * kScale; }
+  bool known() const { return count_ != 0; }
+  Masses masses() const;
+
+  std::uint16_t raw_occupied() const { return probability_; }
+  std::uint16_t raw_empty() const { return count_; }
+  void set_raw(std::uint16_t probability, std::uint16_t count) {
+    probability_ = probability;
+    count_ = count;
+  }
+
+ private:
+  static constexpr double kScale = 1.0 / 65535.0;
+  std::uint16_t probability_ = 0;
+  std::uint16_t count_ = 0;
+};
+
+}  // namespace flock_slam::map

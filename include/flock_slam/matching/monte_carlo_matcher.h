@@ -1,0 +1,88 @@
+// The Monte-Carlo scan matcher (method.md §2.3, thesis Fig. 3.3): a
+// stochastic local search around the prior pose. It samples poses from a
+// Gaussian around the best one so far, keeps a sample that scores higher,
+// and halves the search spread after a run of failures (coarse to fine),
+// until a budget of score evaluations is spent. The sample sequence depends
+// only on the seed, never on the budget, so a larger budget can only end at
+// a pose whose objective (score minus the cost of leaving the prior) is at
+// least as high: it is anytime.
+#pragma once
+
+#include <cstdint>
+
+#include "flock_slam/common/random.h"
+#include "flock_slam/geometry/pose2.h"
+#include "flock_slam/matching/scan_scorer.h"
+
+namespace flock_slam::matching {
+
+struct MonteCarloConfig {
+  int budget_evaluations = 400;
+  double sigma_translation_m = 0.25;
+  double sigma_rotation_rad = 0.2;
+  int failures_per_level = 60;  // consecutive failures before the spread halves
+  int levels = 6;               // halvings; the finest level then runs to the budget
+  bool bilinear = true;
+  // Cost of straying from the prior, subtracted from the score: along a
+  // corridor the map cannot tell positions apart, and odometry should win.
+  double prior_translation_weight = 0.1;  // per m²
+  double prior_rotation_weight = 0.1;     // per rad²
+};
+
+struct MatchResult {
+  geometry::Pose2 pose;
+  double score = 0.0;      // the scan's score at `pose`, without the prior's cost
+  double objective = 0.0;  // score minus the prior's cost: what the search maximises
+  double prior_score = 0.0;
+  int evaluations = 0;
+  int improvements = 0;
+};
+
+template <typename Cell>
+MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
+                              const MonteCarloConfig& config, common::Random* random) {
+  MatchResult result;
+  result.pose = prior;
+  const auto objective = [&](const geometry::Pose2& pose, double* raw) {
+    *raw = score(map, points, pose, config.bilinear);
+    const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
+    const double dtheta = geometry::normalize_angle(pose.theta() - prior.theta());
+    return *raw - config.prior_translation_weight * (dx * dx + dy * dy) -
+           config.prior_rotation_weight * dtheta * dtheta;
+  };
+  result.objective = objective(prior, &result.score);
+  result.prior_score = result.score;
+  result.evaluations = 1;
+  double sigma_t = config.sigma_translation_m;
+  double sigma_r = config.sigma_rotation_rad;
+  int level = 0;
+  int failures = 0;
+  while (result.evaluations < config.budget_evaluations) {
+    const double dx = random->gaussian(sigma_t);
+    const double dy = random->gaussian(sigma_t);
+    const double dtheta = random->gaussian(sigma_r);
+    // The widest level explores around the prior, so that an early lucky
+    // sample cannot drag the search into a local maximum; finer levels
+    // refine around the best pose.
+    const geometry::Pose2& centre = level == 0 ? prior : result.pose;
+    const geometry::Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dtheta);
+    double raw = 0.0;
+    const double value = objective(candidate, &raw);
+    ++result.evaluations;
+    if (value > result.objective) {
+      result.objective = value;
+      result.pose = candidate;
+      result.score = raw;
+      ++result.improvements;
+      failures = 0;
+    } else if (++failures >= config.failures_per_level && level < config.levels) {
+      sigma_t *= 0.5;
+      sigma_r *= 0.5;
+      ++level;
+      failures = 0;
+    }
+  }
+  return result;
+}
+
+}  // namespace flock_slam::matching

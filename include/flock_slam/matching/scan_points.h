@@ -1,0 +1,28 @@
+// The points a matcher scores: a scan's valid returns in the base_link frame,
+// thinned to at most one per `min_spacing_m` along the scan, each with the
+// weight of method.md §2.2 (points straight ahead of the lidar, which pin
+// the robot down along corridors, count more).
+#pragma once
+
+#include <vector>
+
+#include "flock_slam/geometry/laser_scan.h"
+
+namespace flock_slam::matching {
+
+struct ScanPointsConfig {
+  bool weighted = true;         // vinySLAM's angle and range weights
+  double min_spacing_m = 0.0;   // drop a point closer than this to the last kept one
+  double max_range_m = 0.0;     // > 0: ignore returns beyond
+};
+
+struct ScanPoints {
+  std::vector<geometry::Point2> points;  // base_link frame
+  std::vector<float> weights;
+  double weight_sum = 0.0;
+  std::size_t size() const { return points.size(); }
+};
+
+ScanPoints make_scan_points(const geometry::LaserScan& scan, const ScanPointsConfig& config);
+
+}  // namespace flock_slam::matching

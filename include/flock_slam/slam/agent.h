@@ -1,0 +1,80 @@
+// The per-agent SLAM loop (method.md §2): for each scan, a filter hook may
+// drop it; otherwise the prior (last pose ⊕ odometry step) is refined by the
+// Monte-Carlo matcher against the agent's map and the scan is added to the
+// map from the corrected pose. One hypothesis, one grid, no pose graph.
+// ROS-free; flock_offline and flock_slam_node drive it.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "flock_slam/geometry/laser_scan.h"
+#include "flock_slam/io/map_image.h"
+#include "flock_slam/slam/config.h"
+
+namespace flock_slam::slam {
+
+// Decides whether a scan is worth processing (the correlation filter, later).
+class ScanFilterHook {
+ public:
+  virtual ~ScanFilterHook() = default;
+  // True to process the scan; `reason` explains the decision.
+  virtual bool accept(const geometry::LaserScan& scan, const geometry::Pose2& prior, std::string* reason) = 0;
+};
+
+enum class StepStatus {
+  kInitialized,  // the first usable scan: it starts the map at the origin
+  kMatched,      // matched and (maybe) added to the map
+  kFiltered,     // dropped by the filter hook: the pose follows odometry
+  kSkipped,      // unusable (too few points, time going backwards): ignored
+};
+
+const char* to_string(StepStatus status);
+
+struct StepResult {
+  StepStatus status = StepStatus::kSkipped;
+  std::string reason;  // why it was skipped or filtered, or a warning
+  geometry::Pose2 pose;  // base_link in the map frame after this scan
+  double score = 0.0;
+  double prior_score = 0.0;
+  int evaluations = 0;
+  int points = 0;
+  bool map_updated = false;
+  double match_ms = 0.0;   // thread CPU time
+  double update_ms = 0.0;  // thread CPU time
+};
+
+class Agent {
+ public:
+  virtual ~Agent() = default;
+
+  // `odom_pose` is odom → base_link at the scan's stamp, when there is odometry.
+  virtual StepResult process(const geometry::LaserScan& scan, const std::optional<geometry::Pose2>& odom_pose) = 0;
+
+  virtual geometry::Pose2 pose() const = 0;
+  // map → odom (REP-105) from the last processed scan; identity without odometry.
+  virtual geometry::Pose2 map_to_odom() const = 0;
+  virtual bool initialized() const = 0;
+  virtual void reset() = 0;
+
+  // The map as a map_server image (trinary: occupied 0, free 254, unknown 205).
+  virtual io::MapImage occupancy_image() const = 0;
+  // Per-cell occupancy probability 0..100, -1 unknown, row 0 = bottom (nav_msgs/OccupancyGrid order).
+  virtual void occupancy_grid(std::vector<std::int8_t>* data, int* width, int* height, double* origin_x_m,
+                              double* origin_y_m) const = 0;
+  virtual void save_map(const std::string& tbm_path) const = 0;
+  virtual std::size_t map_bytes() const = 0;
+  virtual const SlamConfig& config() const = 0;
+
+  void set_filter(std::unique_ptr<ScanFilterHook> filter) { filter_ = std::move(filter); }
+
+ protected:
+  std::unique_ptr<ScanFilterHook> filter_;
+};
+
+// The agent for config.cell_model; throws std::invalid_argument listing the
+// valid models on an unknown one.
+std::unique_ptr<Agent> make_agent(const SlamConfig& config);
+
+}  // namespace flock_slam::slam

@@ -1,0 +1,36 @@
+// The single-agent SLAM configuration: cell model, grid, map update, scan
+// points, matcher and the guards on bad input. Read from config/slam.yaml
+// (every key documented there); unknown keys and bad values are errors.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "flock_slam/map/scan_update.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+#include "flock_slam/matching/scan_points.h"
+
+namespace flock_slam::slam {
+
+struct SlamConfig {
+  std::string cell_model = "tbm";  // tbm | bayes
+  double cell_size_m = 0.05;
+  bool use_odometry = true;
+  std::uint64_t seed = 1;
+  map::ScanUpdateConfig map_update;
+  matching::ScanPointsConfig scan_points;
+  matching::MonteCarloConfig matcher;
+  int min_valid_points = 10;       // fewer valid returns: the scan is not used
+  double max_odom_jump_m = 2.0;    // larger odometry steps between scans are ignored
+  double max_odom_jump_rad = 1.5;
+  double min_update_travel_m = 0.0;    // add a scan to the map only after this much motion
+  double min_update_rotation_rad = 0.0;
+  // The image written as map.pgm: map_server's trinary thresholds.
+  double occupied_threshold = 0.65;
+  double free_threshold = 0.196;
+};
+
+// Throws std::runtime_error naming the file and key.
+SlamConfig load_slam_config(const std::string& path);
+
+}  // namespace flock_slam::slam

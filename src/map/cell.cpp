@@ -1,0 +1,44 @@
+#include "flock_slam/map/cell.h"
+
+#include <cmath>
+
+namespace flock_slam::map {
+namespace {
+
+std::uint16_t to_fixed(double value) {
+  return static_cast<std::uint16_t>(std::lround(std::clamp(value, 0.0, 1.0) * 65535.0));
+}
+
+}  // namespace
+
+Masses combine(const Masses& a, const Masses& b) {
+  const double conflict = a.occupied * b.empty + a.empty * b.occupied;
+  const double normaliser = 1.0 - conflict;
+  if (normaliser <= 1e-12) return a;
+  Masses m;
+  m.occupied = (a.occupied * b.occupied + a.occupied * b.unknown + a.unknown * b.occupied) / normaliser;
+  m.empty = (a.empty * b.empty + a.empty * b.unknown + a.unknown * b.empty) / normaliser;
+  m.unknown = a.unknown * b.unknown / normaliser;
+  return m;
+}
+
+void TbmCell::set(const Masses& m) {
+  occupied_ = to_fixed(m.occupied);
+  // Rounding must not push o + e above 1.
+  empty_ = std::min<std::uint16_t>(to_fixed(m.empty), static_cast<std::uint16_t>(65535 - occupied_));
+}
+
+void BayesCell::observe(const Masses& observation) {
+  const double p = observation.probability();
+  if (count_ < 65535) ++count_;
+  const double current = probability_ * kScale;
+  probability_ = to_fixed(current + (p - current) / count_);
+}
+
+Masses BayesCell::masses() const {
+  if (count_ == 0) return {};
+  const double p = probability();
+  return {p, 1.0 - p, 0.0};
+}
+
+}  // namespace flock_slam::map

@@ -1,0 +1,210 @@
+#include "flock_slam/map/map_file.h"
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+namespace flock_slam::map {
+namespace {
+
+constexpr char kMagic[8] = {'F', 'L', 'O', 'C', 'K', 'T', 'B', 'M'};
+
+class Writer {
+ public:
+  void bytes(const void* data, std::size_t n) {
+    const auto* p = static_cast<const std::uint8_t*>(data);
+    out.insert(out.end(), p, p + n);
+  }
+  void u16(std::uint16_t v) {
+    for (int i = 0; i < 2; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+  }
+  void u32(std::uint32_t v) {
+    for (int i = 0; i < 4; ++i) out.push_back(static_cast<std::uint8_t>(v >> (8 * i)));
+  }
+  void i32(std::int32_t v) { u32(static_cast<std::uint32_t>(v)); }
+  void f64(double v) {
+    std::uint64_t bits;
+    std::memcpy(&bits, &v, 8);
+    for (int i = 0; i < 8; ++i) out.push_back(static_cast<std::uint8_t>(bits >> (8 * i)));
+  }
+  std::vector<std::uint8_t> out;
+};
+
+class Reader {
+ public:
+  Reader(const std::vector<std::uint8_t>& data, std::size_t end) : data_(data), end_(end) {}
+  void need(std::size_t n) const {
+    if (pos_ + n > end_) throw std::runtime_error("map file is truncated");
+  }
+  std::uint16_t u16() {
+    need(2);
+    const std::uint16_t v = static_cast<std::uint16_t>(data_[pos_] | (data_[pos_ + 1] << 8));
+    pos_ += 2;
+    return v;
+  }
+  std::uint32_t u32() {
+    need(4);
+    std::uint32_t v = 0;
+    for (int i = 0; i < 4; ++i) v |= static_cast<std::uint32_t>(data_[pos_ + i]) << (8 * i);
+    pos_ += 4;
+    return v;
+  }
+  std::int32_t i32() { return static_cast<std::int32_t>(u32()); }
+  double f64() {
+    need(8);
+    std::uint64_t bits = 0;
+    for (int i = 0; i < 8; ++i) bits |= static_cast<std::uint64_t>(data_[pos_ + i]) << (8 * i);
+    pos_ += 8;
+    double v;
+    std::memcpy(&v, &bits, 8);
+    return v;
+  }
+  std::string text(std::size_t n) {
+    need(n);
+    std::string s(data_.begin() + static_cast<std::ptrdiff_t>(pos_), data_.begin() + static_cast<std::ptrdiff_t>(pos_ + n));
+    pos_ += n;
+    return s;
+  }
+  std::size_t remaining() const { return end_ - pos_; }
+
+ private:
+  const std::vector<std::uint8_t>& data_;
+  std::size_t end_;
+  std::size_t pos_ = 0;
+};
+
+}  // namespace
+
+std::uint32_t crc32(const std::uint8_t* data, std::size_t size, std::uint32_t crc) {
+  static std::uint32_t table[256];
+  static const bool init = [] {
+    for (std::uint32_t i = 0; i < 256; ++i) {
+      std::uint32_t c = i;
+      for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+      table[i] = c;
+    }
+    return true;
+  }();
+  (void)init;
+  crc = ~crc;
+  for (std::size_t i = 0; i < size; ++i) crc = table[(crc ^ data[i]) & 0xFF] ^ (crc >> 8);
+  return ~crc;
+}
+
+template <typename Cell>
+std::vector<std::uint8_t> encode_map(const GridMap<Cell>& map) {
+  using Tile = typename GridMap<Cell>::Tile;
+  Writer w;
+  w.bytes(kMagic, sizeof(kMagic));
+  w.u32(kMapFileVersion);
+  const std::string model = Cell::kName;
+  w.u32(static_cast<std::uint32_t>(model.size()));
+  w.bytes(model.data(), model.size());
+  w.f64(map.cell_size_m());
+  w.u32(GridMap<Cell>::kTileSize);
+  w.u32(static_cast<std::uint32_t>(map.allocated_tiles()));
+  map.for_each_tile([&](int tx, int ty, const Tile& tile) {
+    w.i32(tx);
+    w.i32(ty);
+    for (const Cell& cell : tile.cells) {
+      w.u16(cell.raw_occupied());
+      w.u16(cell.raw_empty());
+    }
+  });
+  w.u32(crc32(w.out.data(), w.out.size()));
+  return std::move(w.out);
+}
+
+template <typename Cell>
+void decode_map(const std::vector<std::uint8_t>& bytes, GridMap<Cell>* map) {
+  constexpr int kCells = GridMap<Cell>::kTileSize * GridMap<Cell>::kTileSize;
+  if (bytes.size() < sizeof(kMagic) + 8 || std::memcmp(bytes.data(), kMagic, sizeof(kMagic)) != 0) {
+    throw std::runtime_error(bytes.size() < sizeof(kMagic) ? "map file is truncated" : "not a flock_slam map file");
+  }
+  Reader header(bytes, bytes.size());
+  header.text(sizeof(kMagic));
+  const std::uint32_t version = header.u32();
+  if (version != kMapFileVersion) {
+    throw std::runtime_error("map file version " + std::to_string(version) + " is not supported (this build reads " +
+                             std::to_string(kMapFileVersion) + ")");
+  }
+  const std::size_t body = bytes.size() - 4;
+  std::uint32_t stored = 0;
+  for (int i = 0; i < 4; ++i) stored |= static_cast<std::uint32_t>(bytes[body + i]) << (8 * i);
+  Reader r(bytes, body);
+  r.text(sizeof(kMagic));
+  r.u32();
+  const std::uint32_t name_size = r.u32();
+  if (name_size > 64) throw std::runtime_error("map file is corrupted (cell model name)");
+  const std::string model = r.text(name_size);
+  const double cell_size = r.f64();
+  const std::uint32_t tile_size = r.u32();
+  const std::uint32_t tiles = r.u32();
+  const std::size_t tile_bytes = 8 + static_cast<std::size_t>(kCells) * 4;
+  if (tiles > r.remaining() / tile_bytes + 1 || r.remaining() != static_cast<std::size_t>(tiles) * tile_bytes) {
+    throw std::runtime_error("map file is truncated or has trailing data");
+  }
+  if (crc32(bytes.data(), body) != stored) throw std::runtime_error("map file is corrupted (checksum mismatch)");
+  if (model != Cell::kName) {
+    throw std::runtime_error("map file holds '" + model + "' cells, not '" + Cell::kName + "'");
+  }
+  if (tile_size != static_cast<std::uint32_t>(GridMap<Cell>::kTileSize)) {
+    throw std::runtime_error("map file tile size " + std::to_string(tile_size) + " is not supported");
+  }
+  if (!(cell_size > 0.0) || !std::isfinite(cell_size)) throw std::runtime_error("map file has an invalid cell size");
+  GridMap<Cell> out(cell_size);
+  for (std::uint32_t t = 0; t < tiles; ++t) {
+    const int tx = r.i32(), ty = r.i32();
+    if (std::abs(tx) > (1 << 20) || std::abs(ty) > (1 << 20)) throw std::runtime_error("map file has an absurd tile index");
+    auto& tile = out.mutable_tile(tx, ty);
+    for (Cell& cell : tile.cells) {
+      const std::uint16_t a = r.u16();
+      const std::uint16_t b = r.u16();
+      cell.set_raw(a, b);
+    }
+  }
+  *map = std::move(out);
+}
+
+template <typename Cell>
+void save_map_file(const std::string& path, const GridMap<Cell>& map) {
+  const std::vector<std::uint8_t> bytes = encode_map(map);
+  // Written next to the target, then renamed: never a half-written map.
+  const std::string temporary = path + ".tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary);
+    if (!out) throw std::runtime_error("cannot write map file '" + path + "'");
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    if (!out) throw std::runtime_error("error while writing map file '" + path + "'");
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    throw std::runtime_error("cannot move map file into place at '" + path + "'");
+  }
+}
+
+template <typename Cell>
+GridMap<Cell> load_map_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot open map file '" + path + "'");
+  const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  GridMap<Cell> map(1.0);
+  try {
+    decode_map(bytes, &map);
+  } catch (const std::runtime_error& error) {
+    throw std::runtime_error("'" + path + "': " + error.what());
+  }
+  return map;
+}
+
+template std::vector<std::uint8_t> encode_map<TbmCell>(const GridMap<TbmCell>&);
+template std::vector<std::uint8_t> encode_map<BayesCell>(const GridMap<BayesCell>&);
+template void decode_map<TbmCell>(const std::vector<std::uint8_t>&, GridMap<TbmCell>*);
+template void decode_map<BayesCell>(const std::vector<std::uint8_t>&, GridMap<BayesCell>*);
+template void save_map_file<TbmCell>(const std::string&, const GridMap<TbmCell>&);
+template void save_map_file<BayesCell>(const std::string&, const GridMap<BayesCell>&);
+template GridMap<TbmCell> load_map_file<TbmCell>(const std::string&);
+template GridMap<BayesCell> load_map_file<BayesCell>(const std::string&);
+
+}  // namespace flock_slam::map

@@ -1,0 +1,149 @@
+// flock_offline: runs the single-agent SLAM over a bag without a roscore and
+// writes the trajectory, the map (map_server YAML/PGM and the full TBM grid),
+// per-scan timings and a summary.
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <numeric>
+#include <vector>
+
+#include "flock_slam/io/cli.h"
+#include "flock_slam/io/map_image.h"
+#include "flock_slam/io/tum.h"
+#include "flock_slam/ros/bag_reader.h"
+#include "flock_slam/slam/agent.h"
+#include "flock_slam/slam/config.h"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: flock offline --bag BAG --out DIR [--config YAML] [--seed N] [--max-scans N]\n"
+    "                     [--scan-topic T] [--odom-source auto|tf|odom_topic|none] [--odom-topic T]\n"
+    "                     [--odom-frame F] [--base-frame F]\n"
+    "  writes DIR/trajectory.tum, map.yaml + map.pgm, map.tbm, timings.csv, summary.json\n";
+
+double percentile(std::vector<double> values, double q) {
+  if (values.empty()) return 0.0;
+  std::sort(values.begin(), values.end());
+  const double position = q * (values.size() - 1);
+  const std::size_t lo = static_cast<std::size_t>(position);
+  const std::size_t hi = std::min(lo + 1, values.size() - 1);
+  return values[lo] + (values[hi] - values[lo]) * (position - lo);
+}
+
+double peak_rss_mb() {
+  rusage usage;
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace flock_slam;
+  try {
+    const io::CommandLine cli(argc, argv,
+                              {"bag", "out", "config", "seed", "max-scans", "scan-topic", "odom-source", "odom-topic",
+                               "odom-frame", "base-frame"});
+    if (cli.help()) {
+      std::cout << kUsage;
+      return 0;
+    }
+    const std::string bag_path = cli.required("bag");
+    const std::string out = cli.required("out");
+    slam::SlamConfig config = cli.has("config") ? slam::load_slam_config(cli.required("config")) : slam::SlamConfig();
+    if (cli.has("seed")) config.seed = static_cast<std::uint64_t>(cli.get_int("seed", 1));
+    const long long max_scans = cli.get_int("max-scans", -1);
+    ros_bridge::BagReaderOptions options;
+    options.scan_topic = cli.get("scan-topic", "");
+    options.odom_source = cli.get("odom-source", config.use_odometry ? "auto" : "none");
+    options.odom_topic = cli.get("odom-topic", "");
+    options.odom_frame = cli.get("odom-frame", "");
+    options.base_frame = cli.get("base-frame", "");
+    ros_bridge::BagReader reader(bag_path, options);
+    if (mkdir(out.c_str(), 0755) != 0 && errno != EEXIST) {
+      throw std::runtime_error("cannot create output folder '" + out + "'");
+    }
+    std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
+    std::fprintf(stderr, "flock_offline: %s: %zu scans on %s, %s cells of %.3f m, seed %llu\n", bag_path.c_str(),
+                 reader.scan_messages(), reader.scan_topic().c_str(), config.cell_model.c_str(), config.cell_size_m,
+                 static_cast<unsigned long long>(config.seed));
+
+    std::ofstream timings(out + "/timings.csv");
+    if (!timings) throw std::runtime_error("cannot write '" + out + "/timings.csv'");
+    timings << "index,stamp,status,cpu_ms,match_ms,update_ms,wall_ms,points,evaluations,score,prior_score\n";
+    io::Trajectory trajectory;
+    std::vector<double> cpu_ms;
+    std::size_t index = 0, skipped = 0, warnings = 0;
+    const bool tty = isatty(fileno(stderr)) != 0;
+    auto last_report = std::chrono::steady_clock::now();
+    while (const auto record = reader.next()) {
+      if (max_scans >= 0 && static_cast<long long>(index) >= max_scans) break;
+      const auto wall_start = std::chrono::steady_clock::now();
+      const slam::StepResult step =
+          agent->process(record->scan, record->has_odom ? std::optional<geometry::Pose2>(record->odom_pose) : std::nullopt);
+      const double wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall_start).count();
+      if (step.status == slam::StepStatus::kSkipped) {
+        ++skipped;
+      } else {
+        trajectory.push_back({record->scan.stamp_ns, step.pose});
+      }
+      if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered && warnings++ < 20) {
+        std::fprintf(stderr, "%sflock_offline: scan %zu (%s): %s\n", tty ? "\n" : "", index,
+                     geometry::format_stamp(record->scan.stamp_ns).c_str(), step.reason.c_str());
+      }
+      const double cpu = step.match_ms + step.update_ms;
+      if (step.status == slam::StepStatus::kMatched) cpu_ms.push_back(cpu);
+      char line[256];
+      std::snprintf(line, sizeof(line), "%zu,%s,%s,%.4f,%.4f,%.4f,%.4f,%d,%d,%.5f,%.5f\n", index,
+                    geometry::format_stamp(record->scan.stamp_ns).c_str(), slam::to_string(step.status), cpu,
+                    step.match_ms, step.update_ms, wall_ms, step.points, step.evaluations, step.score,
+                    step.prior_score);
+      timings << line;
+      ++index;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_report > std::chrono::seconds(tty ? 1 : 15)) {
+        last_report = now;
+        std::fprintf(stderr, tty ? "\rflock_offline: %zu/%zu scans (%.0f%%), median %.3f ms/scan   "
+                                 : "flock_offline: %zu/%zu scans (%.0f%%), median %.3f ms/scan\n",
+                     index, reader.scan_messages(), 100.0 * index / std::max<std::size_t>(1, reader.scan_messages()),
+                     percentile(cpu_ms, 0.5));
+      }
+    }
+    if (tty) std::fprintf(stderr, "\n");
+    if (trajectory.empty()) throw std::runtime_error("no scan of the bag could be used");
+
+    io::write_tum(out + "/trajectory.tum", trajectory);
+    io::write_map_image(out + "/map.yaml", out + "/map.pgm", agent->occupancy_image());
+    agent->save_map(out + "/map.tbm");
+    const double median = percentile(cpu_ms, 0.5), p99 = percentile(cpu_ms, 0.99);
+    const double mean = cpu_ms.empty() ? 0.0 : std::accumulate(cpu_ms.begin(), cpu_ms.end(), 0.0) / cpu_ms.size();
+    std::ofstream summary(out + "/summary.json");
+    char text[1024];
+    std::snprintf(text, sizeof(text),
+                  "{\n  \"bag\": \"%s\",\n  \"scans\": %zu,\n  \"scans_processed\": %zu,\n  \"scans_skipped\": %zu,\n"
+                  "  \"per_scan_ms_median\": %.4f,\n  \"per_scan_ms_p99\": %.4f,\n  \"per_scan_ms_mean\": %.4f,\n"
+                  "  \"timing\": \"thread CPU time of match + map update per matched scan\",\n"
+                  "  \"peak_rss_mb\": %.1f,\n  \"map_bytes\": %zu,\n  \"cell_model\": \"%s\",\n  \"cell_size_m\": %.4f,\n"
+                  "  \"seed\": %llu\n}\n",
+                  bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, peak_rss_mb(),
+                  agent->map_bytes(), config.cell_model.c_str(), config.cell_size_m,
+                  static_cast<unsigned long long>(config.seed));
+    summary << text;
+    std::printf("%zu scans (%zu skipped), median %.3f ms/scan (p99 %.3f), peak RSS %.1f MB -> %s/\n", index, skipped,
+                median, p99, peak_rss_mb(), out.c_str());
+    return 0;
+  } catch (const io::UsageError& error) {
+    std::cerr << "flock offline: " << error.what() << "\n" << kUsage;
+    return 2;
+  } catch (const std::exception& error) {
+    std::cerr << "flock offline: error: " << error.what() << "\n";
+    return 1;
+  }
+}

@@ -1,0 +1,203 @@
+#include "flock_slam/slam/agent.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "flock_slam/common/random.h"
+#include "flock_slam/map/cell.h"
+#include "flock_slam/map/grid_map.h"
+#include "flock_slam/map/map_file.h"
+#include "flock_slam/map/scan_update.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+#include "flock_slam/matching/scan_points.h"
+
+namespace flock_slam::slam {
+namespace {
+
+using geometry::Pose2;
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+template <typename Cell>
+class GridAgent : public Agent {
+ public:
+  explicit GridAgent(const SlamConfig& config) : config_(config), map_(config.cell_size_m), random_(config.seed) {}
+
+  StepResult process(const geometry::LaserScan& scan, const std::optional<Pose2>& odom_pose) override {
+    StepResult result;
+    result.pose = pose_;
+    if (initialized_ && scan.stamp_ns <= last_stamp_ns_) {
+      result.reason = "time went backwards (or repeated) by " +
+                      std::to_string(geometry::to_seconds(last_stamp_ns_ - scan.stamp_ns)) + " s: scan ignored";
+      return result;
+    }
+    const std::optional<Pose2> odom = config_.use_odometry ? odom_pose : std::nullopt;
+    Pose2 prior = pose_;
+    if (initialized_ && odom && last_odom_) {
+      const Pose2 step = last_odom_->between(*odom);
+      if (step.translation_norm() > config_.max_odom_jump_m ||
+          std::abs(step.theta()) > config_.max_odom_jump_rad) {
+        result.reason = "odometry jumped " + std::to_string(step.translation_norm()) + " m / " +
+                        std::to_string(step.theta()) + " rad between scans: step ignored";
+      } else {
+        prior = pose_ * step;
+      }
+    }
+    const double start = thread_cpu_ms();
+    const matching::ScanPoints points = matching::make_scan_points(scan, config_.scan_points);
+    result.points = static_cast<int>(points.size());
+    if (static_cast<int>(points.size()) < config_.min_valid_points) {
+      result.reason = "only " + std::to_string(points.size()) + " valid returns (need " +
+                      std::to_string(config_.min_valid_points) + "): scan ignored";
+      // The robot still moved: follow odometry.
+      advance(scan.stamp_ns, prior, odom);
+      result.pose = pose_;
+      return result;
+    }
+    if (!initialized_) {
+      initialized_ = true;
+      pose_ = Pose2();
+      last_update_pose_ = pose_;
+      map::add_scan(&map_, scan, pose_, config_.map_update);
+      advance(scan.stamp_ns, pose_, odom);
+      result.status = StepStatus::kInitialized;
+      result.pose = pose_;
+      result.map_updated = true;
+      result.update_ms = thread_cpu_ms() - start;
+      return result;
+    }
+    if (filter_) {
+      std::string reason;
+      if (!filter_->accept(scan, prior, &reason)) {
+        advance(scan.stamp_ns, prior, odom);
+        result.status = StepStatus::kFiltered;
+        result.reason = reason;
+        result.pose = pose_;
+        return result;
+      }
+    }
+    const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, config_.matcher, &random_);
+    const double matched = thread_cpu_ms();
+    result.match_ms = matched - start;
+    result.status = StepStatus::kMatched;
+    result.score = match.score;
+    result.prior_score = match.prior_score;
+    result.evaluations = match.evaluations;
+    advance(scan.stamp_ns, match.pose, odom);
+    const Pose2 moved = last_update_pose_.between(pose_);
+    if (moved.translation_norm() >= config_.min_update_travel_m ||
+        std::abs(moved.theta()) >= config_.min_update_rotation_rad) {
+      map::add_scan(&map_, scan, pose_, config_.map_update);
+      last_update_pose_ = pose_;
+      result.map_updated = true;
+    }
+    result.update_ms = thread_cpu_ms() - matched;
+    result.pose = pose_;
+    return result;
+  }
+
+  Pose2 pose() const override { return pose_; }
+  Pose2 map_to_odom() const override { return last_odom_ ? pose_ * last_odom_->inverse() : Pose2(); }
+  bool initialized() const override { return initialized_; }
+
+  void reset() override {
+    map_.clear();
+    pose_ = last_update_pose_ = Pose2();
+    last_odom_.reset();
+    initialized_ = false;
+    last_stamp_ns_ = 0;
+    random_ = common::Random(config_.seed);
+  }
+
+  io::MapImage occupancy_image() const override {
+    io::MapImage image;
+    const map::CellBounds b = map_.bounds();
+    image.resolution_m = map_.cell_size_m();
+    image.occupied_thresh = config_.occupied_threshold;
+    image.free_thresh = config_.free_threshold;
+    if (b.empty()) return image;
+    image.width = b.width();
+    image.height = b.height();
+    image.origin_x_m = b.min_x * map_.cell_size_m();
+    image.origin_y_m = b.min_y * map_.cell_size_m();
+    image.pixels.assign(static_cast<std::size_t>(image.width) * image.height, 205);
+    for (int y = b.min_y; y <= b.max_y; ++y) {
+      const int row = b.max_y - y;
+      for (int x = b.min_x; x <= b.max_x; ++x) {
+        const Cell& cell = map_.at(x, y);
+        if (!cell.known()) continue;
+        const double p = cell.probability();
+        std::uint8_t value = 205;
+        if (p > config_.occupied_threshold) value = 0;
+        if (p < config_.free_threshold) value = 254;
+        image.pixels[static_cast<std::size_t>(row) * image.width + (x - b.min_x)] = value;
+      }
+    }
+    return image;
+  }
+
+  void occupancy_grid(std::vector<std::int8_t>* data, int* width, int* height, double* origin_x_m,
+                      double* origin_y_m) const override {
+    const map::CellBounds b = map_.bounds();
+    *width = b.width();
+    *height = b.height();
+    *origin_x_m = b.min_x * map_.cell_size_m();
+    *origin_y_m = b.min_y * map_.cell_size_m();
+    data->assign(static_cast<std::size_t>(*width) * *height, -1);
+    for (int y = b.min_y; y <= b.max_y; ++y) {
+      for (int x = b.min_x; x <= b.max_x; ++x) {
+        const Cell& cell = map_.at(x, y);
+        if (cell.known()) {
+          (*data)[static_cast<std::size_t>(y - b.min_y) * *width + (x - b.min_x)] =
+              static_cast<std::int8_t>(std::lround(cell.probability() * 100.0));
+        }
+      }
+    }
+  }
+
+  void save_map(const std::string& tbm_path) const override { map::save_map_file(tbm_path, map_); }
+  std::size_t map_bytes() const override { return map_.bytes(); }
+  const SlamConfig& config() const override { return config_; }
+
+ private:
+  void advance(geometry::StampNs stamp, const Pose2& pose, const std::optional<Pose2>& odom) {
+    pose_ = pose;
+    last_stamp_ns_ = stamp;
+    if (odom) last_odom_ = odom;
+  }
+
+  SlamConfig config_;
+  map::GridMap<Cell> map_;
+  common::Random random_;
+  Pose2 pose_;
+  Pose2 last_update_pose_;
+  std::optional<Pose2> last_odom_;
+  geometry::StampNs last_stamp_ns_ = 0;
+  bool initialized_ = false;
+};
+
+}  // namespace
+
+const char* to_string(StepStatus status) {
+  switch (status) {
+    case StepStatus::kInitialized: return "initialized";
+    case StepStatus::kMatched: return "matched";
+    case StepStatus::kFiltered: return "filtered";
+    case StepStatus::kSkipped: return "skipped";
+  }
+  return "?";
+}
+
+std::unique_ptr<Agent> make_agent(const SlamConfig& config) {
+  if (config.cell_model == map::TbmCell::kName) return std::make_unique<GridAgent<map::TbmCell>>(config);
+  if (config.cell_model == map::BayesCell::kName) return std::make_unique<GridAgent<map::BayesCell>>(config);
+  throw std::invalid_argument("unknown cell_model '" + config.cell_model + "' (valid: tbm, bayes)");
+}
+
+}  // namespace flock_slam::slam

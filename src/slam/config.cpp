@@ -1,0 +1,75 @@
+#include "flock_slam/slam/config.h"
+
+#include "flock_slam/io/config_reader.h"
+
+namespace flock_slam::slam {
+
+SlamConfig load_slam_config(const std::string& path) {
+  const io::ConfigReader r(path);
+  const YAML::Node root = r.load();
+  SlamConfig c;
+  if (root.IsNull()) return c;  // an empty file means the defaults
+  r.check_keys(root, "slam",
+               {"cell_model", "cell_size_m", "use_odometry", "seed", "map_update", "scan_points", "matcher",
+                "min_valid_points", "max_odom_jump_m", "max_odom_jump_rad", "min_update_travel_m",
+                "min_update_rotation_rad", "occupied_threshold", "free_threshold"});
+  c.cell_model = r.choice(root, "cell_model", "slam", c.cell_model, {"tbm", "bayes"});
+  c.cell_size_m = r.in_range(root, "cell_size_m", "slam", c.cell_size_m, 0.005, 1.0);
+  r.get(root, "use_odometry", "slam", &c.use_odometry);
+  r.get(root, "seed", "slam", &c.seed);
+  r.get(root, "min_valid_points", "slam", &c.min_valid_points);
+  if (c.min_valid_points < 1) r.fail("slam.min_valid_points", "must be >= 1");
+  c.max_odom_jump_m = r.positive(root, "max_odom_jump_m", "slam", c.max_odom_jump_m);
+  c.max_odom_jump_rad = r.positive(root, "max_odom_jump_rad", "slam", c.max_odom_jump_rad);
+  c.min_update_travel_m = r.non_negative(root, "min_update_travel_m", "slam", c.min_update_travel_m);
+  c.min_update_rotation_rad = r.non_negative(root, "min_update_rotation_rad", "slam", c.min_update_rotation_rad);
+  c.occupied_threshold = r.in_range(root, "occupied_threshold", "slam", c.occupied_threshold, 0.0, 1.0);
+  c.free_threshold = r.in_range(root, "free_threshold", "slam", c.free_threshold, 0.0, 1.0);
+  if (c.free_threshold >= c.occupied_threshold) r.fail("slam", "free_threshold must be below occupied_threshold");
+
+  if (const YAML::Node n = root["map_update"]) {
+    const std::string w = "map_update";
+    r.check_keys(n, w,
+                 {"hit_probability", "hit_quality", "free_probability", "free_quality", "beam_split",
+                  "min_hit_fraction", "blur_m", "blur_strength", "no_return_free_m", "max_range_m"});
+    auto& m = c.map_update;
+    m.hit_probability = r.in_range(n, "hit_probability", w, m.hit_probability, 0.5, 1.0);
+    m.hit_quality = r.in_range(n, "hit_quality", w, m.hit_quality, 0.0, 1.0);
+    m.free_probability = r.in_range(n, "free_probability", w, m.free_probability, 0.0, 0.5);
+    m.free_quality = r.in_range(n, "free_quality", w, m.free_quality, 0.0, 1.0);
+    r.get(n, "beam_split", w, &m.beam_split);
+    m.min_hit_fraction = r.in_range(n, "min_hit_fraction", w, m.min_hit_fraction, 0.0, 1.0);
+    m.blur_m = r.non_negative(n, "blur_m", w, m.blur_m);
+    m.blur_strength = r.in_range(n, "blur_strength", w, m.blur_strength, 0.0, 1.0);
+    m.no_return_free_m = r.non_negative(n, "no_return_free_m", w, m.no_return_free_m);
+    m.max_range_m = r.non_negative(n, "max_range_m", w, m.max_range_m);
+  }
+  if (const YAML::Node n = root["scan_points"]) {
+    const std::string w = "scan_points";
+    r.check_keys(n, w, {"weighted", "min_spacing_m", "max_range_m"});
+    r.get(n, "weighted", w, &c.scan_points.weighted);
+    c.scan_points.min_spacing_m = r.non_negative(n, "min_spacing_m", w, c.scan_points.min_spacing_m);
+    c.scan_points.max_range_m = r.non_negative(n, "max_range_m", w, c.scan_points.max_range_m);
+  }
+  if (const YAML::Node n = root["matcher"]) {
+    const std::string w = "matcher";
+    r.check_keys(n, w,
+                 {"budget_evaluations", "sigma_translation_m", "sigma_rotation_rad", "failures_per_level", "levels",
+                  "bilinear", "prior_translation_weight", "prior_rotation_weight"});
+    auto& m = c.matcher;
+    r.get(n, "budget_evaluations", w, &m.budget_evaluations);
+    if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "must be >= 1");
+    m.sigma_translation_m = r.positive(n, "sigma_translation_m", w, m.sigma_translation_m);
+    m.sigma_rotation_rad = r.positive(n, "sigma_rotation_rad", w, m.sigma_rotation_rad);
+    r.get(n, "failures_per_level", w, &m.failures_per_level);
+    if (m.failures_per_level < 1) r.fail(w + ".failures_per_level", "must be >= 1");
+    r.get(n, "levels", w, &m.levels);
+    if (m.levels < 0) r.fail(w + ".levels", "must be >= 0");
+    r.get(n, "bilinear", w, &m.bilinear);
+    m.prior_translation_weight = r.non_negative(n, "prior_translation_weight", w, m.prior_translation_weight);
+    m.prior_rotation_weight = r.non_negative(n, "prior_rotation_weight", w, m.prior_rotation_weight);
+  }
+  return c;
+}
+
+}  // namespace flock_slam::slam

@@ -1,0 +1,104 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.h"
+#include "flock_slam/map/scan_update.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+#include "flock_slam/sim/simulator.h"
+#include "flock_slam/sim/world.h"
+
+namespace flock_slam::matching {
+namespace {
+
+using geometry::Pose2;
+
+// A map of the shipped office world built from simulated scans, and a scan
+// simulated at a known pose in it.
+class OfficeMatch : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    lidar_.beams = 1040;
+    lidar_.mount = Pose2(0.15, 0.0, 0.0);
+    common::Random random(1);
+    for (const Pose2& p : {Pose2(9, 5, 0), Pose2(10, 5, 0.5), Pose2(11, 5, -0.5), Pose2(12, 5, 3.0)}) {
+      add(p, &random);
+    }
+    truth_ = Pose2(10.5, 5.1, 0.2);
+    scan_ = scan_at(truth_, &random);
+    points_ = make_scan_points(scan_, ScanPointsConfig());
+  }
+  geometry::LaserScan scan_at(const Pose2& pose, common::Random* random) {
+    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, random);
+    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
+                               lidar_.range_max_m, ranges, lidar_.mount);
+  }
+  void add(const Pose2& pose, common::Random* random) {
+    map::add_scan(&map_, scan_at(pose, random), pose, map::ScanUpdateConfig());
+  }
+  sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
+  sim::LidarConfig lidar_;
+  map::GridMap<map::TbmCell> map_{0.05};
+  Pose2 truth_;
+  geometry::LaserScan scan_;
+  ScanPoints points_;
+};
+
+TEST_F(OfficeMatch, ScoreIsHighestAtTheTruePose) {
+  const double at_truth = score(map_, points_, truth_, true);
+  EXPECT_GT(at_truth, 0.6);
+  for (const Pose2& offset : {Pose2(0.1, 0, 0), Pose2(-0.1, 0, 0), Pose2(0, 0.1, 0), Pose2(0, -0.1, 0),
+                              Pose2(0, 0, 0.05), Pose2(0, 0, -0.05), Pose2(0.3, 0.3, 0.2)}) {
+    EXPECT_GT(at_truth, score(map_, points_, truth_ * offset, true)) << offset;
+    EXPECT_GT(at_truth, score(map_, points_, truth_ * offset, false)) << offset;
+  }
+}
+
+TEST_F(OfficeMatch, MonteCarloRecoversThePoseFromAFarPrior) {
+  const MonteCarloConfig config;
+  int recovered = 0;
+  for (int trial = 0; trial < 8; ++trial) {
+    const double angle = trial * M_PI / 4;
+    const Pose2 prior(truth_.x() + 0.3 * std::cos(angle), truth_.y() + 0.3 * std::sin(angle),
+                      truth_.theta() + (trial % 2 ? 1 : -1) * 10 * M_PI / 180);
+    common::Random random(trial + 1);
+    const MatchResult result = monte_carlo_match(map_, points_, prior, config, &random);
+    EXPECT_GT(result.score, result.prior_score);
+    EXPECT_EQ(result.evaluations, config.budget_evaluations);
+    const Pose2 error = truth_.between(result.pose);
+    if (error.translation_norm() < map_.cell_size_m() && std::abs(error.theta()) < 0.02) ++recovered;
+  }
+  EXPECT_GE(recovered, 7) << "of 8 priors 0.3 m / 10 deg off";
+}
+
+TEST_F(OfficeMatch, LargerBudgetNeverScoresLower) {
+  const Pose2 prior = truth_ * Pose2(0.2, -0.1, 0.1);
+  double previous = 0.0;
+  for (int budget : {10, 50, 100, 200, 400, 800}) {
+    MonteCarloConfig config;
+    config.budget_evaluations = budget;
+    common::Random random(42);
+    const MatchResult result = monte_carlo_match(map_, points_, prior, config, &random);
+    EXPECT_GE(result.objective, previous) << budget;
+    previous = result.objective;
+  }
+}
+
+TEST(ScanPoints, WeightsAndSpacing) {
+  std::vector<float> ranges = {1.0f, NAN, 4.0f, INFINITY, 4.0f};
+  const geometry::LaserScan scan =
+      geometry::make_scan(0, "laser", -M_PI / 2, M_PI / 4, 0.1, 30.0, ranges, Pose2(0.2, 0, 0));
+  const ScanPoints points = make_scan_points(scan, ScanPointsConfig());
+  ASSERT_EQ(points.size(), 3u);  // NaN and no-return dropped
+  EXPECT_NEAR(points.points[0].x, 0.2, 1e-9);  // mount applied
+  EXPECT_NEAR(points.points[0].y, -1.0, 1e-9);
+  // Straight ahead (cos = 1) weighs 3·sqrt(r); sideways (sin + cos = 1) sqrt(r).
+  EXPECT_NEAR(points.weights[1], 3.0 * 2.0, 1e-6);
+  EXPECT_NEAR(points.weights[0], 1.0, 1e-6);
+  ScanPointsConfig sparse;
+  sparse.min_spacing_m = 10.0;
+  EXPECT_EQ(make_scan_points(scan, sparse).size(), 1u);
+}
+
+}  // namespace
+}  // namespace flock_slam::matching

@@ -1,0 +1,169 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.h"
+#include "flock_slam/common/random.h"
+#include "flock_slam/slam/agent.h"
+#include "flock_slam/slam/config.h"
+#include "flock_slam/sim/simulator.h"
+#include "flock_slam/sim/world.h"
+
+namespace flock_slam::slam {
+namespace {
+
+using geometry::Pose2;
+using flock_slam::testing::temp_dir;
+using flock_slam::testing::write_file;
+
+class AgentInOffice : public ::testing::Test {
+ protected:
+  geometry::LaserScan scan_at(const Pose2& pose, geometry::StampNs stamp) {
+    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, &random_);
+    return geometry::make_scan(stamp, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(),
+                               lidar_.range_min_m, lidar_.range_max_m, ranges, lidar_.mount);
+  }
+  sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
+  sim::LidarConfig lidar_;
+  common::Random random_{7};
+};
+
+TEST_F(AgentInOffice, TracksADrivenStraightLineWithBiasedOdometry) {
+  std::unique_ptr<Agent> agent = make_agent(SlamConfig());
+  const Pose2 start(8.0, 5.0, 0.0);
+  for (int i = 0; i <= 100; ++i) {
+    const Pose2 truth(8.0 + 0.03 * i, 5.0, 0.0);
+    const Pose2 odom(0.03 * i * 1.05, 0.0, 0.002 * i);  // 5 % scale error, heading drift
+    const StepResult step = agent->process(scan_at(truth, 1000000000LL + i * 25000000LL), odom);
+    ASSERT_NE(step.status, StepStatus::kSkipped) << step.reason;
+  }
+  const Pose2 expected = start.between(Pose2(11.0, 5.0, 0.0));
+  const Pose2 error = expected.between(agent->pose());
+  EXPECT_LT(error.translation_norm(), 0.05);
+  EXPECT_LT(std::abs(error.theta()), 0.01);
+  // map → odom absorbs what odometry got wrong.
+  EXPECT_GT(agent->map_to_odom().translation_norm(), 0.05);
+  const io::MapImage image = agent->occupancy_image();
+  EXPECT_GT(image.width, 100);
+  EXPECT_NE(std::count(image.pixels.begin(), image.pixels.end(), 0), 0);
+}
+
+TEST_F(AgentInOffice, BadInputGivesAReasonAndNoCrash) {
+  std::unique_ptr<Agent> agent = make_agent(SlamConfig());
+  const Pose2 truth(8.0, 5.0, 0.0);
+  ASSERT_EQ(agent->process(scan_at(truth, 1000), Pose2()).status, StepStatus::kInitialized);
+
+  // Zero beams, and beams that are all NaN or infinite.
+  const geometry::LaserScan empty = geometry::make_scan(2000, "laser", 0, 0, 0.1, 30, {}, Pose2());
+  StepResult step = agent->process(empty, Pose2());
+  EXPECT_EQ(step.status, StepStatus::kSkipped);
+  EXPECT_NE(step.reason.find("valid returns"), std::string::npos);
+  const geometry::LaserScan nan = geometry::make_scan(3000, "laser", -1, 0.01, 0.1, 30,
+                                                      std::vector<float>(200, NAN), Pose2());
+  EXPECT_EQ(agent->process(nan, Pose2()).status, StepStatus::kSkipped);
+  const geometry::LaserScan inf = geometry::make_scan(4000, "laser", -1, 0.01, 0.1, 30,
+                                                      std::vector<float>(200, INFINITY), Pose2());
+  EXPECT_EQ(agent->process(inf, Pose2()).status, StepStatus::kSkipped);
+
+  // Time going backwards.
+  step = agent->process(scan_at(truth, 500), Pose2());
+  EXPECT_EQ(step.status, StepStatus::kSkipped);
+  EXPECT_NE(step.reason.find("backwards"), std::string::npos);
+
+  // A huge jump in odometry is ignored: the scan is matched from the last pose.
+  step = agent->process(scan_at(truth, 5000), Pose2(40.0, -30.0, 2.0));
+  EXPECT_EQ(step.status, StepStatus::kMatched);
+  EXPECT_NE(step.reason.find("jumped"), std::string::npos);
+  EXPECT_LT(step.pose.translation_norm(), 0.05);
+  EXPECT_FALSE(std::isnan(step.pose.x()));
+}
+
+TEST_F(AgentInOffice, SameSeedSameTrajectory) {
+  std::vector<geometry::LaserScan> scans;
+  for (int i = 0; i < 30; ++i) scans.push_back(scan_at(Pose2(8.0 + 0.05 * i, 5.0, 0.01 * i), 1000 + i));
+  auto run = [&](std::uint64_t seed) {
+    SlamConfig config;
+    config.seed = seed;
+    std::unique_ptr<Agent> agent = make_agent(config);
+    std::vector<double> xs;
+    for (const auto& scan : scans) xs.push_back(agent->process(scan, std::nullopt).pose.x());
+    return xs;
+  };
+  EXPECT_EQ(run(3), run(3));
+  EXPECT_NE(run(3), run(4));
+}
+
+TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
+  const std::string dir = temp_dir();
+  write_file(dir + "/typo.yaml", "cell_sise_m: 0.1\n");
+  try {
+    load_slam_config(dir + "/typo.yaml");
+    ADD_FAILURE() << "typo accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("cell_size_m"), std::string::npos) << error.what();
+  }
+  write_file(dir + "/model.yaml", "cell_model: dempster\n");
+  try {
+    load_slam_config(dir + "/model.yaml");
+    ADD_FAILURE() << "unknown model accepted";
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find("bayes, tbm"), std::string::npos) << error.what();
+  }
+  write_file(dir + "/range.yaml", "matcher: {budget_evaluations: 0}\n");
+  EXPECT_THROW(load_slam_config(dir + "/range.yaml"), std::runtime_error);
+  SlamConfig bad;
+  bad.cell_model = "nope";
+  EXPECT_THROW(make_agent(bad), std::invalid_argument);
+  write_file(dir + "/ok.yaml", "cell_model: bayes\nmatcher: {budget_evaluations: 50}\n");
+  const SlamConfig ok = load_slam_config(dir + "/ok.yaml");
+  EXPECT_EQ(ok.cell_model, "bayes");
+  EXPECT_EQ(ok.matcher.budget_evaluations, 50);
+  EXPECT_NO_THROW(make_agent(ok));
+}
+
+}  // namespace
+}  // namespace flock_slam::slam
+
+namespace flock_slam::slam {
+namespace {
+
+// config/slam.yaml documents the defaults: loading it must change nothing.
+TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
+  const SlamConfig file = load_slam_config(flock_slam::testing::source_dir() + "/config/slam.yaml");
+  const SlamConfig code;
+  EXPECT_EQ(file.cell_model, code.cell_model);
+  EXPECT_EQ(file.cell_size_m, code.cell_size_m);
+  EXPECT_EQ(file.use_odometry, code.use_odometry);
+  EXPECT_EQ(file.seed, code.seed);
+  EXPECT_EQ(file.map_update.hit_probability, code.map_update.hit_probability);
+  EXPECT_EQ(file.map_update.hit_quality, code.map_update.hit_quality);
+  EXPECT_EQ(file.map_update.free_probability, code.map_update.free_probability);
+  EXPECT_EQ(file.map_update.free_quality, code.map_update.free_quality);
+  EXPECT_EQ(file.map_update.beam_split, code.map_update.beam_split);
+  EXPECT_EQ(file.map_update.min_hit_fraction, code.map_update.min_hit_fraction);
+  EXPECT_EQ(file.map_update.blur_m, code.map_update.blur_m);
+  EXPECT_EQ(file.map_update.blur_strength, code.map_update.blur_strength);
+  EXPECT_EQ(file.map_update.no_return_free_m, code.map_update.no_return_free_m);
+  EXPECT_EQ(file.map_update.max_range_m, code.map_update.max_range_m);
+  EXPECT_EQ(file.scan_points.weighted, code.scan_points.weighted);
+  EXPECT_EQ(file.scan_points.min_spacing_m, code.scan_points.min_spacing_m);
+  EXPECT_EQ(file.scan_points.max_range_m, code.scan_points.max_range_m);
+  EXPECT_EQ(file.matcher.budget_evaluations, code.matcher.budget_evaluations);
+  EXPECT_EQ(file.matcher.sigma_translation_m, code.matcher.sigma_translation_m);
+  EXPECT_EQ(file.matcher.sigma_rotation_rad, code.matcher.sigma_rotation_rad);
+  EXPECT_EQ(file.matcher.failures_per_level, code.matcher.failures_per_level);
+  EXPECT_EQ(file.matcher.levels, code.matcher.levels);
+  EXPECT_EQ(file.matcher.bilinear, code.matcher.bilinear);
+  EXPECT_EQ(file.matcher.prior_translation_weight, code.matcher.prior_translation_weight);
+  EXPECT_EQ(file.matcher.prior_rotation_weight, code.matcher.prior_rotation_weight);
+  EXPECT_EQ(file.min_valid_points, code.min_valid_points);
+  EXPECT_EQ(file.max_odom_jump_m, code.max_odom_jump_m);
+  EXPECT_EQ(file.max_odom_jump_rad, code.max_odom_jump_rad);
+  EXPECT_EQ(file.min_update_travel_m, code.min_update_travel_m);
+  EXPECT_EQ(file.min_update_rotation_rad, code.min_update_rotation_rad);
+  EXPECT_EQ(file.occupied_threshold, code.occupied_threshold);
+  EXPECT_EQ(file.free_threshold, code.free_threshold);
+}
+
+}  // namespace
+}  // namespace flock_slam::slam
