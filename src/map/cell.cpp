@@ -6,7 +6,7 @@ namespace flock_slam::map {
 namespace {
 
 std::uint16_t to_fixed(double value) {
-  return static_cast<std::uint16_t>(std::lround(std::clamp(value, 0.0, 1.0) * 65535.0));
+  return static_cast<std::uint16_t>(std::clamp(value, 0.0, 1.0) * 65535.0 + 0.5);
 }
 
 }  // namespace
@@ -26,12 +26,17 @@ void TbmCell::set(const Masses& m) {
   occupied_ = to_fixed(m.occupied);
   // Rounding must not push o + e above 1.
   empty_ = std::min<std::uint16_t>(to_fixed(m.empty), static_cast<std::uint16_t>(65535 - occupied_));
+  update_probability();
+}
+
+void TbmCell::update_probability() {
+  probability_ = known() ? to_fixed(masses().probability()) : 32768;
 }
 
 void BayesCell::observe(const Masses& observation) {
   const double p = observation.probability();
+  const double current = count_ == 0 ? 0.0 : probability_ * kScale;
   if (count_ < 65535) ++count_;
-  const double current = probability_ * kScale;
   probability_ = to_fixed(current + (p - current) / count_);
 }
 

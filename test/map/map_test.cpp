@@ -86,7 +86,7 @@ TEST(Tbm, FixedPointCellStaysADistribution) {
     EXPECT_LE(m.occupied + m.empty, 1.0 + 1e-12);
     EXPECT_GE(m.unknown, 0.0);
   }
-  EXPECT_EQ(sizeof(TbmCell), 4u);
+  EXPECT_EQ(sizeof(TbmCell), 6u);
   EXPECT_EQ(sizeof(BayesCell), 4u);
 }
 

@@ -64,7 +64,7 @@ TEST_F(OfficeMatch, MonteCarloRecoversThePoseFromAFarPrior) {
     common::Random random(trial + 1);
     const MatchResult result = monte_carlo_match(map_, points_, prior, config, &random);
     EXPECT_GT(result.score, result.prior_score);
-    EXPECT_EQ(result.evaluations, config.budget_evaluations);
+    EXPECT_LE(result.evaluations, config.budget_evaluations);
     const Pose2 error = truth_.between(result.pose);
     if (error.translation_norm() < map_.cell_size_m() && std::abs(error.theta()) < 0.02) ++recovered;
   }

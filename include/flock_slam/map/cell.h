@@ -35,7 +35,8 @@ struct Masses {
 // When the two are in total conflict (K = 1) the first is returned.
 Masses combine(const Masses& a, const Masses& b);
 
-// TBM cell: 4 bytes, masses as 16-bit fixed point (unknown = 1 − o − e).
+// TBM cell: 6 bytes, masses as 16-bit fixed point (unknown = 1 − o − e)
+// and the occupancy probability they imply, kept up to date for the scorer.
 class TbmCell {
  public:
   static constexpr const char* kName = "tbm";
@@ -49,7 +50,7 @@ class TbmCell {
   }
   void set(const Masses& m);
   void observe(const Masses& observation) { set(combine(masses(), observation)); }
-  double probability() const { return masses().probability(); }
+  double probability() const { return probability_ * kScale; }
   bool known() const { return occupied_ != 0 || empty_ != 0; }
 
   std::uint16_t raw_occupied() const { return occupied_; }
@@ -57,12 +58,16 @@ class TbmCell {
   void set_raw(std::uint16_t occupied, std::uint16_t empty) {
     occupied_ = occupied;
     empty_ = empty;
+    update_probability();
   }
 
  private:
+  void update_probability();
+
   static constexpr double kScale = 1.0 / 65535.0;
   std::uint16_t occupied_ = 0;
   std::uint16_t empty_ = 0;
+  std::uint16_t probability_ = 32768;  // 0.5: nothing known
 };
 
 // Bayes running mean of point occupancies (eq. 3.5): p_n = p_{n-1} + (p − p_{n-1})/n,
@@ -80,13 +85,13 @@ class BayesCell {
   std::uint16_t raw_occupied() const { return probability_; }
   std::uint16_t raw_empty() const { return count_; }
   void set_raw(std::uint16_t probability, std::uint16_t count) {
-    probability_ = probability;
+    probability_ = count == 0 ? 32768 : probability;
     count_ = count;
   }
 
  private:
   static constexpr double kScale = 1.0 / 65535.0;
-  std::uint16_t probability_ = 0;
+  std::uint16_t probability_ = 32768;  // 0.5 until observed
   std::uint16_t count_ = 0;
 };
 

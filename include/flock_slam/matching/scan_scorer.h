@@ -12,16 +12,23 @@
 
 namespace flock_slam::matching {
 
+// floor() without a library call (this is the innermost loop).
+inline int fast_floor(double v) {
+  const int i = static_cast<int>(v);
+  return v < i ? i - 1 : i;
+}
+
 template <typename Cell>
-double cell_probability(const map::GridMap<Cell>& map, double cx, double cy, bool bilinear) {
-  if (!bilinear) return map.at(static_cast<int>(std::floor(cx)), static_cast<int>(std::floor(cy))).probability();
+inline double cell_probability(const map::GridMap<Cell>& map, double cx, double cy, bool bilinear) {
+  if (!bilinear) return map.at(fast_floor(cx), fast_floor(cy)).probability();
   // Cell centres are at integer + 0.5.
   const double gx = cx - 0.5, gy = cy - 0.5;
-  const int ix = static_cast<int>(std::floor(gx)), iy = static_cast<int>(std::floor(gy));
+  const int ix = fast_floor(gx), iy = fast_floor(gy);
   const double fx = gx - ix, fy = gy - iy;
-  const double p00 = map.at(ix, iy).probability(), p10 = map.at(ix + 1, iy).probability();
-  const double p01 = map.at(ix, iy + 1).probability(), p11 = map.at(ix + 1, iy + 1).probability();
-  return (p00 * (1 - fx) + p10 * fx) * (1 - fy) + (p01 * (1 - fx) + p11 * fx) * fy;
+  const Cell* q[4];
+  map.quad(ix, iy, q);
+  return (q[0]->probability() * (1 - fx) + q[1]->probability() * fx) * (1 - fy) +
+         (q[2]->probability() * (1 - fx) + q[3]->probability() * fx) * fy;
 }
 
 template <typename Cell>
