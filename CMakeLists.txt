@@ -11,15 +11,20 @@ add_compile_options(-Wall -Wextra)
 # contraction, whose use differs between compilers and architectures.
 add_compile_options(-ffp-contract=off)
 
-find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros)
+find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros
+  std_msgs std_srvs message_generation)
 find_package(rostest REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
 
+add_service_files(FILES SaveMap.srv)
+generate_messages(DEPENDENCIES std_msgs)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES flock_slam_core flock_slam_ros
-  CATKIN_DEPENDS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros
+  CATKIN_DEPENDS roscpp rosbag sensor_msgs nav_msgs geometry_msgs tf2_msgs tf2_ros std_msgs std_srvs
+    message_runtime
 )
 
 # --- ROS-free core -----------------------------------------------------------
@@ -50,8 +55,10 @@ add_library(flock_slam_ros
   src/ros/bag_reader.cpp
   src/ros/conversions.cpp
   src/ros/sim_bag_writer.cpp
+  src/ros/slam_node.cpp
 )
-target_include_directories(flock_slam_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+add_dependencies(flock_slam_ros ${PROJECT_NAME}_generate_messages_cpp)
+target_include_directories(flock_slam_ros PUBLIC include ${catkin_INCLUDE_DIRS} ${CATKIN_DEVEL_PREFIX}/include)
 target_link_libraries(flock_slam_ros PUBLIC flock_slam_core ${catkin_LIBRARIES})
 
 # --- Executables: one thin main each -----------------------------------------
@@ -61,12 +68,16 @@ foreach(tool sim odom offline)
   install(TARGETS flock_${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
 
+add_executable(flock_slam_node src/nodes/flock_slam_node.cpp)
+target_link_libraries(flock_slam_node flock_slam_ros)
+install(TARGETS flock_slam_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+
 install(TARGETS flock_slam_core flock_slam_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/flock_slam/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
 install(PROGRAMS scripts/flock_eval DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(DIRECTORY bags config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY bags config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # --- Tests -------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
@@ -92,6 +103,9 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(tools_test flock_sim flock_odom)
   add_rostest_gtest(playback_test test/ros/playback.test test/ros/playback_test.cpp)
   target_link_libraries(playback_test ${catkin_LIBRARIES})
+  add_rostest_gtest(slam_node_test test/ros/slam_node.test test/ros/slam_node_test.cpp)
+  target_link_libraries(slam_node_test flock_slam_ros)
+  add_dependencies(slam_node_test flock_slam_node)
   target_compile_definitions(tools_test PRIVATE
     FLOCK_SIM_EXE="$<TARGET_FILE:flock_sim>" FLOCK_ODOM_EXE="$<TARGET_FILE:flock_odom>")
 endif()

@@ -13,7 +13,12 @@
 
   <buildtool_depend>catkin</buildtool_depend>
 
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
+
   <depend>roscpp</depend>
+  <depend>std_msgs</depend>
+  <depend>std_srvs</depend>
   <depend>rosbag</depend>
   <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>

@@ -1,0 +1,89 @@
+// flock_slam_node's body: feeds the scans of one robot (with odometry from
+// tf) to the core's per-agent loop and publishes what a ROS user expects -
+// a latched nav_msgs/OccupancyGrid map, tf map → odom (REP-105), the pose
+// and the path - with services to save and reset the map. Scans are queued
+// for a worker thread; when it falls behind, the oldest are dropped and
+// counted.
+#pragma once
+
+#include <geometry_msgs/PoseStamped.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <nav_msgs/Path.h>
+#include <ros/ros.h>
+#include <sensor_msgs/LaserScan.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_broadcaster.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <condition_variable>
+#include <deque>
+#include <memory>
+#include <mutex>
+#include <thread>
+
+#include "flock_slam/SaveMap.h"
+#include "flock_slam/slam/agent.h"
+
+namespace flock_slam::ros_bridge {
+
+struct SlamNodeParams {
+  std::string config_file;  // the core's YAML (config/slam.yaml)
+  std::string scan_topic = "scan";
+  std::string map_frame = "map";
+  std::string odom_frame = "odom";
+  std::string base_frame = "base_link";
+  double map_publish_period_s = 2.0;
+  double transform_timeout_s = 0.2;   // how long to wait for odometry at a scan's stamp
+  double tf_publish_period_s = 0.05;  // map → odom is re-sent this often between scans
+  int queue_size = 10;                // scans waiting for the worker; older ones are dropped
+  std::string save_prefix_on_shutdown;  // when set, the map is saved there on exit
+};
+
+// Reads ~parameters; throws std::runtime_error on a bad value.
+SlamNodeParams read_params(const ros::NodeHandle& private_nh);
+
+class SlamNode {
+ public:
+  SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  ~SlamNode();
+
+  std::size_t dropped() const { return dropped_; }
+
+ private:
+  void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
+  void work();
+  void process(const sensor_msgs::LaserScan& msg);
+  void publish_map(const ros::TimerEvent&);
+  void publish_tf(const ros::TimerEvent&);
+  bool save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveMap::Response& response);
+  bool reset(std_srvs::Trigger::Request& request, std_srvs::Trigger::Response& response);
+  void save(const std::string& prefix);
+
+  ros::NodeHandle nh_, private_nh_;
+  SlamNodeParams params_;
+  std::unique_ptr<slam::Agent> agent_;
+  mutable std::mutex agent_mutex_;  // the agent: worker vs timers and services
+
+  tf2_ros::Buffer tf_buffer_;
+  tf2_ros::TransformListener tf_listener_;
+  tf2_ros::TransformBroadcaster tf_broadcaster_;
+  ros::Subscriber scan_sub_;
+  ros::Publisher map_pub_, metadata_pub_, pose_pub_, path_pub_;
+  ros::ServiceServer save_srv_, reset_srv_;
+  ros::Timer map_timer_, tf_timer_;
+  nav_msgs::Path path_;
+  geometry_msgs::TransformStamped last_map_to_odom_;
+  bool have_map_to_odom_ = false;
+  bool map_dirty_ = false;
+
+  std::mutex queue_mutex_;
+  std::condition_variable queue_cv_;
+  std::deque<sensor_msgs::LaserScan::ConstPtr> queue_;
+  bool stopping_ = false;
+  std::size_t dropped_ = 0, processed_ = 0, warnings_ = 0;
+  std::thread worker_;
+  std::unique_ptr<geometry::Pose2> mount_;  // base → laser, looked up once
+};
+
+}  // namespace flock_slam::ros_bridge

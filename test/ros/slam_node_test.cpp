@@ -1,0 +1,97 @@
+// rostest: flock_slam_node on a played bag publishes a latched map and
+// map → odom, and its trajectory at 1x equals flock_offline's (the same core
+// with the same seed on the same scans).
+#include <gtest/gtest.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <nav_msgs/Path.h>
+#include <ros/ros.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+
+#include <map>
+#include <mutex>
+
+#include "flock_slam/ros/bag_reader.h"
+#include "flock_slam/slam/agent.h"
+#include "flock_slam/slam/config.h"
+
+namespace {
+
+std::string param(const std::string& name) {
+  std::string value;
+  ros::NodeHandle("~").getParam(name, value);
+  return value;
+}
+
+TEST(SlamNode, PublishesTheMapAndMatchesTheOfflineRun) {
+  ros::NodeHandle nh;
+  tf2_ros::Buffer buffer;
+  tf2_ros::TransformListener listener(buffer);
+  std::mutex mutex;
+  nav_msgs::OccupancyGrid::ConstPtr map;
+  nav_msgs::Path::ConstPtr path;
+  ros::WallTime last_change = ros::WallTime::now();
+  auto map_sub = nh.subscribe<nav_msgs::OccupancyGrid>("/map", 1, [&](const nav_msgs::OccupancyGrid::ConstPtr& m) {
+    std::lock_guard<std::mutex> lock(mutex);
+    map = m;
+  });
+  auto path_sub = nh.subscribe<nav_msgs::Path>("/flock_slam/path", 1, [&](const nav_msgs::Path::ConstPtr& p) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!path || p->poses.size() != path->poses.size()) last_change = ros::WallTime::now();
+    path = p;
+  });
+  // Until the played part of the bag is over: no new pose for 4 s.
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(150.0);
+  while (ros::WallTime::now() < deadline) {
+    ros::WallDuration(0.2).sleep();
+    std::lock_guard<std::mutex> lock(mutex);
+    if (path && path->poses.size() > 50 && ros::WallTime::now() - last_change > ros::WallDuration(4.0)) break;
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  ASSERT_TRUE(map) << "no map on /map";
+  EXPECT_EQ(map->header.frame_id, "map");
+  EXPECT_GT(map->info.width, 100u);
+  EXPECT_NEAR(map->info.resolution, 0.05, 1e-6);
+  EXPECT_GT(std::count_if(map->data.begin(), map->data.end(), [](std::int8_t v) { return v > 65; }), 100);
+  std::string error;
+  EXPECT_TRUE(buffer.canTransform("map", "robot1/odom", ros::Time(0), ros::Duration(2.0), &error)) << error;
+  ASSERT_TRUE(path);
+  ASSERT_GT(path->poses.size(), 50u);
+
+  // The same scans through the core offline.
+  flock_slam::ros_bridge::BagReaderOptions options;
+  options.scan_topic = "/robot1/scan";
+  flock_slam::ros_bridge::BagReader reader(param("bag"), options);
+  flock_slam::slam::SlamConfig config = flock_slam::slam::load_slam_config(param("config"));
+  config.seed = 1;
+  std::unique_ptr<flock_slam::slam::Agent> agent = flock_slam::slam::make_agent(config);
+  const std::uint64_t last = path->poses.back().header.stamp.toNSec();
+  std::map<std::uint64_t, flock_slam::geometry::Pose2> offline;
+  while (const auto record = reader.next()) {
+    if (static_cast<std::uint64_t>(record->scan.stamp_ns) > last) break;
+    offline[record->scan.stamp_ns] = agent->process(record->scan, record->odom_pose).pose;
+  }
+  EXPECT_EQ(path->poses.size(), offline.size()) << "the node dropped or skipped scans";
+  double worst = 0.0;
+  int compared = 0;
+  for (const auto& pose : path->poses) {
+    const auto it = offline.find(pose.header.stamp.toNSec());
+    if (it == offline.end()) continue;
+    worst = std::max(worst, std::hypot(pose.pose.position.x - it->second.x(), pose.pose.position.y - it->second.y()));
+    ++compared;
+  }
+  EXPECT_EQ(compared, static_cast<int>(path->poses.size()));
+  // tf interpolation and the bag reader's agree to float precision; the same
+  // seed then gives the same matches.
+  EXPECT_LT(worst, 0.01) << "node and offline trajectories differ by up to " << worst << " m";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "slam_node_test");
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}
