@@ -1,7 +1,7 @@
 # flock_slam: one Makefile for a fresh Debian 12 machine.
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
-# Other targets: deps, build, bags, bench-odom, clean.
+# Other targets: deps, build, bags, bench-odom, bench-slam, screenshot, clean.
 
 SHELL := /bin/bash
 # Debian's ROS lives in /usr: its python3 must come first, not another one on PATH.
@@ -23,7 +23,7 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bags bench-odom clean
+.PHONY: deps build test demo bags bench-odom bench-slam screenshot clean
 
 deps:
 	@scripts/install_deps.sh $(DEPS)
@@ -47,6 +47,15 @@ bags: build
 # The odometry-only figures of docs/benchmarks.md.
 bench-odom: build
 	@scripts/bench_odometry.sh
+
+# Single-agent SLAM on the Freiburg logs: TBM vs Bayes, 5 seeds (long: ~30 min here).
+bench-slam: build
+	@scripts/bench_slam.sh
+
+# rviz under Xvfb while a bag plays: docs/rviz.png (installs rviz, xvfb, imagemagick).
+screenshot: build
+	@scripts/install_deps.sh rviz xvfb imagemagick
+	@scripts/rviz_screenshot.sh docs/rviz.png
 
 clean:
 	rm -rf $(WS) out
