@@ -65,8 +65,9 @@ void SimBagWriter::close() {
 
 void SimBagWriter::on_scan(const sim::RobotConfig& robot, geometry::StampNs stamp,
                            const std::vector<float>& ranges) {
+  const std::string topic = "/" + robot.name + "/scan";
   sensor_msgs::LaserScan msg;
-  msg.header.seq = seq_++;
+  msg.header.seq = next_seq(topic);
   msg.header.stamp = to_ros_time(stamp);
   msg.header.frame_id = frame(robot, "laser");
   msg.angle_min = static_cast<float>(robot.lidar.angle_min_rad());
@@ -77,13 +78,14 @@ void SimBagWriter::on_scan(const sim::RobotConfig& robot, geometry::StampNs stam
   msg.range_min = static_cast<float>(robot.lidar.range_min_m);
   msg.range_max = static_cast<float>(robot.lidar.range_max_m);
   msg.ranges = ranges;
-  bag_->write("/" + robot.name + "/scan", to_ros_time(stamp), msg);
+  bag_->write(topic, to_ros_time(stamp), msg);
 }
 
 void SimBagWriter::on_odometry(const sim::RobotConfig& robot, geometry::StampNs stamp,
                                const geometry::Pose2& odom_pose, const sim::Velocity& velocity) {
+  const std::string topic = "/" + robot.name + "/odom";
   const nav_msgs::Odometry odom =
-      odometry_msg(frame(robot, "odom"), frame(robot, "base_link"), stamp, odom_pose, velocity, seq_++);
+      odometry_msg(frame(robot, "odom"), frame(robot, "base_link"), stamp, odom_pose, velocity, next_seq(topic));
   tf2_msgs::TFMessage tf;
   geometry_msgs::TransformStamped t;
   t.header = odom.header;
@@ -91,14 +93,15 @@ void SimBagWriter::on_odometry(const sim::RobotConfig& robot, geometry::StampNs 
   t.transform = to_transform(odom_pose);
   tf.transforms.push_back(t);
   bag_->write("/tf", to_ros_time(stamp), tf);
-  bag_->write("/" + robot.name + "/odom", to_ros_time(stamp), odom);
+  bag_->write(topic, to_ros_time(stamp), odom);
 }
 
 void SimBagWriter::on_ground_truth(const sim::RobotConfig& robot, geometry::StampNs stamp,
                                    const geometry::Pose2& pose, const sim::Velocity& velocity) {
   // Ground truth lives in the world frame; "map" would clash with the SLAM's.
-  bag_->write("/" + robot.name + "/ground_truth", to_ros_time(stamp),
-              odometry_msg("world", frame(robot, "base_link"), stamp, pose, velocity, seq_++));
+  const std::string topic = "/" + robot.name + "/ground_truth";
+  bag_->write(topic, to_ros_time(stamp),
+              odometry_msg("world", frame(robot, "base_link"), stamp, pose, velocity, next_seq(topic)));
 }
 
 }  // namespace flock_slam::ros_bridge

@@ -84,10 +84,11 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
   const double hit_quality = config.hit_quality * strength;
   const double max_range = config.max_range_m > 0.0 ? config.max_range_m : scan.range_max_m;
   for (const geometry::Beam& beam : scan.beams) {
-    bool hit = beam.status == BeamStatus::kValid && beam.range_m < max_range;
+    if (beam.status == BeamStatus::kTooClose || beam.status == BeamStatus::kInvalid) continue;
+    // Returns beyond max_range count as "no return": they free space only.
+    const bool hit = beam.status == BeamStatus::kValid && beam.range_m < max_range;
     double range = beam.range_m;
     if (!hit) {
-      if (beam.status != BeamStatus::kNoReturn && !(beam.status == BeamStatus::kValid)) continue;
       range = std::min(config.no_return_free_m, max_range);
       if (range <= 0.0) continue;
     }

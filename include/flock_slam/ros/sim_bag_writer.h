@@ -4,6 +4,7 @@
 // (robotN/base_link → robotN/laser).
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
 
@@ -35,8 +36,10 @@ class SimBagWriter : public sim::SimulationSink {
   }
 
  private:
+  std::uint32_t next_seq(const std::string& topic) { return seq_[topic]++; }
+
   std::unique_ptr<rosbag::Bag> bag_;
-  std::uint32_t seq_ = 0;
+  std::map<std::string, std::uint32_t> seq_;  // header.seq counts per topic
 };
 
 }  // namespace flock_slam::ros_bridge
