@@ -30,6 +30,7 @@ catkin_package(
 # --- ROS-free core -----------------------------------------------------------
 add_library(flock_slam_core
   src/common/random.cpp
+  src/filter/correlation_filter.cpp
   src/geometry/laser_scan.cpp
   src/geometry/pose2.cpp
   src/geometry/pose_timeline.cpp
@@ -95,6 +96,7 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(geometry_test test/geometry/geometry_test.cpp flock_slam_core)
   flock_gtest(io_test test/io/io_test.cpp flock_slam_core)
   flock_gtest(sim_test test/sim/sim_test.cpp flock_slam_core)
+  flock_gtest(filter_test test/filter/filter_test.cpp flock_slam_core)
   flock_gtest(map_test test/map/map_test.cpp flock_slam_core)
   flock_gtest(matching_test test/matching/matching_test.cpp flock_slam_core)
   flock_gtest(slam_test test/slam/slam_test.cpp flock_slam_core)

@@ -1,0 +1,90 @@
+// The correlation scan filter (method.md §3, thesis chapter 4): drops a scan
+// when its histogram correlates strongly (Pearson) with every scan in a
+// window of recently accepted ones, unless the corridor detector says it is a
+// corridor scan (the hardest for the matcher: never dropped). Sits in front
+// of the matcher in the per-agent loop (slam::ScanFilterHook) or alone in
+// scan_filter_node. Every decision carries the rule and the numbers behind it.
+#pragma once
+
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "flock_slam/geometry/laser_scan.h"
+
+namespace flock_slam::filter {
+
+// The four histogram kinds of §4.1.
+enum class HistogramKind {
+  kRangeCount,     // points per range bin
+  kRangeMedian,    // median range per range bin
+  kAngleMean,      // mean range per angle bin
+  kAngleVariance,  // range variance per angle bin
+};
+
+// Throws std::invalid_argument listing the valid names.
+HistogramKind histogram_kind_from_string(const std::string& name);
+const char* to_string(HistogramKind kind);
+
+// Only valid returns count; `max_range_m` bounds the range bins (<= 0: the
+// scan's range_max). Empty bins hold 0.
+std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m);
+
+// Pearson correlation (eq. 4.2). Two constant vectors correlate 1 when equal
+// and 0 otherwise; vectors of different sizes throw std::invalid_argument.
+double pearson(const std::vector<double>& a, const std::vector<double>& b);
+
+struct CorridorConfig {
+  bool enabled = true;
+  double range_accuracy_m = 0.03;  // Δ, the lidar's maximum range error (eq. 4.9)
+  double threshold = 0.5;          // |score| above this: a corridor
+};
+
+// The corridor score of §4.4 in [-1, 1]: over the four angular quarters,
+// sign(r_i − r_next) added in quarters 1 and 3 and subtracted in 2 and 4,
+// divided by the number of points; r_next is the first beam at least α away,
+// cos α = r / (r + 2Δ), so that sensor noise cannot flip the sign.
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m);
+
+struct FilterConfig {
+  HistogramKind kind = HistogramKind::kAngleMean;
+  int bins = 30;
+  int window = 5;               // k; 0 = automatic from the travel per scan (k = 27 / v², v in cm)
+  int max_window = 30;          // bound on the automatic k
+  double p_pair = 0.96;         // every pair must correlate at least this much ...
+  double p_common = 0.8;        // ... and their product at least this much to drop
+  int max_consecutive_drops = 10;
+  double max_range_m = 0.0;     // range bins up to this (<= 0: the scan's range_max)
+  CorridorConfig corridor;
+};
+
+struct Decision {
+  bool keep = true;
+  std::string rule;        // why: "window filling", "corridor", "uncorrelated", "correlated", ...
+  double min_pair = 0.0;   // the smallest P_pair against the window
+  double common = 0.0;     // P_common = Π P_pair
+  double corridor = 0.0;   // the corridor score
+  int window = 0;          // the window size used
+};
+
+class CorrelationFilter {
+ public:
+  // Throws std::invalid_argument on an inconsistent configuration.
+  explicit CorrelationFilter(const FilterConfig& config);
+
+  // `travel_m` is how far the robot moved since the previous scan (for the
+  // automatic window); negative when unknown.
+  Decision decide(const geometry::LaserScan& scan, double travel_m = -1.0);
+
+  void reset();
+  const FilterConfig& config() const { return config_; }
+  int window_size() const;
+
+ private:
+  FilterConfig config_;
+  std::deque<std::vector<double>> window_;
+  int consecutive_drops_ = 0;
+  double travel_per_scan_m_ = -1.0;  // running mean
+};
+
+}  // namespace flock_slam::filter

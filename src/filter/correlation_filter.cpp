@@ -1,0 +1,192 @@
+#include "flock_slam/filter/correlation_filter.h"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace flock_slam::filter {
+namespace {
+
+using geometry::Beam;
+using geometry::BeamStatus;
+
+bool valid(const Beam& beam) { return beam.status == BeamStatus::kValid; }
+
+}  // namespace
+
+HistogramKind histogram_kind_from_string(const std::string& name) {
+  if (name == "range_count") return HistogramKind::kRangeCount;
+  if (name == "range_median") return HistogramKind::kRangeMedian;
+  if (name == "angle_mean") return HistogramKind::kAngleMean;
+  if (name == "angle_variance") return HistogramKind::kAngleVariance;
+  throw std::invalid_argument("unknown histogram kind '" + name +
+                              "' (valid: range_count, range_median, angle_mean, angle_variance)");
+}
+
+const char* to_string(HistogramKind kind) {
+  switch (kind) {
+    case HistogramKind::kRangeCount: return "range_count";
+    case HistogramKind::kRangeMedian: return "range_median";
+    case HistogramKind::kAngleMean: return "angle_mean";
+    case HistogramKind::kAngleVariance: return "angle_variance";
+  }
+  return "?";
+}
+
+std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m) {
+  if (bins < 2) throw std::invalid_argument("a histogram needs at least 2 bins");
+  std::vector<double> histogram(static_cast<std::size_t>(bins), 0.0);
+  const double max_range = max_range_m > 0.0 ? max_range_m : scan.range_max_m;
+  const std::size_t n = scan.beams.size();
+  if (n == 0) return histogram;
+  if (kind == HistogramKind::kRangeCount || kind == HistogramKind::kRangeMedian) {
+    std::vector<std::vector<double>> ranges(kind == HistogramKind::kRangeMedian ? bins : 0);
+    for (const Beam& beam : scan.beams) {
+      if (!valid(beam) || beam.range_m >= max_range) continue;
+      const int bin = std::min(bins - 1, static_cast<int>(beam.range_m / max_range * bins));
+      if (kind == HistogramKind::kRangeCount) {
+        histogram[bin] += 1.0;
+      } else {
+        ranges[bin].push_back(beam.range_m);
+      }
+    }
+    if (kind == HistogramKind::kRangeMedian) {
+      for (int b = 0; b < bins; ++b) {
+        std::vector<double>& r = ranges[b];
+        if (r.empty()) continue;
+        std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
+        histogram[b] = r[r.size() / 2];
+      }
+    }
+    return histogram;
+  }
+  // Angle bins: beam index i falls in bin i * bins / n.
+  std::vector<double> sum(bins, 0.0), sum_sq(bins, 0.0), count(bins, 0.0);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Beam& beam = scan.beams[i];
+    if (!valid(beam)) continue;
+    const int bin = static_cast<int>(i * bins / n);
+    sum[bin] += beam.range_m;
+    sum_sq[bin] += beam.range_m * beam.range_m;
+    count[bin] += 1.0;
+  }
+  for (int b = 0; b < bins; ++b) {
+    if (count[b] == 0.0) continue;
+    const double mean = sum[b] / count[b];
+    histogram[b] = kind == HistogramKind::kAngleMean ? mean : std::max(0.0, sum_sq[b] / count[b] - mean * mean);
+  }
+  return histogram;
+}
+
+double pearson(const std::vector<double>& a, const std::vector<double>& b) {
+  if (a.size() != b.size()) throw std::invalid_argument("pearson: vectors of different sizes");
+  const std::size_t n = a.size();
+  if (n == 0) return 0.0;
+  double mean_a = 0.0, mean_b = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mean_a += a[i];
+    mean_b += b[i];
+  }
+  mean_a /= n;
+  mean_b /= n;
+  double cov = 0.0, var_a = 0.0, var_b = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double da = a[i] - mean_a, db = b[i] - mean_b;
+    cov += da * db;
+    var_a += da * da;
+    var_b += db * db;
+  }
+  if (var_a <= 0.0 || var_b <= 0.0) return a == b ? 1.0 : 0.0;
+  return cov / std::sqrt(var_a * var_b);
+}
+
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) {
+  const std::size_t n = scan.beams.size();
+  if (n < 8) return 0.0;
+  const double increment = std::abs(scan.beams[1].angle_rad - scan.beams[0].angle_rad);
+  if (!(increment > 0.0)) return 0.0;
+  double total = 0.0;
+  int points = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Beam& beam = scan.beams[i];
+    if (!valid(beam)) continue;
+    // eq. 4.9: the next beam far enough that a range error of Δ cannot flip the sign.
+    const double r = beam.range_m;
+    const double alpha = std::acos(r / (r + 2.0 * range_accuracy_m));
+    std::size_t j = i + std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(alpha / increment)));
+    while (j < n && !valid(scan.beams[j])) ++j;
+    if (j >= n) continue;
+    const double difference = r - scan.beams[j].range_m;
+    const int sign = difference > 0 ? 1 : difference < 0 ? -1 : 0;
+    const std::size_t quarter = i * 4 / n;  // 0..3
+    total += (quarter % 2 == 0) ? sign : -sign;
+    ++points;
+  }
+  return points > 0 ? total / points : 0.0;
+}
+
+CorrelationFilter::CorrelationFilter(const FilterConfig& config) : config_(config) {
+  if (config_.bins < 2) throw std::invalid_argument("filter: bins must be >= 2");
+  if (config_.window < 0) throw std::invalid_argument("filter: window must be >= 0 (0 = automatic)");
+  if (config_.max_window < 1) throw std::invalid_argument("filter: max_window must be >= 1");
+  if (!(config_.p_pair >= -1.0 && config_.p_pair <= 1.0) || !(config_.p_common >= -1.0 && config_.p_common <= 1.0)) {
+    throw std::invalid_argument("filter: p_pair and p_common must be in [-1, 1]");
+  }
+  if (config_.max_consecutive_drops < 0) throw std::invalid_argument("filter: max_consecutive_drops must be >= 0");
+}
+
+void CorrelationFilter::reset() {
+  window_.clear();
+  consecutive_drops_ = 0;
+  travel_per_scan_m_ = -1.0;
+}
+
+int CorrelationFilter::window_size() const {
+  if (config_.window > 0) return config_.window;
+  if (travel_per_scan_m_ <= 0.0) return config_.max_window;
+  // §4.3: k = 27 / v², v the travel per scan in centimetres.
+  const double v_cm = travel_per_scan_m_ * 100.0;
+  // The thesis rounds down: 0.022 m/scan gives k = 5, 0.017 m/scan k = 9.
+  return std::clamp(static_cast<int>(std::floor(27.0 / (v_cm * v_cm))), 1, config_.max_window);
+}
+
+Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double travel_m) {
+  Decision decision;
+  if (travel_m >= 0.0) {
+    travel_per_scan_m_ = travel_per_scan_m_ < 0.0 ? travel_m : 0.9 * travel_per_scan_m_ + 0.1 * travel_m;
+  }
+  decision.window = window_size();
+  if (scan.count(BeamStatus::kValid) < 2) {
+    decision.rule = "too few valid returns: passed through unfiltered";
+    return decision;
+  }
+  std::vector<double> histogram = make_histogram(scan, config_.kind, config_.bins, config_.max_range_m);
+  const auto accept = [&](const char* rule) {
+    decision.keep = true;
+    decision.rule = rule;
+    consecutive_drops_ = 0;
+    window_.push_back(std::move(histogram));
+    while (static_cast<int>(window_.size()) > std::max(decision.window, config_.max_window)) window_.pop_front();
+    return decision;
+  };
+  if (config_.corridor.enabled) {
+    decision.corridor = corridor_score(scan, config_.corridor.range_accuracy_m);
+    if (std::abs(decision.corridor) > config_.corridor.threshold) return accept("corridor");
+  }
+  if (static_cast<int>(window_.size()) < decision.window) return accept("window filling");
+  decision.min_pair = 1.0;
+  decision.common = 1.0;
+  for (int k = 0; k < decision.window; ++k) {
+    const double p = pearson(histogram, window_[window_.size() - 1 - k]);
+    decision.min_pair = std::min(decision.min_pair, p);
+    decision.common *= p;
+  }
+  if (decision.min_pair < config_.p_pair || decision.common < config_.p_common) return accept("uncorrelated");
+  if (consecutive_drops_ >= config_.max_consecutive_drops) return accept("drop limit");
+  ++consecutive_drops_;
+  decision.keep = false;
+  decision.rule = "correlated";
+  return decision;
+}
+
+}  // namespace flock_slam::filter

@@ -1,0 +1,187 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../test_util.h"
+#include "flock_slam/common/random.h"
+#include "flock_slam/filter/correlation_filter.h"
+#include "flock_slam/io/map_image.h"
+#include "flock_slam/sim/simulator.h"
+#include "flock_slam/sim/world.h"
+
+namespace flock_slam::filter {
+namespace {
+
+using geometry::Pose2;
+
+TEST(Pearson, HandComputedValues) {
+  EXPECT_NEAR(pearson({1, 2, 3, 4}, {2, 4, 6, 8}), 1.0, 1e-12);
+  EXPECT_NEAR(pearson({1, 2, 3, 4}, {4, 3, 2, 1}), -1.0, 1e-12);
+  EXPECT_NEAR(pearson({1, 2, 3}, {1, 3, 2}), 0.5, 1e-12);
+  EXPECT_NEAR(pearson({1, 2, 3, 4, 5}, {2, 1, 4, 3, 5}), 0.8, 1e-12);
+  EXPECT_DOUBLE_EQ(pearson({2, 2, 2}, {2, 2, 2}), 1.0);  // constant and equal
+  EXPECT_DOUBLE_EQ(pearson({2, 2, 2}, {1, 2, 3}), 0.0);
+  EXPECT_THROW(pearson({1, 2}, {1, 2, 3}), std::invalid_argument);
+}
+
+geometry::LaserScan hand_scan() {
+  // Four beams over 90 degrees: ranges 1, 2, 3, 3.5 m; limits [0.1, 4).
+  return geometry::make_scan(1, "laser", -M_PI / 4, M_PI / 6, 0.1, 4.0, {1.0f, 2.0f, 3.0f, 3.5f}, Pose2());
+}
+
+TEST(Histogram, EachKindOnAHandMadeScan) {
+  const geometry::LaserScan scan = hand_scan();
+  EXPECT_EQ(make_histogram(scan, HistogramKind::kRangeCount, 2, 0.0), (std::vector<double>{1, 3}));
+  EXPECT_EQ(make_histogram(scan, HistogramKind::kRangeMedian, 2, 0.0), (std::vector<double>{1, 3}));
+  const auto mean = make_histogram(scan, HistogramKind::kAngleMean, 2, 0.0);
+  EXPECT_NEAR(mean[0], 1.5, 1e-6);
+  EXPECT_NEAR(mean[1], 3.25, 1e-6);
+  const auto variance = make_histogram(scan, HistogramKind::kAngleVariance, 2, 0.0);
+  EXPECT_NEAR(variance[0], 0.25, 1e-6);
+  EXPECT_NEAR(variance[1], 0.0625, 1e-6);
+  EXPECT_EQ(make_histogram(scan, HistogramKind::kRangeCount, 4, 0.0), (std::vector<double>{0, 1, 1, 2}));
+  EXPECT_THROW(histogram_kind_from_string("angle_median"), std::invalid_argument);
+  EXPECT_EQ(histogram_kind_from_string("range_median"), HistogramKind::kRangeMedian);
+}
+
+// A long empty corridor, 2 m wide, as a map: walls at y = 0 and y = 2.
+io::MapImage corridor_image() {
+  io::MapImage image;
+  image.width = 600;
+  image.height = 40;
+  image.resolution_m = 0.05;
+  image.pixels.assign(600 * 40, 254);
+  for (int x = 0; x < 600; ++x) image.pixels[x] = image.pixels[39 * 600 + x] = 0;
+  for (int y = 0; y < 40; ++y) image.pixels[y * 600] = image.pixels[y * 600 + 599] = 0;
+  return image;
+}
+
+class OfficeScans : public ::testing::Test {
+ protected:
+  geometry::LaserScan scan_at(const Pose2& pose) {
+    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, &random_);
+    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
+                               lidar_.range_max_m, ranges, lidar_.mount);
+  }
+  geometry::LaserScan corridor_scan(const Pose2& pose) {
+    const std::vector<float> ranges = sim::simulate_scan(corridor_world_, lidar_, pose * lidar_.mount, &random_);
+    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
+                               lidar_.range_max_m, ranges, lidar_.mount);
+  }
+  sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
+  sim::World corridor_world_{corridor_image()};
+  sim::LidarConfig lidar_;
+  common::Random random_{3};
+  const Pose2 room_{8.0, 2.8, 2.0};       // inside a room of the office
+  const Pose2 corridor_{10.0, 1.0, 0.0};  // in the long corridor, looking along it
+};
+
+TEST_F(OfficeScans, IdenticalScansAreDroppedAndAMovedOrTurnedOneIsKept) {
+  FilterConfig config;
+  config.window = 3;
+  CorrelationFilter filter(config);
+  ASSERT_LT(std::abs(corridor_score(scan_at(room_), config.corridor.range_accuracy_m)), config.corridor.threshold);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(filter.decide(scan_at(room_)).rule, "window filling");
+  const Decision same = filter.decide(scan_at(room_));
+  EXPECT_FALSE(same.keep) << same.rule;
+  EXPECT_EQ(same.rule, "correlated");
+  EXPECT_GT(same.min_pair, 0.99);
+  EXPECT_LE(same.common, same.min_pair);
+  const Decision turned = filter.decide(scan_at(Pose2(room_.x(), room_.y(), room_.theta() + 0.35)));
+  EXPECT_TRUE(turned.keep);
+  EXPECT_EQ(turned.rule, "uncorrelated");
+  EXPECT_LT(turned.min_pair, config.p_pair);
+  const Decision moved = filter.decide(scan_at(room_ * Pose2(1.0, 0.3, 0.0)));
+  EXPECT_TRUE(moved.keep) << moved.rule << " " << moved.min_pair;
+}
+
+TEST_F(OfficeScans, ACorridorScanIsNeverDropped) {
+  FilterConfig config;
+  config.window = 2;
+  CorrelationFilter filter(config);
+  const geometry::LaserScan first = corridor_scan(corridor_);
+  EXPECT_GT(std::abs(corridor_score(first, config.corridor.range_accuracy_m)), config.corridor.threshold);
+  for (int i = 0; i < 20; ++i) {
+    const Decision d = filter.decide(corridor_scan(corridor_));
+    EXPECT_TRUE(d.keep);
+    EXPECT_EQ(d.rule, "corridor");
+  }
+  config.corridor.enabled = false;  // without the detector the same scans go
+  CorrelationFilter plain(config);
+  int dropped = 0;
+  for (int i = 0; i < 20; ++i) dropped += plain.decide(corridor_scan(corridor_)).keep ? 0 : 1;
+  EXPECT_GT(dropped, 10);
+}
+
+TEST_F(OfficeScans, DropLimitAndThresholds) {
+  FilterConfig config;
+  config.window = 2;
+  config.max_consecutive_drops = 3;
+  CorrelationFilter filter(config);
+  std::vector<std::string> rules;
+  for (int i = 0; i < 8; ++i) rules.push_back(filter.decide(scan_at(room_)).rule);
+  EXPECT_EQ(rules, (std::vector<std::string>{"window filling", "window filling", "correlated", "correlated",
+                                             "correlated", "drop limit", "correlated", "correlated"}));
+  // P_common is the product of the pairs over the window: the same scans are
+  // dropped just below the reached value and kept just above it.
+  const std::vector<geometry::LaserScan> scans = {scan_at(room_), scan_at(room_),
+                                                  scan_at(Pose2(room_.x(), room_.y(), room_.theta() + 0.01))};
+  auto third = [&](const FilterConfig& c) {
+    CorrelationFilter f(c);
+    f.decide(scans[0]);
+    f.decide(scans[1]);
+    return f.decide(scans[2]);
+  };
+  config.max_consecutive_drops = 100;
+  config.p_pair = config.p_common = 0.0;
+  const Decision reached = third(config);
+  ASSERT_FALSE(reached.keep);
+  EXPECT_LE(reached.common, reached.min_pair);
+  EXPECT_LT(reached.min_pair, 1.0);
+  config.p_pair = reached.min_pair - 1e-9;
+  config.p_common = reached.common - 1e-9;
+  EXPECT_FALSE(third(config).keep);
+  config.p_common = reached.common + 1e-9;
+  EXPECT_EQ(third(config).rule, "uncorrelated");
+  config.p_common = 0.0;
+  config.p_pair = reached.min_pair + 1e-9;
+  EXPECT_EQ(third(config).rule, "uncorrelated");
+}
+
+TEST(WindowSize, FollowsTheTravelPerScan) {
+  FilterConfig config;
+  config.window = 0;
+  CorrelationFilter filter(config);
+  EXPECT_EQ(filter.window_size(), config.max_window);  // travel not known yet
+  const geometry::LaserScan scan = hand_scan();
+  filter.decide(scan, 0.022);
+  EXPECT_EQ(filter.window_size(), 5);  // thesis §4.3: 0.022 m/scan -> k = 5
+  CorrelationFilter slow(config);
+  slow.decide(scan, 0.017);
+  EXPECT_EQ(slow.window_size(), 9);  // 0.017 m/scan -> k = 9
+  CorrelationFilter still(config);
+  still.decide(scan, 0.001);
+  EXPECT_EQ(still.window_size(), config.max_window);  // bounded
+  config.window = 7;
+  EXPECT_EQ(CorrelationFilter(config).window_size(), 7);
+  config.bins = 1;
+  EXPECT_THROW(CorrelationFilter{config}, std::invalid_argument);
+}
+
+TEST(CorrelationFilter, BadInputPassesThroughWithItsReason) {
+  CorrelationFilter filter{FilterConfig()};
+  const geometry::LaserScan empty = geometry::make_scan(1, "laser", 0, 0, 0.1, 30, {}, Pose2());
+  const geometry::LaserScan no_returns =
+      geometry::make_scan(2, "laser", -1, 0.01, 0.1, 30, std::vector<float>(100, INFINITY), Pose2());
+  const geometry::LaserScan nans = geometry::make_scan(3, "laser", -1, 0.01, 0.1, 30, std::vector<float>(100, NAN), Pose2());
+  for (const auto* scan : {&empty, &no_returns, &nans}) {
+    const Decision d = filter.decide(*scan);
+    EXPECT_TRUE(d.keep);
+    EXPECT_NE(d.rule.find("too few valid returns"), std::string::npos);
+  }
+  EXPECT_EQ(corridor_score(empty, 0.03), 0.0);
+  EXPECT_EQ(make_histogram(empty, HistogramKind::kAngleMean, 10, 0.0), std::vector<double>(10, 0.0));
+}
+
+}  // namespace
+}  // namespace flock_slam::filter
