@@ -7,6 +7,20 @@ cell_size_m: 0.05
 use_odometry: true       # prior = last pose + odometry step; false: last pose
 seed: 1                  # the Monte-Carlo matcher's random stream
 
+filter: none             # none | correlation: drop redundant scans before matching [§3]
+correlation_filter:      # used when filter: correlation (presets: config/filter_*.yaml)
+  histogram: angle_mean  # range_count | range_median | angle_mean | angle_variance
+  bins: 30
+  window: 5              # k; 0 = automatic from the travel per scan, k = 27 / v^2 (v in cm)
+  max_window: 30
+  p_pair: 0.96           # drop only when every pair correlates at least this much
+  p_common: 0.8          # ... and the product of the pairs at least this much
+  max_consecutive_drops: 10
+  max_range_m: 0.0       # range bins up to this (0: the scan's range_max)
+  corridor: true         # never drop a scan the corridor detector flags [§4.4]
+  corridor_range_accuracy_m: 0.03   # the lidar's range error, for the alpha spacing
+  corridor_threshold: 0.5
+
 map_update:              # [§2.1] how one scan is added to the grid
   hit_probability: 0.95  # occupancy of a hit before the beam split
   hit_quality: 0.04      # observation masses (p*q, (1-p)*q, 1-q)

@@ -82,9 +82,11 @@ int main(int argc, char** argv) {
 
     std::ofstream timings(out + "/timings.csv");
     if (!timings) throw std::runtime_error("cannot write '" + out + "/timings.csv'");
-    timings << "index,stamp,status,cpu_ms,match_ms,update_ms,wall_ms,points,evaluations,score,prior_score\n";
+    timings << "index,stamp,status,cpu_ms,match_ms,update_ms,filter_us,wall_ms,points,evaluations,score,prior_score,reason\n";
     io::Trajectory trajectory;
-    std::vector<double> cpu_ms;
+    std::vector<double> cpu_ms, filter_us;
+    std::size_t filtered = 0;
+    double total_cpu_ms = 0.0;
     std::size_t index = 0, skipped = 0, warnings = 0;
     const bool tty = isatty(fileno(stderr)) != 0;
     auto last_report = std::chrono::steady_clock::now();
@@ -104,13 +106,20 @@ int main(int argc, char** argv) {
                      geometry::format_stamp(record->scan.stamp_ns).c_str(), step.reason.c_str());
       }
       const double cpu = step.match_ms + step.update_ms;
+      total_cpu_ms += cpu + step.filter_us * 1e-3;
       if (step.status == slam::StepStatus::kMatched) cpu_ms.push_back(cpu);
+      if (step.status == slam::StepStatus::kFiltered) ++filtered;
+      if (step.status == slam::StepStatus::kMatched || step.status == slam::StepStatus::kFiltered) {
+        if (config.filter != "none") filter_us.push_back(step.filter_us);
+      }
       char line[256];
-      std::snprintf(line, sizeof(line), "%zu,%s,%s,%.4f,%.4f,%.4f,%.4f,%d,%d,%.5f,%.5f\n", index,
+      std::snprintf(line, sizeof(line), "%zu,%s,%s,%.4f,%.4f,%.4f,%.2f,%.4f,%d,%d,%.5f,%.5f,", index,
                     geometry::format_stamp(record->scan.stamp_ns).c_str(), slam::to_string(step.status), cpu,
-                    step.match_ms, step.update_ms, wall_ms, step.points, step.evaluations, step.score,
+                    step.match_ms, step.update_ms, step.filter_us, wall_ms, step.points, step.evaluations, step.score,
                     step.prior_score);
-      timings << line;
+      std::string reason = step.reason;
+      std::replace(reason.begin(), reason.end(), '"', '\'');
+      timings << line << '"' << reason << "\"\n";
       ++index;
       const auto now = std::chrono::steady_clock::now();
       if (now - last_report > std::chrono::seconds(tty ? 1 : 15)) {
@@ -130,17 +139,21 @@ int main(int argc, char** argv) {
     const double median = percentile(cpu_ms, 0.5), p99 = percentile(cpu_ms, 0.99);
     const double mean = cpu_ms.empty() ? 0.0 : std::accumulate(cpu_ms.begin(), cpu_ms.end(), 0.0) / cpu_ms.size();
     std::ofstream summary(out + "/summary.json");
-    char text[1024];
+    char text[2048];
     std::snprintf(text, sizeof(text),
                   "{\n  \"bag\": \"%s\",\n  \"scans\": %zu,\n  \"scans_processed\": %zu,\n  \"scans_skipped\": %zu,\n"
                   "  \"per_scan_ms_median\": %.4f,\n  \"per_scan_ms_p99\": %.4f,\n  \"per_scan_ms_mean\": %.4f,\n"
                   "  \"timing\": \"thread CPU time of match + map update per matched scan\",\n"
+                  "  \"scans_dropped\": %zu,\n  \"filter\": \"%s\",\n  \"filter_us_median\": %.2f,\n"
+                  "  \"total_cpu_ms\": %.1f,\n"
                   "  \"peak_rss_mb\": %.1f,\n  \"map_bytes\": %zu,\n  \"cell_model\": \"%s\",\n  \"cell_size_m\": %.4f,\n"
                   "  \"seed\": %llu\n}\n",
-                  bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, peak_rss_mb(),
+                  bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, filtered, config.filter.c_str(),
+                  percentile(filter_us, 0.5), total_cpu_ms, peak_rss_mb(),
                   agent->map_bytes(), config.cell_model.c_str(), config.cell_size_m,
                   static_cast<unsigned long long>(config.seed));
     summary << text;
+    if (config.filter != "none") std::printf("filter: %zu of %zu scans dropped\n", filtered, index);
     std::printf("%zu scans (%zu skipped), median %.3f ms/scan (p99 %.3f), peak RSS %.1f MB -> %s/\n", index, skipped,
                 median, p99, peak_rss_mb(), out.c_str());
     return 0;

@@ -3,6 +3,7 @@
 #include <time.h>
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "flock_slam/common/random.h"
@@ -23,6 +24,28 @@ double thread_cpu_ms() {
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
   return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
+
+// The correlation filter in the loop: travel per scan from successive priors.
+class CorrelationFilterHook : public ScanFilterHook {
+ public:
+  explicit CorrelationFilterHook(const filter::FilterConfig& config) : filter_(config) {}
+  bool accept(const geometry::LaserScan& scan, const Pose2& prior, std::string* reason) override {
+    const double travel = have_last_ ? last_prior_.between(prior).translation_norm() : -1.0;
+    last_prior_ = prior;
+    have_last_ = true;
+    const filter::Decision d = filter_.decide(scan, travel);
+    char text[160];
+    std::snprintf(text, sizeof(text), "%s (min P_pair %.4f, P_common %.4f, corridor %.2f, k %d)", d.rule.c_str(),
+                  d.min_pair, d.common, d.corridor, d.window);
+    *reason = text;
+    return d.keep;
+  }
+
+ private:
+  filter::CorrelationFilter filter_;
+  Pose2 last_prior_;
+  bool have_last_ = false;
+};
 
 template <typename Cell>
 class GridAgent : public Agent {
@@ -74,7 +97,10 @@ class GridAgent : public Agent {
     }
     if (filter_) {
       std::string reason;
-      if (!filter_->accept(scan, prior, &reason)) {
+      const double filter_start = thread_cpu_ms();
+      const bool keep = filter_->accept(scan, prior, &reason);
+      result.filter_us = (thread_cpu_ms() - filter_start) * 1e3;
+      if (!keep) {
         advance(scan.stamp_ns, prior, odom);
         result.status = StepStatus::kFiltered;
         result.reason = reason;
@@ -113,6 +139,7 @@ class GridAgent : public Agent {
     initialized_ = false;
     last_stamp_ns_ = 0;
     random_ = common::Random(config_.seed);
+    if (filter_) filter_->reset();
   }
 
   io::MapImage occupancy_image() const override {
@@ -195,9 +222,20 @@ const char* to_string(StepStatus status) {
 }
 
 std::unique_ptr<Agent> make_agent(const SlamConfig& config) {
-  if (config.cell_model == map::TbmCell::kName) return std::make_unique<GridAgent<map::TbmCell>>(config);
-  if (config.cell_model == map::BayesCell::kName) return std::make_unique<GridAgent<map::BayesCell>>(config);
-  throw std::invalid_argument("unknown cell_model '" + config.cell_model + "' (valid: tbm, bayes)");
+  std::unique_ptr<Agent> agent;
+  if (config.cell_model == map::TbmCell::kName) {
+    agent = std::make_unique<GridAgent<map::TbmCell>>(config);
+  } else if (config.cell_model == map::BayesCell::kName) {
+    agent = std::make_unique<GridAgent<map::BayesCell>>(config);
+  } else {
+    throw std::invalid_argument("unknown cell_model '" + config.cell_model + "' (valid: tbm, bayes)");
+  }
+  if (config.filter == "correlation") {
+    agent->set_filter(std::make_unique<CorrelationFilterHook>(config.correlation_filter));
+  } else if (config.filter != "none") {
+    throw std::invalid_argument("unknown filter '" + config.filter + "' (valid: none, correlation)");
+  }
+  return agent;
 }
 
 }  // namespace flock_slam::slam

@@ -10,7 +10,7 @@ SlamConfig load_slam_config(const std::string& path) {
   SlamConfig c;
   if (root.IsNull()) return c;  // an empty file means the defaults
   r.check_keys(root, "slam",
-               {"cell_model", "cell_size_m", "use_odometry", "seed", "map_update", "scan_points", "matcher",
+               {"cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher",
                 "min_valid_points", "max_odom_jump_m", "max_odom_jump_rad", "min_update_travel_m",
                 "min_update_rotation_rad", "occupied_threshold", "free_threshold"});
   c.cell_model = r.choice(root, "cell_model", "slam", c.cell_model, {"tbm", "bayes"});
@@ -27,6 +27,31 @@ SlamConfig load_slam_config(const std::string& path) {
   c.free_threshold = r.in_range(root, "free_threshold", "slam", c.free_threshold, 0.0, 1.0);
   if (c.free_threshold >= c.occupied_threshold) r.fail("slam", "free_threshold must be below occupied_threshold");
 
+  c.filter = r.choice(root, "filter", "slam", c.filter, {"none", "correlation"});
+  if (const YAML::Node n = root["correlation_filter"]) {
+    const std::string w = "correlation_filter";
+    r.check_keys(n, w,
+                 {"histogram", "bins", "window", "max_window", "p_pair", "p_common", "max_consecutive_drops",
+                  "max_range_m", "corridor", "corridor_range_accuracy_m", "corridor_threshold"});
+    auto& f = c.correlation_filter;
+    const std::string kind = r.choice(n, "histogram", w, filter::to_string(f.kind),
+                                      {"range_count", "range_median", "angle_mean", "angle_variance"});
+    f.kind = filter::histogram_kind_from_string(kind);
+    r.get(n, "bins", w, &f.bins);
+    if (f.bins < 2) r.fail(w + ".bins", "must be >= 2");
+    r.get(n, "window", w, &f.window);
+    if (f.window < 0) r.fail(w + ".window", "must be >= 0 (0 = automatic)");
+    r.get(n, "max_window", w, &f.max_window);
+    if (f.max_window < 1) r.fail(w + ".max_window", "must be >= 1");
+    f.p_pair = r.in_range(n, "p_pair", w, f.p_pair, -1.0, 1.0);
+    f.p_common = r.in_range(n, "p_common", w, f.p_common, -1.0, 1.0);
+    r.get(n, "max_consecutive_drops", w, &f.max_consecutive_drops);
+    if (f.max_consecutive_drops < 0) r.fail(w + ".max_consecutive_drops", "must be >= 0");
+    f.max_range_m = r.non_negative(n, "max_range_m", w, f.max_range_m);
+    r.get(n, "corridor", w, &f.corridor.enabled);
+    f.corridor.range_accuracy_m = r.positive(n, "corridor_range_accuracy_m", w, f.corridor.range_accuracy_m);
+    f.corridor.threshold = r.in_range(n, "corridor_threshold", w, f.corridor.threshold, 0.0, 1.0);
+  }
   if (const YAML::Node n = root["map_update"]) {
     const std::string w = "map_update";
     r.check_keys(n, w,

@@ -93,6 +93,27 @@ TEST_F(AgentInOffice, SameSeedSameTrajectory) {
   EXPECT_NE(run(3), run(4));
 }
 
+TEST_F(AgentInOffice, TheFilterDropsScansWhileStandingStillAndExplainsWhy) {
+  SlamConfig config;
+  config.filter = "correlation";
+  config.correlation_filter.window = 3;
+  std::unique_ptr<Agent> agent = make_agent(config);
+  const Pose2 room(8.0, 2.8, 2.0);
+  int filtered = 0;
+  for (int i = 0; i < 20; ++i) {
+    const StepResult step = agent->process(scan_at(room, 1000 + i), Pose2());
+    if (step.status == StepStatus::kFiltered) {
+      ++filtered;
+      EXPECT_NE(step.reason.find("correlated"), std::string::npos) << step.reason;
+      EXPECT_NEAR(step.pose.x(), 0.0, 0.05);  // the pose follows odometry
+    }
+  }
+  EXPECT_GE(filtered, 10);
+  SlamConfig bad;
+  bad.filter = "median";
+  EXPECT_THROW(make_agent(bad), std::invalid_argument);
+}
+
 TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
   const std::string dir = temp_dir();
   write_file(dir + "/typo.yaml", "cell_sise_m: 0.1\n");
@@ -135,6 +156,20 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.cell_size_m, code.cell_size_m);
   EXPECT_EQ(file.use_odometry, code.use_odometry);
   EXPECT_EQ(file.seed, code.seed);
+  EXPECT_EQ(file.filter, code.filter);
+  const auto& ff = file.correlation_filter;
+  const auto& cf = code.correlation_filter;
+  EXPECT_EQ(ff.kind, cf.kind);
+  EXPECT_EQ(ff.bins, cf.bins);
+  EXPECT_EQ(ff.window, cf.window);
+  EXPECT_EQ(ff.max_window, cf.max_window);
+  EXPECT_EQ(ff.p_pair, cf.p_pair);
+  EXPECT_EQ(ff.p_common, cf.p_common);
+  EXPECT_EQ(ff.max_consecutive_drops, cf.max_consecutive_drops);
+  EXPECT_EQ(ff.max_range_m, cf.max_range_m);
+  EXPECT_EQ(ff.corridor.enabled, cf.corridor.enabled);
+  EXPECT_EQ(ff.corridor.range_accuracy_m, cf.corridor.range_accuracy_m);
+  EXPECT_EQ(ff.corridor.threshold, cf.corridor.threshold);
   EXPECT_EQ(file.map_update.hit_probability, code.map_update.hit_probability);
   EXPECT_EQ(file.map_update.hit_quality, code.map_update.hit_quality);
   EXPECT_EQ(file.map_update.free_probability, code.map_update.free_probability);

@@ -21,6 +21,7 @@ class ScanFilterHook {
   virtual ~ScanFilterHook() = default;
   // True to process the scan; `reason` explains the decision.
   virtual bool accept(const geometry::LaserScan& scan, const geometry::Pose2& prior, std::string* reason) = 0;
+  virtual void reset() {}
 };
 
 enum class StepStatus {
@@ -43,6 +44,7 @@ struct StepResult {
   bool map_updated = false;
   double match_ms = 0.0;   // thread CPU time
   double update_ms = 0.0;  // thread CPU time
+  double filter_us = 0.0;  // thread CPU time of the filter's decision
 };
 
 class Agent {

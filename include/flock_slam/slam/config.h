@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "flock_slam/filter/correlation_filter.h"
 #include "flock_slam/map/scan_update.h"
 #include "flock_slam/matching/monte_carlo_matcher.h"
 #include "flock_slam/matching/scan_points.h"
@@ -17,6 +18,8 @@ struct SlamConfig {
   double cell_size_m = 0.05;
   bool use_odometry = true;
   std::uint64_t seed = 1;
+  std::string filter = "none";  // none | correlation (method.md §3)
+  filter::FilterConfig correlation_filter;
   map::ScanUpdateConfig map_update;
   matching::ScanPointsConfig scan_points;
   matching::MonteCarloConfig matcher;
