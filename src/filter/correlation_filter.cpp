@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 namespace flock_slam::filter {
@@ -105,18 +106,33 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) 
   if (n < 8) return 0.0;
   const double increment = std::abs(scan.beams[1].angle_rad - scan.beams[0].angle_rad);
   if (!(increment > 0.0)) return 0.0;
+  // eq. 4.9: r_next is k beams on, the smallest k with k·increment >= α(r),
+  // cos α = r / (r + 2Δ). α falls as r grows, so k follows from the ranges
+  // r_k at which α(r_k) = k·increment: r_k = 2Δ·cos(kθ) / (1 − cos(kθ)),
+  // decreasing in k. The table is kept while the scan geometry stays.
+  thread_local double cached_increment = -1.0, cached_accuracy = -1.0;
+  thread_local std::vector<double> r_k;  // r_k[k - 1]
+  if (increment != cached_increment || range_accuracy_m != cached_accuracy) {
+    cached_increment = increment;
+    cached_accuracy = range_accuracy_m;
+    r_k.clear();
+    for (int k = 1; k * increment < M_PI / 2; ++k) {
+      const double c = std::cos(k * increment);
+      r_k.push_back(2.0 * range_accuracy_m * c / (1.0 - c));
+    }
+  }
   double total = 0.0;
   int points = 0;
   for (std::size_t i = 0; i < n; ++i) {
     const Beam& beam = scan.beams[i];
     if (!valid(beam)) continue;
-    // eq. 4.9: the next beam far enough that a range error of Δ cannot flip the sign.
-    const double r = beam.range_m;
-    const double alpha = std::acos(r / (r + 2.0 * range_accuracy_m));
-    std::size_t j = i + std::max<std::size_t>(1, static_cast<std::size_t>(std::ceil(alpha / increment)));
+    // First k whose r_k <= r (r_k is decreasing): a binary search.
+    const auto it = std::lower_bound(r_k.begin(), r_k.end(), beam.range_m, std::greater<double>());
+    const std::size_t k = static_cast<std::size_t>(it - r_k.begin()) + 1;
+    std::size_t j = i + k;
     while (j < n && !valid(scan.beams[j])) ++j;
     if (j >= n) continue;
-    const double difference = r - scan.beams[j].range_m;
+    const double difference = beam.range_m - scan.beams[j].range_m;
     const int sign = difference > 0 ? 1 : difference < 0 ? -1 : 0;
     const std::size_t quarter = i * 4 / n;  // 0..3
     total += (quarter % 2 == 0) ? sign : -sign;
