@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/common/random.h"
 #include "flock_slam/filter/correlation_filter.h"
@@ -59,14 +60,10 @@ io::MapImage corridor_image() {
 class OfficeScans : public ::testing::Test {
  protected:
   geometry::LaserScan scan_at(const Pose2& pose) {
-    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, &random_);
-    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
-                               lidar_.range_max_m, ranges, lidar_.mount);
+    return flock_slam::testing::simulated_scan(world_, lidar_, pose, &random_);
   }
   geometry::LaserScan corridor_scan(const Pose2& pose) {
-    const std::vector<float> ranges = sim::simulate_scan(corridor_world_, lidar_, pose * lidar_.mount, &random_);
-    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
-                               lidar_.range_max_m, ranges, lidar_.mount);
+    return flock_slam::testing::simulated_scan(corridor_world_, lidar_, pose, &random_);
   }
   sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
   sim::World corridor_world_{corridor_image()};

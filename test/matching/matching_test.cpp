@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/map/scan_update.h"
 #include "flock_slam/matching/monte_carlo_matcher.h"
@@ -29,9 +30,7 @@ class OfficeMatch : public ::testing::Test {
     points_ = make_scan_points(scan_, ScanPointsConfig());
   }
   geometry::LaserScan scan_at(const Pose2& pose, common::Random* random) {
-    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, random);
-    return geometry::make_scan(0, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(), lidar_.range_min_m,
-                               lidar_.range_max_m, ranges, lidar_.mount);
+    return flock_slam::testing::simulated_scan(world_, lidar_, pose, random);
   }
   void add(const Pose2& pose, common::Random* random) {
     map::add_scan(&map_, scan_at(pose, random), pose, map::ScanUpdateConfig());

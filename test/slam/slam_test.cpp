@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/common/random.h"
 #include "flock_slam/slam/agent.h"
@@ -19,9 +20,7 @@ using flock_slam::testing::write_file;
 class AgentInOffice : public ::testing::Test {
  protected:
   geometry::LaserScan scan_at(const Pose2& pose, geometry::StampNs stamp) {
-    const std::vector<float> ranges = sim::simulate_scan(world_, lidar_, pose * lidar_.mount, &random_);
-    return geometry::make_scan(stamp, "laser", lidar_.angle_min_rad(), lidar_.angle_increment_rad(),
-                               lidar_.range_min_m, lidar_.range_max_m, ranges, lidar_.mount);
+    return flock_slam::testing::simulated_scan(world_, lidar_, pose, &random_, stamp);
   }
   sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
   sim::LidarConfig lidar_;
