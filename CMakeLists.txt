@@ -69,6 +69,10 @@ foreach(tool sim odom offline)
   install(TARGETS flock_${tool} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
 
+# Benchmarks (make bench-filter).
+add_executable(flock_bench_filter bench/filter_bench.cpp)
+target_link_libraries(flock_bench_filter flock_slam_ros)
+
 add_executable(flock_slam_node src/nodes/flock_slam_node.cpp)
 target_link_libraries(flock_slam_node flock_slam_ros)
 install(TARGETS flock_slam_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

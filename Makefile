@@ -23,7 +23,7 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bags bench-odom bench-slam screenshot clean
+.PHONY: deps build test demo bags bench-odom bench-slam bench-filter screenshot clean
 
 deps:
 	@scripts/install_deps.sh $(DEPS)
@@ -51,6 +51,10 @@ bench-odom: build
 # Single-agent SLAM on the Freiburg logs: TBM vs Bayes, 5 seeds (long: ~30 min here).
 bench-slam: build
 	@scripts/bench_slam.sh
+
+# The correlation filter's cost per 1040-beam scan, alone (fast-robot preset).
+bench-filter: build
+	@./flock bench_filter --bag bags/sim_single.bag --config config/filter_fast.yaml
 
 # rviz under Xvfb while a bag plays: docs/rviz.png (installs rviz, xvfb, imagemagick).
 screenshot: build

@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
+#include <cstdint>
 #include <stdexcept>
 
 namespace flock_slam::filter {
@@ -61,20 +61,24 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
     }
     return histogram;
   }
-  // Angle bins: beam index i falls in bin i * bins / n.
-  std::vector<double> sum(bins, 0.0), sum_sq(bins, 0.0), count(bins, 0.0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const Beam& beam = scan.beams[i];
-    if (!valid(beam)) continue;
-    const int bin = static_cast<int>(i * bins / n);
-    sum[bin] += beam.range_m;
-    sum_sq[bin] += beam.range_m * beam.range_m;
-    count[bin] += 1.0;
-  }
+  // Angle bins: beam i falls in bin floor(i·bins / n), i.e. bin b holds
+  // beams ceil(b·n/bins) .. ceil((b+1)·n/bins) − 1.
+  const auto first_beam = [&](int b) { return (static_cast<std::size_t>(b) * n + bins - 1) / bins; };
   for (int b = 0; b < bins; ++b) {
-    if (count[b] == 0.0) continue;
-    const double mean = sum[b] / count[b];
-    histogram[b] = kind == HistogramKind::kAngleMean ? mean : std::max(0.0, sum_sq[b] / count[b] - mean * mean);
+    const std::size_t first = first_beam(b);
+    const std::size_t last = first_beam(b + 1);
+    double sum = 0.0, sum_sq = 0.0;
+    int count = 0;
+    for (std::size_t i = first; i < last; ++i) {
+      const Beam& beam = scan.beams[i];
+      if (!valid(beam)) continue;
+      sum += beam.range_m;
+      sum_sq += beam.range_m * beam.range_m;
+      ++count;
+    }
+    if (count == 0) continue;
+    const double mean = sum / count;
+    histogram[b] = kind == HistogramKind::kAngleMean ? mean : std::max(0.0, sum_sq / count - mean * mean);
   }
   return histogram;
 }
@@ -107,18 +111,21 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) 
   const double increment = std::abs(scan.beams[1].angle_rad - scan.beams[0].angle_rad);
   if (!(increment > 0.0)) return 0.0;
   // eq. 4.9: r_next is k beams on, the smallest k with k·increment >= α(r),
-  // cos α = r / (r + 2Δ). α falls as r grows, so k follows from the ranges
-  // r_k at which α(r_k) = k·increment: r_k = 2Δ·cos(kθ) / (1 − cos(kθ)),
-  // decreasing in k. The table is kept while the scan geometry stays.
+  // cos α = r / (r + 2Δ). k comes from a table over 1 cm range steps, each
+  // entry taken at the step's lower end where α is largest, so the spacing
+  // is never less than α. Kept while the scan geometry stays the same.
+  constexpr double kStep = 0.01;
+  constexpr int kSteps = 8000;  // 80 m
   thread_local double cached_increment = -1.0, cached_accuracy = -1.0;
-  thread_local std::vector<double> r_k;  // r_k[k - 1]
+  thread_local std::vector<std::uint16_t> beams_for_range;
   if (increment != cached_increment || range_accuracy_m != cached_accuracy) {
     cached_increment = increment;
     cached_accuracy = range_accuracy_m;
-    r_k.clear();
-    for (int k = 1; k * increment < M_PI / 2; ++k) {
-      const double c = std::cos(k * increment);
-      r_k.push_back(2.0 * range_accuracy_m * c / (1.0 - c));
+    beams_for_range.resize(kSteps + 1);
+    for (int b = 0; b <= kSteps; ++b) {
+      const double r = b * kStep;
+      const double alpha = std::acos(r / (r + 2.0 * range_accuracy_m));
+      beams_for_range[b] = static_cast<std::uint16_t>(std::clamp(std::ceil(alpha / increment - 1e-9), 1.0, 65535.0));
     }
   }
   double total = 0.0;
@@ -126,16 +133,15 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) 
   for (std::size_t i = 0; i < n; ++i) {
     const Beam& beam = scan.beams[i];
     if (!valid(beam)) continue;
-    // First k whose r_k <= r (r_k is decreasing): a binary search.
-    const auto it = std::lower_bound(r_k.begin(), r_k.end(), beam.range_m, std::greater<double>());
-    const std::size_t k = static_cast<std::size_t>(it - r_k.begin()) + 1;
+    const std::size_t k = beams_for_range[std::min(kSteps, static_cast<int>(beam.range_m * (1.0 / kStep)))];
     std::size_t j = i + k;
     while (j < n && !valid(scan.beams[j])) ++j;
     if (j >= n) continue;
     const double difference = beam.range_m - scan.beams[j].range_m;
     const int sign = difference > 0 ? 1 : difference < 0 ? -1 : 0;
-    const std::size_t quarter = i * 4 / n;  // 0..3
-    total += (quarter % 2 == 0) ? sign : -sign;
+    // Quarters 1 and 3 (the even ones counting from 0) add, 2 and 4 subtract.
+    const bool odd_quarter = (i >= n / 4 && i < n / 2) || i >= 3 * n / 4;
+    total += odd_quarter ? -sign : sign;
     ++points;
   }
   return points > 0 ? total / points : 0.0;
@@ -172,7 +178,11 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     travel_per_scan_m_ = travel_per_scan_m_ < 0.0 ? travel_m : 0.9 * travel_per_scan_m_ + 0.1 * travel_m;
   }
   decision.window = window_size();
-  if (scan.count(BeamStatus::kValid) < 2) {
+  int valid_returns = 0;
+  for (const Beam& beam : scan.beams) {
+    if (valid(beam) && ++valid_returns == 2) break;
+  }
+  if (valid_returns < 2) {
     decision.rule = "too few valid returns: passed through unfiltered";
     return decision;
   }
