@@ -42,9 +42,10 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
   if (n == 0) return histogram;
   if (kind == HistogramKind::kRangeCount || kind == HistogramKind::kRangeMedian) {
     std::vector<std::vector<double>> ranges(kind == HistogramKind::kRangeMedian ? bins : 0);
+    const double bins_per_metre = bins / max_range;
     for (const Beam& beam : scan.beams) {
       if (!valid(beam) || beam.range_m >= max_range) continue;
-      const int bin = std::min(bins - 1, static_cast<int>(beam.range_m / max_range * bins));
+      const int bin = std::min(bins - 1, static_cast<int>(beam.range_m * bins_per_metre));
       if (kind == HistogramKind::kRangeCount) {
         histogram[bin] += 1.0;
       } else {
@@ -195,10 +196,6 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     while (static_cast<int>(window_.size()) > std::max(decision.window, config_.max_window)) window_.pop_front();
     return decision;
   };
-  if (config_.corridor.enabled) {
-    decision.corridor = corridor_score(scan, config_.corridor.range_accuracy_m);
-    if (std::abs(decision.corridor) > config_.corridor.threshold) return accept("corridor");
-  }
   if (static_cast<int>(window_.size()) < decision.window) return accept("window filling");
   decision.min_pair = 1.0;
   decision.common = 1.0;
@@ -208,6 +205,12 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     decision.common *= p;
   }
   if (decision.min_pair < config_.p_pair || decision.common < config_.p_common) return accept("uncorrelated");
+  // Only a scan about to be dropped needs the corridor detector: a corridor
+  // scan is never dropped.
+  if (config_.corridor.enabled) {
+    decision.corridor = corridor_score(scan, config_.corridor.range_accuracy_m);
+    if (std::abs(decision.corridor) > config_.corridor.threshold) return accept("corridor");
+  }
   if (consecutive_drops_ >= config_.max_consecutive_drops) return accept("drop limit");
   ++consecutive_drops_;
   decision.keep = false;

@@ -101,7 +101,7 @@ TEST_F(OfficeScans, ACorridorScanIsNeverDropped) {
   for (int i = 0; i < 20; ++i) {
     const Decision d = filter.decide(corridor_scan(corridor_));
     EXPECT_TRUE(d.keep);
-    EXPECT_EQ(d.rule, "corridor");
+    EXPECT_EQ(d.rule, i < config.window ? "window filling" : "corridor");
   }
   config.corridor.enabled = false;  // without the detector the same scans go
   CorrelationFilter plain(config);

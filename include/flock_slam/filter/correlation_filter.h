@@ -63,7 +63,7 @@ struct Decision {
   std::string rule;        // why: "window filling", "corridor", "uncorrelated", "correlated", ...
   double min_pair = 0.0;   // the smallest P_pair against the window
   double common = 0.0;     // P_common = Π P_pair
-  double corridor = 0.0;   // the corridor score
+  double corridor = 0.0;   // the corridor score (worked out only for scans that would be dropped)
   int window = 0;          // the window size used
 };
 
