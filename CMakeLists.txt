@@ -73,9 +73,11 @@ endforeach()
 add_executable(flock_bench_filter bench/filter_bench.cpp)
 target_link_libraries(flock_bench_filter flock_slam_ros)
 
-add_executable(flock_slam_node src/nodes/flock_slam_node.cpp)
-target_link_libraries(flock_slam_node flock_slam_ros)
-install(TARGETS flock_slam_node RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+foreach(node flock_slam_node scan_filter_node)
+  add_executable(${node} src/nodes/${node}.cpp)
+  target_link_libraries(${node} flock_slam_ros)
+  install(TARGETS ${node} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+endforeach()
 
 install(TARGETS flock_slam_core flock_slam_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
