@@ -72,6 +72,20 @@ class GridAgent : public Agent {
         prior = pose_ * step;
       }
     }
+    // The filter comes first: a dropped scan costs nothing more.
+    if (initialized_ && filter_) {
+      std::string reason;
+      const double filter_start = thread_cpu_ms();
+      const bool keep = filter_->accept(scan, prior, &reason);
+      result.filter_us = (thread_cpu_ms() - filter_start) * 1e3;
+      if (!keep) {
+        advance(scan.stamp_ns, prior, odom);
+        result.status = StepStatus::kFiltered;
+        result.reason = reason;
+        result.pose = pose_;
+        return result;
+      }
+    }
     const double start = thread_cpu_ms();
     const matching::ScanPoints points = matching::make_scan_points(scan, config_.scan_points);
     result.points = static_cast<int>(points.size());
@@ -94,19 +108,6 @@ class GridAgent : public Agent {
       result.map_updated = true;
       result.update_ms = thread_cpu_ms() - start;
       return result;
-    }
-    if (filter_) {
-      std::string reason;
-      const double filter_start = thread_cpu_ms();
-      const bool keep = filter_->accept(scan, prior, &reason);
-      result.filter_us = (thread_cpu_ms() - filter_start) * 1e3;
-      if (!keep) {
-        advance(scan.stamp_ns, prior, odom);
-        result.status = StepStatus::kFiltered;
-        result.reason = reason;
-        result.pose = pose_;
-        return result;
-      }
     }
     const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, config_.matcher, &random_);
     const double matched = thread_cpu_ms();
