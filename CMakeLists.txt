@@ -72,6 +72,8 @@ endforeach()
 # Benchmarks (make bench-filter).
 add_executable(flock_bench_filter bench/filter_bench.cpp)
 target_link_libraries(flock_bench_filter flock_slam_ros)
+add_executable(flock_bench_corridor bench/corridor_bench.cpp)
+target_link_libraries(flock_bench_corridor flock_slam_core)
 
 foreach(node flock_slam_node scan_filter_node)
   add_executable(${node} src/nodes/${node}.cpp)

@@ -55,6 +55,7 @@ bench-slam: build
 # The correlation filter's cost per 1040-beam scan, alone (fast-robot preset).
 bench-filter: build
 	@./flock bench_filter --bag bags/sim_single.bag --config config/filter_fast.yaml
+	@./flock bench_corridor
 
 # rviz under Xvfb while a bag plays: docs/rviz.png (installs rviz, xvfb, imagemagick).
 screenshot: build
