@@ -1,5 +1,7 @@
 #include "flock_slam/io/map_image.h"
 
+#include "flock_slam/io/paths.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <cctype>
@@ -10,11 +12,6 @@
 
 namespace flock_slam::io {
 namespace {
-
-std::string folder_of(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
-}
 
 std::string base_name(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
@@ -121,7 +118,7 @@ MapImage load_map_image(const std::string& yaml_path) {
   if (root["negate"]) map.negate = root["negate"].as<int>() != 0;
   if (root["occupied_thresh"]) map.occupied_thresh = root["occupied_thresh"].as<double>();
   if (root["free_thresh"]) map.free_thresh = root["free_thresh"].as<double>();
-  const std::string image_path = !image.empty() && image[0] == '/' ? image : folder_of(yaml_path) + "/" + image;
+  const std::string image_path = resolve_beside(yaml_path, image);
   read_pgm(image_path, &map.width, &map.height, &map.pixels);
   return map;
 }

@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "flock_slam/io/config_reader.h"
+#include "flock_slam/io/paths.h"
 
 #include <cmath>
 #include <set>
@@ -68,11 +69,6 @@ class Reader : public io::ConfigReader {
   }
 };
 
-std::string folder_of(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  return slash == std::string::npos ? std::string(".") : path.substr(0, slash);
-}
-
 void check_rate(const Reader& reader, const std::string& where, double rate_hz, double physics_hz) {
   const double ratio = physics_hz / rate_hz;
   if (std::abs(ratio - std::round(ratio)) > 1e-9 || std::round(ratio) < 1.0) {
@@ -95,7 +91,7 @@ Scenario load_scenario(const std::string& path) {
   std::string world;
   reader.get(root, "world", "scenario", &world);
   if (world.empty()) reader.fail("scenario", "missing key 'world' (a map_server YAML)");
-  scenario.world_yaml = world[0] == '/' ? world : folder_of(path) + "/" + world;
+  scenario.world_yaml = io::resolve_beside(path, world);
   reader.get(root, "seed", "scenario", &scenario.seed);
   scenario.start_time_s = reader.positive(root, "start_time_s", "scenario", scenario.start_time_s);
   scenario.duration_s = reader.positive(root, "duration_s", "scenario", scenario.duration_s);
