@@ -4,7 +4,7 @@ scan_topic: scan                # sensor_msgs/LaserScan in
 map_frame: map                  # REP-105: map -> odom is what this node publishes
 odom_frame: odom                # odometry frame (odom -> base_link from tf)
 base_frame: base_link
-map_publish_period_s: 2.0       # latched nav_msgs/OccupancyGrid on "map" (+ map_metadata)
+map_publish_period_s: 2.0       # latched map (+ map_metadata) and ~path; ~pose goes out per scan
 transform_timeout_s: 0.2        # wait this long for odometry at a scan's stamp
 tf_publish_period_s: 0.05       # map -> odom re-sent this often between scans
 queue_size: 10                  # scans waiting to be processed; older ones are dropped (and counted)

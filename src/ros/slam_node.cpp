@@ -170,7 +170,7 @@ void SlamNode::process(const sensor_msgs::LaserScan& msg) {
     have_map_to_odom_ = true;
     path_.header.stamp = msg.header.stamp;
     path_.poses.push_back(pose);
-    path_pub_.publish(path_);
+    path_dirty_ = true;
   }
   tf_broadcaster_.sendTransform(t);
   pose_pub_.publish(pose);
@@ -196,6 +196,12 @@ void SlamNode::publish_map(const ros::TimerEvent&) {
   nav_msgs::OccupancyGrid grid;
   {
     std::lock_guard<std::mutex> lock(agent_mutex_);
+    // The path grows with every scan: sent with the map, not per scan (the
+    // pose topic is per scan).
+    if (path_dirty_) {
+      path_pub_.publish(path_);
+      path_dirty_ = false;
+    }
     if (!map_dirty_) return;
     map_dirty_ = false;
     int width = 0, height = 0;
@@ -244,6 +250,7 @@ bool SlamNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& r
   std::lock_guard<std::mutex> lock(agent_mutex_);
   agent_->reset();
   path_.poses.clear();
+  path_dirty_ = true;
   have_map_to_odom_ = false;
   map_dirty_ = true;
   response.success = true;

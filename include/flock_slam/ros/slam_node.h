@@ -33,7 +33,7 @@ struct SlamNodeParams {
   std::string map_frame = "map";
   std::string odom_frame = "odom";
   std::string base_frame = "base_link";
-  double map_publish_period_s = 2.0;
+  double map_publish_period_s = 2.0;  // the map and the path (the pose goes out per scan)
   double transform_timeout_s = 0.2;   // how long to wait for odometry at a scan's stamp
   double tf_publish_period_s = 0.05;  // map → odom is re-sent this often between scans
   int queue_size = 10;                // scans waiting for the worker; older ones are dropped
@@ -76,6 +76,7 @@ class SlamNode {
   geometry_msgs::TransformStamped last_map_to_odom_;
   bool have_map_to_odom_ = false;
   bool map_dirty_ = false;
+  bool path_dirty_ = false;
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
