@@ -45,8 +45,11 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   failures_per_level: 60      # consecutive failures before halving
   levels: 6
   bilinear: true              # interpolate occupancy between cell centres
-  prior_translation_weight: 0.1   # cost per m² of leaving the prior
-  prior_rotation_weight: 0.1      # cost per rad²
+  prior_translation_weight: 1.0   # cost per m² of leaving the prior
+  prior_rotation_weight: 1.0      # cost per rad²
+  prior_translation_scale_m: 0.0  # odometry step at which that weight halves (0: constant)
+  prior_rotation_scale_rad: 0.1   # ... turn at which the rotation weight halves
+  prior_min_share: 0.1            # the scaled weights never drop below this share
 
 min_valid_points: 10     # fewer valid returns: the scan is ignored (with a warning)
 max_odom_jump_m: 2.0     # larger odometry steps between scans are ignored (warning)

@@ -62,14 +62,20 @@ class GridAgent : public Agent {
     }
     const std::optional<Pose2> odom = config_.use_odometry ? odom_pose : std::nullopt;
     Pose2 prior = pose_;
+    Pose2 odom_step;
     if (initialized_ && odom && last_odom_) {
       const Pose2 step = last_odom_->between(*odom);
       if (step.translation_norm() > config_.max_odom_jump_m ||
           std::abs(step.theta()) > config_.max_odom_jump_rad) {
         result.reason = "odometry jumped " + std::to_string(step.translation_norm()) + " m / " +
                         std::to_string(step.theta()) + " rad between scans: step ignored";
-      } else {
-        prior = pose_ * step;
+      } else if (!is_identity(step)) {
+        // From the pose at the last scan where odometry moved: when odometry
+        // froze for a few messages (a stalled driver; mit-csail has such
+        // gaps) the matcher has tracked the motion meanwhile, and the jump
+        // that follows must not be added on top of it.
+        prior = odom_anchor_pose_ * step;
+        odom_step = step;
       }
     }
     // The filter comes first: a dropped scan costs nothing more.
@@ -109,7 +115,7 @@ class GridAgent : public Agent {
       result.update_ms = thread_cpu_ms() - start;
       return result;
     }
-    const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, config_.matcher, &random_);
+    const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, prior_weights(odom, odom_step), &random_);
     const double matched = thread_cpu_ms();
     result.match_ms = matched - start;
     result.status = StepStatus::kMatched;
@@ -135,7 +141,7 @@ class GridAgent : public Agent {
 
   void reset() override {
     map_.clear();
-    pose_ = last_update_pose_ = Pose2();
+    pose_ = last_update_pose_ = odom_anchor_pose_ = Pose2();
     last_odom_.reset();
     initialized_ = false;
     last_stamp_ns_ = 0;
@@ -194,10 +200,28 @@ class GridAgent : public Agent {
   const SlamConfig& config() const override { return config_; }
 
  private:
+  // Odometry loosens the prior with the size of its step; with no odometry
+  // the motion is unknown and the prior (the last pose) gets the least weight.
+  matching::MonteCarloConfig prior_weights(const std::optional<Pose2>& odom, const Pose2& odom_step) const {
+    if (odom) return matching::scaled_for_step(config_.matcher, odom_step.translation_norm(), odom_step.theta());
+    matching::MonteCarloConfig m = config_.matcher;
+    m.prior_translation_weight *= m.prior_min_share;
+    m.prior_rotation_weight *= m.prior_min_share;
+    return m;
+  }
+
+  static bool is_identity(const Pose2& step) {
+    return step.translation_norm() < 1e-9 && std::abs(step.theta()) < 1e-9;
+  }
+
   void advance(geometry::StampNs stamp, const Pose2& pose, const std::optional<Pose2>& odom) {
     pose_ = pose;
     last_stamp_ns_ = stamp;
-    if (odom) last_odom_ = odom;
+    if (!odom) return;
+    if (!last_odom_ || !is_identity(last_odom_->between(*odom))) {
+      odom_anchor_pose_ = pose;
+      last_odom_ = odom;
+    }
   }
 
   SlamConfig config_;
@@ -205,7 +229,8 @@ class GridAgent : public Agent {
   common::Random random_;
   Pose2 pose_;
   Pose2 last_update_pose_;
-  std::optional<Pose2> last_odom_;
+  std::optional<Pose2> last_odom_;  // the odometry when it last moved
+  Pose2 odom_anchor_pose_;          // our pose at that scan
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;
 };

@@ -80,7 +80,8 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "matcher";
     r.check_keys(n, w,
                  {"budget_evaluations", "sigma_translation_m", "sigma_rotation_rad", "failures_per_level", "levels",
-                  "bilinear", "prior_translation_weight", "prior_rotation_weight"});
+                  "bilinear", "prior_translation_weight", "prior_rotation_weight", "prior_translation_scale_m",
+                  "prior_rotation_scale_rad", "prior_min_share"});
     auto& m = c.matcher;
     r.get(n, "budget_evaluations", w, &m.budget_evaluations);
     if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "must be >= 1");
@@ -93,6 +94,10 @@ SlamConfig load_slam_config(const std::string& path) {
     r.get(n, "bilinear", w, &m.bilinear);
     m.prior_translation_weight = r.non_negative(n, "prior_translation_weight", w, m.prior_translation_weight);
     m.prior_rotation_weight = r.non_negative(n, "prior_rotation_weight", w, m.prior_rotation_weight);
+    m.prior_translation_scale_m = r.non_negative(n, "prior_translation_scale_m", w, m.prior_translation_scale_m);
+    m.prior_rotation_scale_rad = r.non_negative(n, "prior_rotation_scale_rad", w, m.prior_rotation_scale_rad);
+    m.prior_min_share = r.non_negative(n, "prior_min_share", w, m.prior_min_share);
+    if (m.prior_min_share > 1.0) r.fail(w + ".prior_min_share", "must be <= 1");
   }
   return c;
 }

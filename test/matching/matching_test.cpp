@@ -53,8 +53,12 @@ TEST_F(OfficeMatch, ScoreIsHighestAtTheTruePose) {
   }
 }
 
+// The search's reach: the prior at the weight the agent gives it when the
+// motion is unknown (no odometry, or a sharp turn), so that the map decides.
 TEST_F(OfficeMatch, MonteCarloRecoversThePoseFromAFarPrior) {
-  const MonteCarloConfig config;
+  MonteCarloConfig config;
+  config.prior_translation_weight *= config.prior_min_share;
+  config.prior_rotation_weight *= config.prior_min_share;
   int recovered = 0;
   for (int trial = 0; trial < 8; ++trial) {
     const double angle = trial * M_PI / 4;
@@ -81,6 +85,26 @@ TEST_F(OfficeMatch, LargerBudgetNeverScoresLower) {
     EXPECT_GE(result.objective, previous) << budget;
     previous = result.objective;
   }
+}
+
+TEST(MonteCarloConfig, PriorLoosensWithTheOdometryStepDownToAFloor) {
+  MonteCarloConfig config;
+  config.prior_translation_weight = 2.0;
+  config.prior_rotation_weight = 1.0;
+  config.prior_translation_scale_m = 0.5;
+  config.prior_rotation_scale_rad = 0.1;
+  config.prior_min_share = 0.1;
+  const MonteCarloConfig still = scaled_for_step(config, 0.0, 0.0);
+  EXPECT_DOUBLE_EQ(still.prior_translation_weight, 2.0);
+  EXPECT_DOUBLE_EQ(still.prior_rotation_weight, 1.0);
+  const MonteCarloConfig turning = scaled_for_step(config, 0.5, -0.1);  // both at their scale: halved
+  EXPECT_DOUBLE_EQ(turning.prior_translation_weight, 1.0);
+  EXPECT_DOUBLE_EQ(turning.prior_rotation_weight, 0.5);
+  const MonteCarloConfig sharp = scaled_for_step(config, 10.0, 1.5);  // never below the floor
+  EXPECT_DOUBLE_EQ(sharp.prior_translation_weight, 0.2);
+  EXPECT_DOUBLE_EQ(sharp.prior_rotation_weight, 0.1);
+  config.prior_rotation_scale_rad = 0.0;  // 0: constant
+  EXPECT_DOUBLE_EQ(scaled_for_step(config, 0.0, 1.5).prior_rotation_weight, 1.0);
 }
 
 TEST(ScanPoints, WeightsAndSpacing) {

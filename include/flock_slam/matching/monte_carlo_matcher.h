@@ -8,6 +8,8 @@
 // least as high: it is anytime.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 
 #include "flock_slam/common/random.h"
@@ -25,9 +27,33 @@ struct MonteCarloConfig {
   bool bilinear = true;
   // Cost of straying from the prior, subtracted from the score: along a
   // corridor the map cannot tell positions apart, and odometry should win.
-  double prior_translation_weight = 0.1;  // per m²
-  double prior_rotation_weight = 0.1;     // per rad²
+  double prior_translation_weight = 1.0;  // per m²
+  double prior_rotation_weight = 1.0;     // per rad²
+  // The odometry step at which each weight halves (0: constant weights):
+  // odometry errs in proportion to the motion, so a long step or a sharp
+  // turn loosens the prior, while a robot driving straight along a corridor
+  // stays held by it.
+  double prior_translation_scale_m = 0.0;
+  double prior_rotation_scale_rad = 0.1;
+  // ... but never below this share of it: however sharp the turn, a match
+  // half a turn away from odometry stays costly.
+  double prior_min_share = 0.1;
 };
+
+// The prior's weights for an odometry step of `translation_m` and
+// `rotation_rad`: w · max(min_share, 1 / (1 + (step / scale)²)) for each.
+inline MonteCarloConfig scaled_for_step(MonteCarloConfig config, double translation_m, double rotation_rad) {
+  const double min_share = config.prior_min_share;
+  const auto scale = [min_share](double weight, double step, double scale_at) {
+    if (scale_at <= 0.0) return weight;
+    const double r = step / scale_at;
+    return weight * std::max(min_share, 1.0 / (1.0 + r * r));
+  };
+  config.prior_translation_weight =
+      scale(config.prior_translation_weight, translation_m, config.prior_translation_scale_m);
+  config.prior_rotation_weight = scale(config.prior_rotation_weight, std::abs(rotation_rad), config.prior_rotation_scale_rad);
+  return config;
+}
 
 struct MatchResult {
   geometry::Pose2 pose;
