@@ -49,9 +49,13 @@ class ScanFilterNode {
       return;
     }
     double travel = -1.0;
-    if (buffer_.canTransform(odom_frame_, base_frame_, msg->header.stamp, ros::Duration(0.05))) {
-      const Pose2 odom =
-          flock_slam::ros_bridge::to_pose2(buffer_.lookupTransform(odom_frame_, base_frame_, msg->header.stamp).transform);
+    // Never wait for tf: under sim time a wait with a timeout lasts until the
+    // clock moves on, and when a bag ends it never does (the last scan would
+    // hang). Odometry at the scan's stamp if it is in, else the latest.
+    ros::Time at = msg->header.stamp;
+    if (!buffer_.canTransform(odom_frame_, base_frame_, at)) at = ros::Time(0);
+    if (buffer_.canTransform(odom_frame_, base_frame_, at)) {
+      const Pose2 odom = flock_slam::ros_bridge::to_pose2(buffer_.lookupTransform(odom_frame_, base_frame_, at).transform);
       if (have_odom_) travel = last_odom_.between(odom).translation_norm();
       last_odom_ = odom;
       have_odom_ = true;
@@ -64,8 +68,8 @@ class ScanFilterNode {
       ++dropped_;
     }
     char text[256];
-    std::snprintf(text, sizeof(text), "%.6f %s %s (min P_pair %.4f, P_common %.4f, corridor %.2f, k %d)",
-                  msg->header.stamp.toSec(), d.keep ? "kept" : "dropped", d.rule.c_str(), d.min_pair, d.common,
+    std::snprintf(text, sizeof(text), "%u.%09u %s %s (min P_pair %.4f, P_common %.4f, corridor %.2f, k %d)",
+                  msg->header.stamp.sec, msg->header.stamp.nsec, d.keep ? "kept" : "dropped", d.rule.c_str(), d.min_pair, d.common,
                   d.corridor, d.window);
     std_msgs::String decision;
     decision.data = text;

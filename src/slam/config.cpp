@@ -32,7 +32,7 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "correlation_filter";
     r.check_keys(n, w,
                  {"histogram", "bins", "window", "max_window", "p_pair", "p_common", "max_consecutive_drops",
-                  "max_range_m", "corridor", "corridor_range_accuracy_m", "corridor_threshold"});
+                  "max_travel_m", "max_range_m", "corridor", "corridor_range_accuracy_m", "corridor_threshold"});
     auto& f = c.correlation_filter;
     const std::string kind = r.choice(n, "histogram", w, filter::to_string(f.kind),
                                       {"range_count", "range_median", "angle_mean", "angle_variance"});
@@ -47,6 +47,7 @@ SlamConfig load_slam_config(const std::string& path) {
     f.p_common = r.in_range(n, "p_common", w, f.p_common, -1.0, 1.0);
     r.get(n, "max_consecutive_drops", w, &f.max_consecutive_drops);
     if (f.max_consecutive_drops < 0) r.fail(w + ".max_consecutive_drops", "must be >= 0");
+    f.max_travel_m = r.non_negative(n, "max_travel_m", w, f.max_travel_m);
     f.max_range_m = r.non_negative(n, "max_range_m", w, f.max_range_m);
     r.get(n, "corridor", w, &f.corridor.enabled);
     f.corridor.range_accuracy_m = r.positive(n, "corridor_range_accuracy_m", w, f.corridor.range_accuracy_m);

@@ -145,6 +145,25 @@ TEST_F(OfficeScans, DropLimitAndThresholds) {
   EXPECT_EQ(third(config).rule, "uncorrelated");
 }
 
+TEST_F(OfficeScans, TravelLimitKeepsAScanOnceOdometryMovedFarEnough) {
+  FilterConfig config;
+  config.window = 2;
+  config.max_consecutive_drops = 100;
+  config.max_travel_m = 0.25;
+  CorrelationFilter filter(config);
+  std::vector<std::string> rules;
+  // The same view while odometry reports 0.1 m per scan: the third drop
+  // would put 0.3 m between kept scans.
+  for (int i = 0; i < 7; ++i) rules.push_back(filter.decide(scan_at(room_), 0.1).rule);
+  EXPECT_EQ(rules, (std::vector<std::string>{"window filling", "window filling", "correlated", "correlated",
+                                             "travel limit", "correlated", "correlated"}));
+  config.max_travel_m = 0.0;  // off: travel never keeps a scan
+  CorrelationFilter off(config);
+  for (int i = 0; i < 7; ++i) EXPECT_NE(off.decide(scan_at(room_), 0.1).rule, "travel limit");
+  config.max_travel_m = -1.0;
+  EXPECT_THROW(CorrelationFilter{config}, std::invalid_argument);
+}
+
 TEST(WindowSize, FollowsTheTravelPerScan) {
   FilterConfig config;
   config.window = 0;

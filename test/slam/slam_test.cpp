@@ -189,6 +189,7 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(ff.p_pair, cf.p_pair);
   EXPECT_EQ(ff.p_common, cf.p_common);
   EXPECT_EQ(ff.max_consecutive_drops, cf.max_consecutive_drops);
+  EXPECT_EQ(ff.max_travel_m, cf.max_travel_m);
   EXPECT_EQ(ff.max_range_m, cf.max_range_m);
   EXPECT_EQ(ff.corridor.enabled, cf.corridor.enabled);
   EXPECT_EQ(ff.corridor.range_accuracy_m, cf.corridor.range_accuracy_m);

@@ -54,6 +54,10 @@ struct FilterConfig {
   double p_pair = 0.96;         // every pair must correlate at least this much ...
   double p_common = 0.8;        // ... and their product at least this much to drop
   int max_consecutive_drops = 10;
+  // > 0: keep a scan once odometry has moved this far since the last kept
+  // one, however well it correlates (at 5 Hz a straight corridor looks the
+  // same scan after scan while the robot covers metres).
+  double max_travel_m = 0.0;
   double max_range_m = 0.0;     // range bins up to this (<= 0: the scan's range_max)
   CorridorConfig corridor;
 };
@@ -84,6 +88,7 @@ class CorrelationFilter {
   FilterConfig config_;
   std::deque<std::vector<double>> window_;
   int consecutive_drops_ = 0;
+  double travel_since_kept_m_ = 0.0;
   double travel_per_scan_m_ = -1.0;  // running mean
 };
 
