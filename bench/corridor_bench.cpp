@@ -26,11 +26,16 @@ struct Region {
 int main(int argc, char** argv) {
   using namespace flock_slam;
   try {
-    const io::CommandLine cli(argc, argv, {"world", "samples", "accuracy", "threshold"});
+    const io::CommandLine cli(argc, argv, {"world", "samples", "accuracy", "threshold", "max-width", "min-length"});
     const sim::World world = sim::World::load(cli.get("world", "bags/worlds/office.yaml"));
     const int samples = static_cast<int>(cli.get_int("samples", 400));
     const double accuracy = cli.get_double("accuracy", 0.03);
     const double threshold = cli.get_double("threshold", 0.5);
+    filter::CorridorConfig config;
+    config.range_accuracy_m = accuracy;
+    config.threshold = threshold;
+    config.max_width_m = cli.get_double("max-width", 2.5);
+    config.min_length_m = cli.get_double("min-length", config.min_length_m);
     // The office world of scripts/make_worlds.py: ring corridor and cross corridor, and rooms.
     const std::vector<Region> corridors = {{6.5, 4.5, 23.5, 5.5, 0.0},        {6.5, 14.5, 23.5, 15.5, 0.0},
                                            {4.5, 6.5, 5.5, 13.5, M_PI / 2},  {24.5, 6.5, 25.5, 13.5, M_PI / 2},
@@ -40,7 +45,7 @@ int main(int argc, char** argv) {
                                        {16.5, 6.5, 23.5, 13.5, NAN}, {0.5, 16.5, 9.5, 19.5, NAN}};
     sim::LidarConfig lidar;
     common::Random random(1);
-    auto sample = [&](const std::vector<Region>& regions, int* flagged, int* total) {
+    auto sample = [&](const std::vector<Region>& regions, int flagged[3], int* total) {
       for (int i = 0; i < samples; ++i) {
         const Region& r = regions[static_cast<std::size_t>(random.uniform() * regions.size())];
         const double x = r.x0 + random.uniform() * (r.x1 - r.x0), y = r.y0 + random.uniform() * (r.y1 - r.y0);
@@ -53,15 +58,21 @@ int main(int argc, char** argv) {
         const geometry::LaserScan scan = geometry::make_scan(0, "laser", lidar.angle_min_rad(), lidar.angle_increment_rad(),
                                                              lidar.range_min_m, lidar.range_max_m, ranges, lidar.mount);
         ++*total;
-        if (std::abs(filter::corridor_score(scan, accuracy)) > threshold) ++*flagged;
+        const filter::CorridorVerdict v = filter::check_corridor(scan, config);
+        if (std::abs(v.score) > threshold) ++flagged[0];
+        if (v.width_m < config.max_width_m && v.along_m >= config.min_length_m) ++flagged[1];
+        if (v.corridor) ++flagged[2];
       }
     };
-    int corridor_hits = 0, corridor_total = 0, room_hits = 0, room_total = 0;
-    sample(corridors, &corridor_hits, &corridor_total);
-    sample(rooms, &room_hits, &room_total);
-    std::printf("corridor scans: %d of %d flagged (recall %.1f %%); room scans: %d of %d flagged (false positives %.1f %%)\n",
-                corridor_hits, corridor_total, 100.0 * corridor_hits / corridor_total, room_hits, room_total,
-                100.0 * room_hits / room_total);
+    int corridor_hits[3] = {0, 0, 0}, room_hits[3] = {0, 0, 0}, corridor_total = 0, room_total = 0;
+    sample(corridors, corridor_hits, &corridor_total);
+    sample(rooms, room_hits, &room_total);
+    const char* names[3] = {"score (4.4)", "width", "either (the filter's)"};
+    for (int k = 0; k < 3; ++k) {
+      std::printf("%-22s corridor scans: %d of %d flagged (recall %.1f %%); room scans: %d of %d flagged (false positives %.1f %%)\n",
+                  names[k], corridor_hits[k], corridor_total, 100.0 * corridor_hits[k] / corridor_total, room_hits[k],
+                  room_total, 100.0 * room_hits[k] / room_total);
+    }
     return 0;
   } catch (const std::exception& error) {
     std::cerr << "flock bench_corridor: error: " << error.what() << "\n";

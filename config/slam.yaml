@@ -21,6 +21,8 @@ correlation_filter:      # used when filter: correlation (presets: config/filter
   corridor: true         # never drop a scan the corridor detector flags [§4.4]
   corridor_range_accuracy_m: 0.03   # the lidar's range error, for the alpha spacing
   corridor_threshold: 0.5
+  corridor_max_width_m: 0.0   # > 0: also walls closer than this on opposite sides (2.5 in a 2 m corridor world)
+  corridor_min_length_m: 3.0  # ... with this much open space along them
 
 map_update:              # [§2.1] how one scan is added to the grid
   hit_probability: 0.95  # occupancy of a hit before the beam split

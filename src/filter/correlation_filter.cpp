@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 
 namespace flock_slam::filter {
@@ -162,6 +163,58 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) 
   return points > 0 ? static_cast<double>(total) / points : 0.0;
 }
 
+double corridor_width(const geometry::LaserScan& scan, double* along_m) {
+  *along_m = 0.0;
+  const std::size_t n = scan.beams.size();
+  if (n < 8) return std::numeric_limits<double>::infinity();
+  const double increment = (scan.beams[n - 1].angle_rad - scan.beams[0].angle_rad) / static_cast<double>(n - 1);
+  if (!(increment > 0.0)) return std::numeric_limits<double>::infinity();
+  const auto half_turn = static_cast<std::size_t>(std::lround(M_PI / increment));
+  if (half_turn >= n) return std::numeric_limits<double>::infinity();
+  double best = std::numeric_limits<double>::infinity();
+  std::size_t best_i = 0;
+  for (std::size_t i = 0; i + half_turn < n; ++i) {
+    const Beam& a = scan.beams[i];
+    const Beam& b = scan.beams[i + half_turn];
+    if (!valid(a) || !valid(b)) continue;
+    const double w = a.range_m + b.range_m;
+    if (w < best) {
+      best = w;
+      best_i = i;
+    }
+  }
+  if (!std::isfinite(best)) return best;
+  // The corridor's axis is a quarter turn from the pair, on either side.
+  const auto quarter = static_cast<long>(half_turn / 2);
+  const auto spread = static_cast<long>(std::lround((10.0 * M_PI / 180.0) / increment));
+  for (const long centre : {static_cast<long>(best_i) + quarter, static_cast<long>(best_i) - quarter + static_cast<long>(half_turn)}) {
+    for (long j = centre - spread; j <= centre + spread; ++j) {
+      if (j < 0 || j >= static_cast<long>(n)) continue;
+      const Beam& beam = scan.beams[static_cast<std::size_t>(j)];
+      const double r = valid(beam) ? beam.range_m : beam.status == BeamStatus::kNoReturn ? scan.range_max_m : 0.0;
+      *along_m = std::max(*along_m, r);
+    }
+  }
+  return best;
+}
+
+CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config) {
+  CorridorVerdict v;
+  v.score = corridor_score(scan, config.range_accuracy_m);
+  if (std::abs(v.score) > config.threshold) {
+    v.corridor = true;
+    v.by = "score";
+  }
+  if (config.max_width_m > 0.0) {
+    v.width_m = corridor_width(scan, &v.along_m);
+    if (!v.corridor && v.width_m < config.max_width_m && v.along_m >= config.min_length_m) {
+      v.corridor = true;
+      v.by = "width";
+    }
+  }
+  return v;
+}
+
 CorrelationFilter::CorrelationFilter(const FilterConfig& config) : config_(config) {
   if (config_.bins < 2) throw std::invalid_argument("filter: bins must be >= 2");
   if (config_.window < 0) throw std::invalid_argument("filter: window must be >= 0 (0 = automatic)");
@@ -226,8 +279,9 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
   // Only a scan about to be dropped needs the corridor detector: a corridor
   // scan is never dropped.
   if (config_.corridor.enabled) {
-    decision.corridor = corridor_score(scan, config_.corridor.range_accuracy_m);
-    if (std::abs(decision.corridor) > config_.corridor.threshold) return accept("corridor");
+    const CorridorVerdict corridor = check_corridor(scan, config_.corridor);
+    decision.corridor = corridor.score;
+    if (corridor.corridor) return accept(corridor.by[0] == 's' ? "corridor" : "corridor (width)");
   }
   if (consecutive_drops_ >= config_.max_consecutive_drops) return accept("drop limit");
   if (config_.max_travel_m > 0.0 && travel_since_kept_m_ > config_.max_travel_m) return accept("travel limit");

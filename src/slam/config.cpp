@@ -32,7 +32,8 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "correlation_filter";
     r.check_keys(n, w,
                  {"histogram", "bins", "window", "max_window", "p_pair", "p_common", "max_consecutive_drops",
-                  "max_travel_m", "max_range_m", "corridor", "corridor_range_accuracy_m", "corridor_threshold"});
+                  "max_travel_m", "max_range_m", "corridor", "corridor_range_accuracy_m", "corridor_threshold",
+                  "corridor_max_width_m", "corridor_min_length_m"});
     auto& f = c.correlation_filter;
     const std::string kind = r.choice(n, "histogram", w, filter::to_string(f.kind),
                                       {"range_count", "range_median", "angle_mean", "angle_variance"});
@@ -52,6 +53,8 @@ SlamConfig load_slam_config(const std::string& path) {
     r.get(n, "corridor", w, &f.corridor.enabled);
     f.corridor.range_accuracy_m = r.positive(n, "corridor_range_accuracy_m", w, f.corridor.range_accuracy_m);
     f.corridor.threshold = r.in_range(n, "corridor_threshold", w, f.corridor.threshold, 0.0, 1.0);
+    f.corridor.max_width_m = r.non_negative(n, "corridor_max_width_m", w, f.corridor.max_width_m);
+    f.corridor.min_length_m = r.non_negative(n, "corridor_min_length_m", w, f.corridor.min_length_m);
   }
   if (const YAML::Node n = root["map_update"]) {
     const std::string w = "map_update";

@@ -110,6 +110,28 @@ TEST_F(OfficeScans, ACorridorScanIsNeverDropped) {
   EXPECT_GT(dropped, 10);
 }
 
+TEST_F(OfficeScans, WidthTestFlagsACorridorAndNotTheOpenRoom) {
+  double along = 0.0;
+  // The 2 m corridor (1.9 m between its wall cells), looking along it.
+  const geometry::LaserScan corridor = corridor_scan(Pose2(10.0, 1.0, 0.1));
+  EXPECT_NEAR(corridor_width(corridor, &along), 1.9, 0.1);  // between the wall cells
+  EXPECT_GT(along, 10.0);
+  CorridorConfig config;
+  config.threshold = 1.0;  // the score alone never flags
+  EXPECT_FALSE(check_corridor(corridor, config).corridor) << "the width test is off by default";
+  config.max_width_m = 2.5;
+  const CorridorVerdict v = check_corridor(corridor, config);
+  EXPECT_TRUE(v.corridor);
+  EXPECT_STREQ(v.by, "width");
+  // In the 8 x 8 m inner room of the office, clear of its table: no
+  // narrow pair of opposite walls.
+  const CorridorVerdict room = check_corridor(scan_at(Pose2(7.0, 12.5, 0.3)), config);
+  EXPECT_FALSE(room.corridor) << room.width_m << " m wide, " << room.along_m << " m along";
+  // No beams, no pair.
+  geometry::LaserScan empty;
+  EXPECT_TRUE(std::isinf(corridor_width(empty, &along)));
+}
+
 TEST_F(OfficeScans, DropLimitAndThresholds) {
   FilterConfig config;
   config.window = 2;

@@ -194,6 +194,8 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(ff.corridor.enabled, cf.corridor.enabled);
   EXPECT_EQ(ff.corridor.range_accuracy_m, cf.corridor.range_accuracy_m);
   EXPECT_EQ(ff.corridor.threshold, cf.corridor.threshold);
+  EXPECT_EQ(ff.corridor.max_width_m, cf.corridor.max_width_m);
+  EXPECT_EQ(ff.corridor.min_length_m, cf.corridor.min_length_m);
   EXPECT_EQ(file.map_update.hit_probability, code.map_update.hit_probability);
   EXPECT_EQ(file.map_update.hit_quality, code.map_update.hit_quality);
   EXPECT_EQ(file.map_update.free_probability, code.map_update.free_probability);

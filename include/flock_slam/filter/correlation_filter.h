@@ -38,7 +38,27 @@ struct CorridorConfig {
   bool enabled = true;
   double range_accuracy_m = 0.03;  // Δ, the lidar's maximum range error (eq. 4.9)
   double threshold = 0.5;          // |score| above this: a corridor
+  // The width test, ORed with the score (> 0 enables it): walls closer than
+  // this on two opposite sides, and open space beyond min_length_m along.
+  double max_width_m = 0.0;
+  double min_length_m = 3.0;
 };
+
+// The width test: over every pair of beams half a turn apart (angle φ and
+// φ − π, both valid), the narrowest r(φ) + r(φ − π); `along_m` gets the
+// longest range within ±10° of the axis across that pair (no return counts
+// as open: range_max). Returns the width, or +inf when the field of view
+// holds no such pair.
+double corridor_width(const geometry::LaserScan& scan, double* along_m);
+
+struct CorridorVerdict {
+  double score = 0.0;  // corridor_score
+  double width_m = 0.0;
+  double along_m = 0.0;
+  bool corridor = false;
+  const char* by = "";  // "score" | "width"
+};
+CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config);
 
 // The corridor score of §4.4 in [-1, 1]: over the four angular quarters,
 // sign(r_i − r_next) added in quarters 1 and 3 and subtracted in 2 and 4,
