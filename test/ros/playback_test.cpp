@@ -9,6 +9,8 @@
 
 #include <vector>
 
+#include "rostest_util.h"
+
 TEST(Playback, ScansHaveATransformToOdomAtTheirStamps) {
   ros::NodeHandle nh;
   tf2_ros::Buffer buffer;
@@ -39,10 +41,4 @@ TEST(Playback, ScansHaveATransformToOdomAtTheirStamps) {
   EXPECT_GE(placed, 30);
 }
 
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "playback_test");
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
-  return RUN_ALL_TESTS();
-}
+int main(int argc, char** argv) { return flock_slam::testing::run_rostest(argc, argv, "playback_test"); }

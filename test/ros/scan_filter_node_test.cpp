@@ -12,15 +12,12 @@
 
 #include "flock_slam/filter/correlation_filter.h"
 #include "flock_slam/ros/bag_reader.h"
+#include "rostest_util.h"
 #include "flock_slam/slam/config.h"
 
 namespace {
 
-std::string param(const std::string& name) {
-  std::string value;
-  ros::NodeHandle("~").getParam(name, value);
-  return value;
-}
+using flock_slam::testing::param;
 
 TEST(ScanFilterNode, RelaysAndDecidesAsTheCoreFilter) {
   ros::NodeHandle nh;
@@ -101,10 +98,4 @@ TEST(ScanFilterNode, RelaysAndDecidesAsTheCoreFilter) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "scan_filter_node_test");
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
-  return RUN_ALL_TESTS();
-}
+int main(int argc, char** argv) { return flock_slam::testing::run_rostest(argc, argv, "scan_filter_node_test"); }

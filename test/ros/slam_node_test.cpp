@@ -12,16 +12,13 @@
 #include <mutex>
 
 #include "flock_slam/ros/bag_reader.h"
+#include "rostest_util.h"
 #include "flock_slam/slam/agent.h"
 #include "flock_slam/slam/config.h"
 
 namespace {
 
-std::string param(const std::string& name) {
-  std::string value;
-  ros::NodeHandle("~").getParam(name, value);
-  return value;
-}
+using flock_slam::testing::param;
 
 TEST(SlamNode, PublishesTheMapAndMatchesTheOfflineRun) {
   ros::NodeHandle nh;
@@ -88,10 +85,4 @@ TEST(SlamNode, PublishesTheMapAndMatchesTheOfflineRun) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  testing::InitGoogleTest(&argc, argv);
-  ros::init(argc, argv, "slam_node_test");
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
-  return RUN_ALL_TESTS();
-}
+int main(int argc, char** argv) { return flock_slam::testing::run_rostest(argc, argv, "slam_node_test"); }
