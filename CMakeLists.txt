@@ -17,8 +17,9 @@ find_package(rostest REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
 
+add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg)
 add_service_files(FILES SaveMap.srv)
-generate_messages(DEPENDENCIES std_msgs)
+generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -55,6 +56,7 @@ target_link_libraries(flock_slam_core PUBLIC yaml-cpp)
 add_library(flock_slam_ros
   src/ros/bag_reader.cpp
   src/ros/conversions.cpp
+  src/ros/map_msg.cpp
   src/ros/sim_bag_writer.cpp
   src/ros/slam_node.cpp
 )
@@ -110,6 +112,7 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(slam_test test/slam/slam_test.cpp flock_slam_core)
   flock_gtest(bag_reader_test test/ros/bag_reader_test.cpp flock_slam_ros)
   flock_gtest(tools_test test/ros/tools_test.cpp flock_slam_ros)
+  flock_gtest(map_msg_test test/ros/map_msg_test.cpp flock_slam_ros)
   add_dependencies(tools_test flock_sim flock_odom)
   add_rostest_gtest(playback_test test/ros/playback.test test/ros/playback_test.cpp)
   target_link_libraries(playback_test ${catkin_LIBRARIES})

@@ -1,0 +1,18 @@
+# What one agent made of a peer's map: the relative pose it found and what it
+# did with the map, accepted or not and why.
+std_msgs/Header header         # frame_id: this agent's map frame
+string agent_id                # who computed it
+string peer_id
+uint32 peer_map_version
+bool accepted
+string reason                  # "merged", or why not (weak match, ambiguous, bad map: ...)
+geometry_msgs/Pose2D relative_pose   # the peer's map frame in this agent's map frame
+float64 score                  # of the best candidate
+float64 runner_up_score        # of the best candidate clearly apart from it
+float64 ambiguity              # runner_up_score / score: near 1 = ambiguous
+float64 excluded_fraction      # share of the peer's known cells left out as conflicting
+uint32 conflict_regions
+float64 match_ms
+float64 merge_ms
+uint64 bytes_received
+uint64 bytes_sent

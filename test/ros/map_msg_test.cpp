@@ -1,0 +1,97 @@
+// flock_slam/TbmMap: a grid survives the trip, and every kind of bad map a
+// peer could send is rejected with its reason before anything is applied.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+
+#include "flock_slam/map/map_file.h"
+#include "flock_slam/map/scan_update.h"
+#include "flock_slam/ros/map_msg.h"
+
+namespace flock_slam::ros_bridge {
+namespace {
+
+using map::GridMap;
+using map::TbmCell;
+
+GridMap<TbmCell> sample_map() {
+  GridMap<TbmCell> grid(0.05);
+  std::vector<float> ranges(360);
+  for (std::size_t i = 0; i < ranges.size(); ++i) ranges[i] = 2.0f + 1.5f * std::sin(i * 0.05f);
+  map::add_scan(&grid, geometry::make_scan(1, "laser", -M_PI, M_PI / 180, 0.1, 30.0, ranges, geometry::Pose2()),
+                geometry::Pose2(0.3, -0.2, 0.4), map::ScanUpdateConfig());
+  return grid;
+}
+
+// Recomputes both checksums after a change to the payload, so that only the
+// check under test can catch it.
+void reseal(flock_slam::TbmMap* msg) {
+  const std::size_t body = msg->data.size() - 4;
+  const std::uint32_t crc = map::crc32(msg->data.data(), body);
+  for (int i = 0; i < 4; ++i) msg->data[body + i] = static_cast<std::uint8_t>(crc >> (8 * i));
+  msg->checksum = crc;
+}
+
+void expect_rejected(const std::function<void(flock_slam::TbmMap*)>& spoil, const std::string& reason) {
+  flock_slam::TbmMap msg = to_map_msg(sample_map(), "robot2", 7, "robot2/map", ros::Time(5, 0));
+  spoil(&msg);
+  try {
+    from_map_msg(msg, MapMsgLimits());
+    ADD_FAILURE() << "accepted a map that should fail with: " << reason;
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find(reason), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("robot2"), std::string::npos) << "names the sender: " << error.what();
+  }
+}
+
+TEST(TbmMapMsg, RoundTripKeepsEveryCell) {
+  const GridMap<TbmCell> grid = sample_map();
+  const flock_slam::TbmMap msg = to_map_msg(grid, "robot1", 3, "robot1/map", ros::Time(12, 5));
+  EXPECT_EQ(msg.agent_id, "robot1");
+  EXPECT_EQ(msg.map_version, 3u);
+  EXPECT_EQ(msg.cell_model, "tbm");
+  EXPECT_EQ(msg.header.frame_id, "robot1/map");
+  const GridMap<TbmCell> back = from_map_msg(msg, MapMsgLimits());
+  const map::CellBounds b = grid.bounds();
+  ASSERT_FALSE(b.empty());
+  EXPECT_EQ(msg.width_cells, static_cast<std::uint32_t>(b.width()));
+  int known = 0;
+  for (int y = b.min_y; y <= b.max_y; ++y) {
+    for (int x = b.min_x; x <= b.max_x; ++x) {
+      ASSERT_EQ(grid.at(x, y).raw_occupied(), back.at(x, y).raw_occupied());
+      ASSERT_EQ(grid.at(x, y).raw_empty(), back.at(x, y).raw_empty());
+      known += grid.at(x, y).known() ? 1 : 0;
+    }
+  }
+  EXPECT_GT(known, 1000);
+}
+
+TEST(TbmMapMsg, BadMapsAreRejectedWithTheirReason) {
+  expect_rejected([](flock_slam::TbmMap* m) { m->resolution_m = 0.1; }, "resolution");
+  expect_rejected([](flock_slam::TbmMap* m) { m->resolution_m = NAN; }, "resolution");
+  expect_rejected([](flock_slam::TbmMap* m) { m->data[m->data.size() / 2] ^= 0x40; }, "checksum mismatch");
+  expect_rejected([](flock_slam::TbmMap* m) { m->checksum ^= 1; }, "checksum mismatch");
+  expect_rejected([](flock_slam::TbmMap* m) { m->width_cells = m->height_cells = 1000000; }, "over the limit");
+  expect_rejected([](flock_slam::TbmMap* m) { m->data.resize(5); }, "truncated");
+  expect_rejected(
+      [](flock_slam::TbmMap* m) {
+        m->data.resize(m->data.size() - 100);
+        reseal(m);
+      },
+      "truncated");
+  expect_rejected([](flock_slam::TbmMap* m) { m->format_version = 99; }, "format version");
+  expect_rejected([](flock_slam::TbmMap* m) { m->cell_model = "bayes"; }, "cell model");
+  expect_rejected([](flock_slam::TbmMap* m) { m->min_x_cell += 1; }, "declared bounds");
+  expect_rejected(
+      [](flock_slam::TbmMap* m) {
+        // The first cell of the last tile: both masses near 1.
+        const std::size_t cell = m->data.size() - 4 - 32 * 32 * 4;
+        m->data[cell] = m->data[cell + 1] = m->data[cell + 2] = m->data[cell + 3] = 0xF0;
+        reseal(m);
+      },
+      "masses");
+}
+
+}  // namespace
+}  // namespace flock_slam::ros_bridge
