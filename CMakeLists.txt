@@ -43,6 +43,7 @@ add_library(flock_slam_core
   src/map/cell.cpp
   src/map/map_file.cpp
   src/matching/scan_points.cpp
+  src/matching/branch_and_bound_matcher.cpp
   src/slam/agent.cpp
   src/slam/config.cpp
   src/sim/scenario.cpp

@@ -5,6 +5,7 @@
 #include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/map/scan_update.h"
+#include "flock_slam/matching/branch_and_bound_matcher.h"
 #include "flock_slam/matching/monte_carlo_matcher.h"
 #include "flock_slam/sim/simulator.h"
 #include "flock_slam/sim/world.h"
@@ -105,6 +106,46 @@ TEST(MonteCarloConfig, PriorLoosensWithTheOdometryStepDownToAFloor) {
   EXPECT_DOUBLE_EQ(sharp.prior_rotation_weight, 0.1);
   config.prior_rotation_scale_rad = 0.0;  // 0: constant
   EXPECT_DOUBLE_EQ(scaled_for_step(config, 0.0, 1.5).prior_rotation_weight, 1.0);
+}
+
+TEST_F(OfficeMatch, BranchAndBoundFindsThePoseAnywhereInTheWindow) {
+  const MatchGrid grid(map_, 6, 120);
+  BranchAndBoundConfig config;
+  // Priors up to 3 m off, with any heading error.
+  for (const Pose2& offset : {Pose2(2.0, -1.5, 2.5), Pose2(-2.5, 1.0, -1.2), Pose2(0.5, 2.0, 3.1)}) {
+    const Pose2 prior(truth_.x() + offset.x(), truth_.y() + offset.y(), truth_.theta() + offset.theta());
+    const BranchAndBoundResult result = branch_and_bound_match(grid, points_, prior, config);
+    const Pose2 error = truth_.between(result.pose);
+    EXPECT_LT(error.translation_norm(), 0.1) << offset << " -> " << result.pose;
+    EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180) << offset << " -> " << result.pose;
+    EXPECT_GT(result.score, 0.5);
+    EXPECT_LT(result.ambiguity, 1.0);
+    EXPECT_GT(result.rotations, 1000);
+  }
+  // A scan from a room this map never saw fits clearly worse than the true
+  // one (where to draw the line for accepting a match belongs to the merge).
+  common::Random random(5);
+  const ScanPoints stranger = make_scan_points(scan_at(Pose2(25.0, 17.5, 1.0), &random), ScanPointsConfig());
+  const BranchAndBoundResult none = branch_and_bound_match(grid, stranger, truth_, config);
+  EXPECT_LT(none.score, 0.8 * branch_and_bound_match(grid, points_, truth_, config).score);
+}
+
+// Bounds never cut the best: the pyramid search ends where the exhaustive
+// one (no levels: every pose a leaf) does.
+TEST_F(OfficeMatch, BranchAndBoundEqualsExhaustiveSearch) {
+  BranchAndBoundConfig config;
+  config.window_translation_m = 0.4;
+  config.window_rotation_rad = 0.1;
+  config.angular_step_rad = 0.01;
+  const Pose2 prior = truth_ * Pose2(0.2, -0.15, 0.05);
+  const MatchGrid grid(map_, 4, 20);
+  const BranchAndBoundResult pruned = branch_and_bound_match(grid, points_, prior, config);
+  config.levels = 0;
+  const BranchAndBoundResult exhaustive = branch_and_bound_match(grid, points_, prior, config);
+  EXPECT_DOUBLE_EQ(pruned.score, exhaustive.score);
+  EXPECT_EQ(pruned.pose.x(), exhaustive.pose.x());
+  EXPECT_EQ(pruned.pose.theta(), exhaustive.pose.theta());
+  EXPECT_LT(pruned.nodes, exhaustive.nodes / 4) << "the bounds should cut most of the window";
 }
 
 TEST(ScanPoints, WeightsAndSpacing) {

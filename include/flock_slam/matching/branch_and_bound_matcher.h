@@ -1,0 +1,67 @@
+// The relative-pose matcher of the flock (method.md §4): where, in a whole
+// map, does a scan fit, searched exhaustively over a wide window (default
+// ±5 m, ±π) around a prior. Branch and bound over translations, one rotation
+// at a time: a node covers a square of 2^h × 2^h translations, and its bound
+// — the weighted mean of the best cell each point can reach from the square —
+// comes from a max-pooled copy of the occupancy grid, so that a node whose
+// bound is below the best score found cannot hold anything better and is
+// cut. The result is the best discretised pose in the window (exact for the
+// grid and steps, no sampling), a runner-up clearly apart from it, and their
+// ratio as the ambiguity.
+#pragma once
+
+#include <vector>
+
+#include "flock_slam/geometry/pose2.h"
+#include "flock_slam/map/cell.h"
+#include "flock_slam/map/grid_map.h"
+#include "flock_slam/matching/scan_points.h"
+
+namespace flock_slam::matching {
+
+struct BranchAndBoundConfig {
+  double window_translation_m = 5.0;    // ± around the prior, in x and y
+  double window_rotation_rad = 3.141592653589793;  // ± around the prior
+  int levels = 6;                       // the coarsest node covers 2^levels cells a side
+  double angular_step_rad = 0.0;        // 0: from the scan's reach, one cell at its farthest point
+  double runner_up_min_distance_m = 0.5;    // a runner-up is at least this far from the best ...
+  double runner_up_min_rotation_rad = 0.2;  // ... or turned at least this much
+};
+
+struct BranchAndBoundResult {
+  geometry::Pose2 pose;
+  double score = 0.0;            // weighted mean occupancy at `pose`, nearest cell
+  double runner_up_score = 0.0;  // the best pose found apart from `pose` (a lower bound of the true one)
+  geometry::Pose2 runner_up;
+  double ambiguity = 0.0;        // runner_up_score / score
+  long nodes = 0;                // bound evaluations
+  int rotations = 0;
+};
+
+// The map's occupancy over a window, and its max-pooled pyramid: level h
+// holds, at (x, y), the largest probability in the 2^h × 2^h block whose
+// lowest corner is (x, y). Built once per map and reused for every scan.
+class MatchGrid {
+ public:
+  // Covers the map's known cells, padded by `pad_cells` on every side.
+  MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_cells);
+  double cell_size_m() const { return cell_size_m_; }
+  int levels() const { return static_cast<int>(pyramid_.size()) - 1; }
+  // Level h at cell (x, y) of the map's frame; 0 outside.
+  float at(int level, int x, int y) const {
+    x -= min_x_;
+    y -= min_y_;
+    if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0.0f;
+    return pyramid_[static_cast<std::size_t>(level)][static_cast<std::size_t>(y) * width_ + x];
+  }
+
+ private:
+  double cell_size_m_;
+  int min_x_ = 0, min_y_ = 0, width_ = 0, height_ = 0;
+  std::vector<std::vector<float>> pyramid_;
+};
+
+BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoints& points,
+                                            const geometry::Pose2& prior, const BranchAndBoundConfig& config);
+
+}  // namespace flock_slam::matching
