@@ -5,7 +5,7 @@ map_frame: map                  # REP-105: map -> odom is what this node publish
 odom_frame: odom                # odometry frame (odom -> base_link from tf)
 base_frame: base_link
 map_publish_period_s: 2.0       # latched map (+ map_metadata) and ~path; ~pose goes out per scan
-transform_timeout_s: 0.2        # wait this long for odometry at a scan's stamp
+transform_timeout_s: 0.2        # wait this long (wall time) for odometry at a scan's stamp
 tf_publish_period_s: 0.05       # map -> odom re-sent this often between scans
 queue_size: 10                  # scans waiting to be processed; older ones are dropped (and counted)
 save_prefix_on_shutdown: ""     # e.g. /tmp/map: writes .yaml/.pgm/.tbm on exit

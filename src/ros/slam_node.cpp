@@ -116,11 +116,22 @@ void SlamNode::work() {
   }
 }
 
+// Waits in wall time: tf2's own timeout counts ROS time, which under
+// use_sim_time stops with the bag, and the last scan would wait for ever.
+bool SlamNode::wait_for_transform(const std::string& target, const std::string& source, const ros::Time& stamp,
+                                  std::string* error) {
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.transform_timeout_s);
+  while (!tf_buffer_.canTransform(target, source, stamp, error)) {
+    if (!ros::ok() || ros::WallTime::now() >= deadline) return false;
+    ros::WallDuration(0.005).sleep();
+  }
+  return true;
+}
+
 void SlamNode::process(const sensor_msgs::LaserScan& msg) {
-  const ros::Duration timeout(params_.transform_timeout_s);
   if (!mount_) {
     std::string error;
-    if (!tf_buffer_.canTransform(params_.base_frame, msg.header.frame_id, ros::Time(0), timeout, &error)) {
+    if (!wait_for_transform(params_.base_frame, msg.header.frame_id, ros::Time(0), &error)) {
       ROS_WARN_THROTTLE(2.0, "flock_slam: no transform from '%s' to the scan's frame '%s' (%s): scan skipped",
                         params_.base_frame.c_str(), msg.header.frame_id.c_str(), error.c_str());
       return;
@@ -131,7 +142,7 @@ void SlamNode::process(const sensor_msgs::LaserScan& msg) {
   std::optional<geometry::Pose2> odom;
   if (agent_->config().use_odometry) {
     std::string error;
-    if (!tf_buffer_.canTransform(params_.odom_frame, params_.base_frame, msg.header.stamp, timeout, &error)) {
+    if (!wait_for_transform(params_.odom_frame, params_.base_frame, msg.header.stamp, &error)) {
       ROS_WARN_THROTTLE(2.0, "flock_slam: no odometry %s -> %s at the scan's stamp %.3f (%s): scan skipped",
                         params_.odom_frame.c_str(), params_.base_frame.c_str(), msg.header.stamp.toSec(), error.c_str());
       return;

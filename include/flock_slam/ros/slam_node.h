@@ -34,7 +34,7 @@ struct SlamNodeParams {
   std::string odom_frame = "odom";
   std::string base_frame = "base_link";
   double map_publish_period_s = 2.0;  // the map and the path (the pose goes out per scan)
-  double transform_timeout_s = 0.2;   // how long to wait for odometry at a scan's stamp
+  double transform_timeout_s = 0.2;   // how long (wall time) to wait for odometry at a scan's stamp
   double tf_publish_period_s = 0.05;  // map → odom is re-sent this often between scans
   int queue_size = 10;                // scans waiting for the worker; older ones are dropped
   std::string save_prefix_on_shutdown;  // when set, the map is saved there on exit
@@ -54,6 +54,8 @@ class SlamNode {
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
   void work();
   void process(const sensor_msgs::LaserScan& msg);
+  bool wait_for_transform(const std::string& target, const std::string& source, const ros::Time& stamp,
+                          std::string* error);
   void publish_map(const ros::TimerEvent&);
   void publish_tf(const ros::TimerEvent&);
   bool save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveMap::Response& response);
