@@ -1,5 +1,5 @@
-// Helpers shared by the tests: temporary folders, file contents, and where
-// the shared datasets are.
+// Helpers shared by the tests: temporary folders, file contents, where the
+// shared datasets are, and simple worlds.
 #pragma once
 
 #include <cstdlib>
@@ -8,6 +8,8 @@
 #include <string>
 
 #include <unistd.h>
+
+#include "flock_slam/io/map_image.h"
 
 namespace flock_slam::testing {
 
@@ -34,6 +36,21 @@ inline std::string source_dir() { return FLOCK_SOURCE_DIR; }
 inline std::string datasets_dir() {
   const char* env = std::getenv("FLOCK_DATASETS");
   return env && *env ? env : FLOCK_DATASETS_DIR;
+}
+
+// An empty rectangle of `width` × `height` 0.05 m pixels whose border pixels
+// are walls (map_server trinary values: 0 wall, 254 free).
+inline io::MapImage walled_rectangle(int width, int height) {
+  io::MapImage image;
+  image.width = width;
+  image.height = height;
+  image.resolution_m = 0.05;
+  image.pixels.assign(static_cast<std::size_t>(width) * height, 254);
+  for (int x = 0; x < width; ++x) image.pixels[x] = image.pixels[static_cast<std::size_t>(height - 1) * width + x] = 0;
+  for (int y = 0; y < height; ++y) {
+    image.pixels[static_cast<std::size_t>(y) * width] = image.pixels[static_cast<std::size_t>(y) * width + width - 1] = 0;
+  }
+  return image;
 }
 
 }  // namespace flock_slam::testing

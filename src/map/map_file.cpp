@@ -162,6 +162,7 @@ void decode_map(const std::vector<std::uint8_t>& bytes, GridMap<Cell>* map) {
     for (Cell& cell : tile.cells) {
       const std::uint16_t a = r.u16();
       const std::uint16_t b = r.u16();
+      if (!Cell::raw_valid(a, b)) throw std::runtime_error("map file is corrupted (cell masses sum above 1)");
       cell.set_raw(a, b);
     }
   }

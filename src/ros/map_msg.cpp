@@ -52,20 +52,18 @@ map::GridMap<map::TbmCell> from_map_msg(const flock_slam::TbmMap& msg, const Map
   }
   if (msg.data.size() > limits.max_bytes) reject(msg, std::to_string(msg.data.size()) + " bytes is over the limit");
   if (msg.data.size() < 8) reject(msg, "truncated (" + std::to_string(msg.data.size()) + " bytes)");
-  if (map::crc32(msg.data.data(), msg.data.size() - 4) != msg.checksum) reject(msg, "checksum mismatch");
+  // The header's checksum must be the one the data ends with; decode_map
+  // then checks that against the data (one pass) and every cell's masses.
+  const std::size_t body = msg.data.size() - 4;
+  std::uint32_t stored = 0;
+  for (int i = 0; i < 4; ++i) stored |= static_cast<std::uint32_t>(msg.data[body + i]) << (8 * i);
+  if (stored != msg.checksum) reject(msg, "checksum mismatch (header and data disagree)");
   map::GridMap<map::TbmCell> grid(limits.resolution_m);
   try {
     map::decode_map(msg.data, &grid);
   } catch (const std::runtime_error& error) {
     reject(msg, error.what());
   }
-  bool masses_ok = true;
-  grid.for_each_tile([&](int, int, const map::GridMap<map::TbmCell>::Tile& tile) {
-    for (const map::TbmCell& cell : tile.cells) {
-      if (static_cast<std::uint32_t>(cell.raw_occupied()) + cell.raw_empty() > 65535u) masses_ok = false;
-    }
-  });
-  if (!masses_ok) reject(msg, "cells whose masses sum above 1");
   const map::CellBounds b = grid.bounds();
   const bool bounds_match = b.empty() ? msg.width_cells == 0 && msg.height_cells == 0
                                       : b.min_x == msg.min_x_cell && b.min_y == msg.min_y_cell &&

@@ -46,16 +46,7 @@ TEST(Histogram, EachKindOnAHandMadeScan) {
 }
 
 // A long empty corridor, 2 m wide, as a map: walls at y = 0 and y = 2.
-io::MapImage corridor_image() {
-  io::MapImage image;
-  image.width = 600;
-  image.height = 40;
-  image.resolution_m = 0.05;
-  image.pixels.assign(600 * 40, 254);
-  for (int x = 0; x < 600; ++x) image.pixels[x] = image.pixels[39 * 600 + x] = 0;
-  for (int y = 0; y < 40; ++y) image.pixels[y * 600] = image.pixels[y * 600 + 599] = 0;
-  return image;
-}
+io::MapImage corridor_image() { return flock_slam::testing::walled_rectangle(600, 40); }
 
 class OfficeScans : public ::testing::Test {
  protected:

@@ -210,6 +210,13 @@ TEST_F(MapFile, CorruptTruncatedOrForeignFilesAreRejected) {
   std::string version = bytes;
   version[8] = 7;
   expect_error(version, "version 7");
+  // A cell whose masses sum above 1, with the checksum made right again.
+  std::string masses = bytes;
+  const std::size_t cell = bytes.size() - 4 - 32 * 32 * 4;  // the last tile's first cell
+  for (int i = 0; i < 4; ++i) masses[cell + i] = static_cast<char>(0xF0);
+  const std::uint32_t crc = crc32(reinterpret_cast<const std::uint8_t*>(masses.data()), masses.size() - 4);
+  for (int i = 0; i < 4; ++i) masses[masses.size() - 4 + i] = static_cast<char>(crc >> (8 * i));
+  expect_error(masses, "masses sum above 1");
   EXPECT_THROW(load_map_file<BayesCell>(path_), std::runtime_error);  // tbm cells in the file
   EXPECT_THROW(load_map_file<TbmCell>(dir + "/missing.tbm"), std::runtime_error);
 }

@@ -19,18 +19,7 @@ using geometry::Pose2;
 
 // A 10 m x 10 m room (0.05 m pixels) whose border pixels are walls, so its
 // free interior is [0.05, 9.95]^2.
-io::MapImage box_image() {
-  io::MapImage image;
-  image.width = 200;
-  image.height = 200;
-  image.resolution_m = 0.05;
-  image.pixels.assign(200 * 200, 254);
-  for (int i = 0; i < 200; ++i) {
-    image.pixels[i] = image.pixels[199 * 200 + i] = 0;
-    image.pixels[i * 200] = image.pixels[i * 200 + 199] = 0;
-  }
-  return image;
-}
+io::MapImage box_image() { return flock_slam::testing::walled_rectangle(200, 200); }
 
 // Distance from p along angle to the boundary of [lo, hi]^2, from inside.
 double distance_to_box(double px, double py, double angle, double lo, double hi) {

@@ -137,24 +137,25 @@ TEST_F(AgentInOffice, TheFilterDropsScansWhileStandingStillAndExplainsWhy) {
   EXPECT_THROW(make_agent(bad), std::invalid_argument);
 }
 
+// Loading `yaml` fails with a message that contains `fragment`.
+void expect_config_error(const std::string& yaml, const std::string& fragment) {
+  const std::string path = temp_dir() + "/config.yaml";
+  write_file(path, yaml);
+  try {
+    load_slam_config(path);
+    ADD_FAILURE() << "accepted: " << yaml;
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << error.what();
+  }
+}
+
 TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
   const std::string dir = temp_dir();
-  write_file(dir + "/typo.yaml", "cell_sise_m: 0.1\n");
-  try {
-    load_slam_config(dir + "/typo.yaml");
-    ADD_FAILURE() << "typo accepted";
-  } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find("cell_size_m"), std::string::npos) << error.what();
-  }
-  write_file(dir + "/model.yaml", "cell_model: dempster\n");
-  try {
-    load_slam_config(dir + "/model.yaml");
-    ADD_FAILURE() << "unknown model accepted";
-  } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find("bayes, tbm"), std::string::npos) << error.what();
-  }
-  write_file(dir + "/range.yaml", "matcher: {budget_evaluations: 0}\n");
-  EXPECT_THROW(load_slam_config(dir + "/range.yaml"), std::runtime_error);
+  expect_config_error("cell_sise_m: 0.1\n", "cell_size_m");  // the typo's error names the right key
+  expect_config_error("cell_model: dempster\n", "bayes, tbm");
+  expect_config_error("matcher: {budget_evaluations: 0}\n", "budget_evaluations");
+  expect_config_error("matcher: {prior_min_share: 1.5}\n", "prior_min_share");
+  expect_config_error("correlation_filter: {max_travel_m: -1}\n", "max_travel_m");
   SlamConfig bad;
   bad.cell_model = "nope";
   EXPECT_THROW(make_agent(bad), std::invalid_argument);

@@ -55,6 +55,10 @@ class TbmCell {
 
   std::uint16_t raw_occupied() const { return occupied_; }
   std::uint16_t raw_empty() const { return empty_; }
+  // Whether a stored pair is a mass function (occupied + free <= 1).
+  static bool raw_valid(std::uint16_t occupied, std::uint16_t empty) {
+    return static_cast<std::uint32_t>(occupied) + empty <= 65535u;
+  }
   void set_raw(std::uint16_t occupied, std::uint16_t empty) {
     occupied_ = occupied;
     empty_ = empty;
@@ -84,6 +88,7 @@ class BayesCell {
 
   std::uint16_t raw_occupied() const { return probability_; }
   std::uint16_t raw_empty() const { return count_; }
+  static bool raw_valid(std::uint16_t, std::uint16_t) { return true; }  // any probability, any count
   void set_raw(std::uint16_t probability, std::uint16_t count) {
     probability_ = count == 0 ? 32768 : probability;
     count_ = count;

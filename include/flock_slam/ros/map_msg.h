@@ -1,7 +1,8 @@
 // An agent's grid as a flock_slam/TbmMap message and back. What comes from a
 // peer is checked before anything is decoded — format version, cell model,
-// resolution, declared size, byte count, checksum — and after (the cells'
-// masses must form a distribution, the bounds must be the declared ones);
+// resolution, declared size, byte count, checksum — and while and after it
+// is decoded (decode_map: every cell's masses a distribution; the bounds the
+// declared ones);
 // a map that fails any check throws std::runtime_error with the reason and
 // is never partly applied.
 #pragma once
