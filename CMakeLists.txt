@@ -16,6 +16,7 @@ find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs nav_msgs geome
 find_package(rostest REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 
 add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg)
 add_service_files(FILES SaveMap.srv)
@@ -44,6 +45,10 @@ add_library(flock_slam_core
   src/map/map_file.cpp
   src/matching/scan_points.cpp
   src/matching/branch_and_bound_matcher.cpp
+  src/flock/relative_pose.cpp
+  src/flock/map_merge.cpp
+  src/flock/conflict.cpp
+  src/flock/rendezvous.cpp
   src/slam/agent.cpp
   src/slam/config.cpp
   src/sim/scenario.cpp
@@ -51,12 +56,14 @@ add_library(flock_slam_core
   src/sim/world.cpp
 )
 target_include_directories(flock_slam_core PUBLIC include)
-target_link_libraries(flock_slam_core PUBLIC yaml-cpp)
+target_include_directories(flock_slam_core SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(flock_slam_core PUBLIC yaml-cpp PRIVATE ${OpenCV_LIBS})
 
 # --- ROS adapters ------------------------------------------------------------
 add_library(flock_slam_ros
   src/ros/bag_reader.cpp
   src/ros/conversions.cpp
+  src/ros/flock_runner.cpp
   src/ros/map_msg.cpp
   src/ros/sim_bag_writer.cpp
   src/ros/slam_node.cpp
@@ -77,6 +84,9 @@ add_executable(flock_bench_filter bench/filter_bench.cpp)
 target_link_libraries(flock_bench_filter flock_slam_ros)
 add_executable(flock_bench_corridor bench/corridor_bench.cpp)
 target_link_libraries(flock_bench_corridor flock_slam_core)
+add_executable(flock_bench_relpose bench/relpose_bench.cpp)
+target_link_libraries(flock_bench_relpose flock_slam_ros)
+target_compile_definitions(flock_bench_relpose PRIVATE FLOCK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 foreach(node flock_slam_node scan_filter_node)
   add_executable(${node} src/nodes/${node}.cpp)
@@ -111,9 +121,11 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(map_test test/map/map_test.cpp flock_slam_core)
   flock_gtest(matching_test test/matching/matching_test.cpp flock_slam_core)
   flock_gtest(slam_test test/slam/slam_test.cpp flock_slam_core)
+  flock_gtest(flock_test test/flock/flock_test.cpp flock_slam_core)
   flock_gtest(bag_reader_test test/ros/bag_reader_test.cpp flock_slam_ros)
   flock_gtest(tools_test test/ros/tools_test.cpp flock_slam_ros)
   flock_gtest(map_msg_test test/ros/map_msg_test.cpp flock_slam_ros)
+  flock_gtest(flock_runner_test test/ros/flock_runner_test.cpp flock_slam_ros)
   add_dependencies(tools_test flock_sim flock_odom)
   add_rostest_gtest(playback_test test/ros/playback.test test/ros/playback_test.cpp)
   target_link_libraries(playback_test ${catkin_LIBRARIES})

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace flock_slam::matching {
@@ -23,24 +24,29 @@ struct Node {
 
 }  // namespace
 
-MatchGrid::MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_cells)
-    : cell_size_m_(map.cell_size_m()) {
+static int floor_div(int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+MatchGrid::MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_cells, int coarsen, float unknown)
+    : cell_size_m_(map.cell_size_m() * coarsen) {
   if (levels < 0 || levels > 12) throw std::invalid_argument("MatchGrid: levels must be in [0, 12]");
+  if (coarsen < 1 || coarsen > 16) throw std::invalid_argument("MatchGrid: coarsen must be in [1, 16]");
   const map::CellBounds b = map.bounds();
   if (b.empty()) throw std::invalid_argument("MatchGrid: the map is empty");
-  min_x_ = b.min_x - pad_cells;
-  min_y_ = b.min_y - pad_cells;
-  width_ = b.width() + 2 * pad_cells;
-  height_ = b.height() + 2 * pad_cells;
+  const int cmin_x = floor_div(b.min_x, coarsen), cmin_y = floor_div(b.min_y, coarsen);
+  const int cmax_x = floor_div(b.max_x, coarsen), cmax_y = floor_div(b.max_y, coarsen);
+  min_x_ = cmin_x - pad_cells;
+  min_y_ = cmin_y - pad_cells;
+  width_ = cmax_x - cmin_x + 1 + 2 * pad_cells;
+  height_ = cmax_y - cmin_y + 1 + 2 * pad_cells;
   const std::size_t size = static_cast<std::size_t>(width_) * height_;
   pyramid_.assign(static_cast<std::size_t>(levels) + 1, std::vector<float>(size, 0.0f));
   std::vector<float>& base = pyramid_[0];
   for (int y = b.min_y; y <= b.max_y; ++y) {
+    const std::size_t row = static_cast<std::size_t>(floor_div(y, coarsen) - min_y_) * width_;
     for (int x = b.min_x; x <= b.max_x; ++x) {
       const map::TbmCell& cell = map.at(x, y);
-      if (cell.known()) {
-        base[static_cast<std::size_t>(y - min_y_) * width_ + (x - min_x_)] = static_cast<float>(cell.probability());
-      }
+      float& v = base[row + static_cast<std::size_t>(floor_div(x, coarsen) - min_x_)];
+      v = std::max(v, cell.known() ? static_cast<float>(cell.probability()) : unknown);
     }
   }
   for (int h = 1; h <= levels; ++h) {
@@ -59,6 +65,77 @@ MatchGrid::MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_
   }
 }
 
+namespace {
+
+// One branch-and-bound search over the prepared rotations: the best leaf
+// scoring above `threshold` that `allowed` accepts.
+struct Search {
+  const MatchGrid& grid;
+  const ScanPoints& points;
+  const std::vector<Rotated>& rotations;
+  int levels, w;
+  double inv_weight;
+  long nodes = 0;
+
+  double bound(const Rotated& r, int u, int v, int level) {
+    double sum = 0.0;
+    const std::size_t n = r.x.size();
+    for (std::size_t i = 0; i < n; ++i) sum += points.weights[i] * grid.at(level, r.x[i] + u, r.y[i] + v);
+    ++nodes;
+    return sum * inv_weight;
+  }
+
+  // `on_leaf(node)` is called for every leaf above the current threshold and
+  // returns the new threshold.
+  template <typename OnLeaf>
+  void run(double threshold, OnLeaf&& on_leaf) {
+    std::vector<Node> top;
+    const int top_size = 1 << levels;
+    for (int rotation = 0; rotation < static_cast<int>(rotations.size()); ++rotation) {
+      for (int u = -w; u <= w; u += top_size) {
+        for (int v = -w; v <= w; v += top_size) {
+          top.push_back({rotation, u, v, levels, bound(rotations[static_cast<std::size_t>(rotation)], u, v, levels)});
+        }
+      }
+    }
+    std::sort(top.begin(), top.end(), [](const Node& a, const Node& b) { return a.bound > b.bound; });
+    std::vector<Node> stack;
+    for (const Node& start : top) {
+      if (start.bound <= threshold) break;
+      stack.push_back(start);
+      while (!stack.empty()) {
+        const Node n = stack.back();
+        stack.pop_back();
+        if (n.bound <= threshold) continue;
+        if (n.level == 0) {
+          threshold = on_leaf(n, threshold);
+          continue;
+        }
+        const int half = 1 << (n.level - 1);
+        Node children[4];
+        int count = 0;
+        for (int du : {0, half}) {
+          for (int dv : {0, half}) {
+            const int u = n.u + du, v = n.v + dv;
+            if (u > w || v > w) continue;
+            children[count++] = {n.rotation, u, v, n.level - 1,
+                                 bound(rotations[static_cast<std::size_t>(n.rotation)], u, v, n.level - 1)};
+          }
+        }
+        // Ascending, so that the best child is popped first (at most 4: insertion sort).
+        for (int i = 1; i < count; ++i) {
+          for (int j = i; j > 0 && children[j].bound < children[j - 1].bound; --j) std::swap(children[j], children[j - 1]);
+        }
+        for (int i = 0; i < count; ++i) {
+          if (children[i].bound > threshold) stack.push_back(children[i]);
+        }
+      }
+    }
+  }
+};
+
+}  // namespace
+
 BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoints& points,
                                             const geometry::Pose2& prior, const BranchAndBoundConfig& config) {
   BranchAndBoundResult result;
@@ -73,7 +150,6 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
                                                      : std::max(1e-3, std::acos(1.0 - cell * cell / (2.0 * reach * reach)));
   const int half_rotations = std::max(0, static_cast<int>(std::ceil(config.window_rotation_rad / step)));
   const int w = static_cast<int>(std::ceil(config.window_translation_m / cell));
-  const double inv_weight = 1.0 / points.weight_sum;
 
   std::vector<Rotated> rotations;
   for (int k = -half_rotations; k <= half_rotations; ++k) {
@@ -92,87 +168,85 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
   }
   result.rotations = static_cast<int>(rotations.size());
 
-  const auto bound = [&](const Rotated& r, int u, int v, int level) {
-    double sum = 0.0;
-    for (std::size_t i = 0; i < r.x.size(); ++i) sum += points.weights[i] * grid.at(level, r.x[i] + u, r.y[i] + v);
-    ++result.nodes;
-    return sum * inv_weight;
-  };
-  double best = -1.0;
-  int best_rotation = 0, best_u = 0, best_v = 0;
-  double runner_up = -1.0;
-  geometry::Pose2 runner_up_pose = prior;
-  const auto pose_of = [&](int rotation, int u, int v) {
-    return geometry::Pose2(prior.x() + u * cell, prior.y() + v * cell, rotations[static_cast<std::size_t>(rotation)].theta);
+  const auto pose_of = [&](const Node& n) {
+    return geometry::Pose2(prior.x() + n.u * cell, prior.y() + n.v * cell,
+                           rotations[static_cast<std::size_t>(n.rotation)].theta);
   };
   const auto apart = [&](const geometry::Pose2& a, const geometry::Pose2& b) {
     return std::hypot(a.x() - b.x(), a.y() - b.y()) >= config.runner_up_min_distance_m ||
            std::abs(geometry::normalize_angle(a.theta() - b.theta())) >= config.runner_up_min_rotation_rad;
   };
-  const auto leaf = [&](const Node& n) {
+  Search search{grid, points, rotations, levels, w, 1.0 / points.weight_sum};
+  double best = -1.0;
+  geometry::Pose2 best_pose = prior;
+  double runner_up = -1.0;
+  geometry::Pose2 runner_up_pose = prior;
+  // The first search: the best, and on the way the best leaf it met apart from it.
+  search.run(config.min_score > 0.0 ? config.min_score : -1.0, [&](const Node& n, double threshold) {
+    const geometry::Pose2 found = pose_of(n);
     if (n.bound > best) {
-      const geometry::Pose2 found = pose_of(n.rotation, n.u, n.v);
-      if (best >= 0.0 && apart(found, pose_of(best_rotation, best_u, best_v)) && best > runner_up) {
+      if (best >= 0.0 && apart(found, best_pose) && best > runner_up) {
         runner_up = best;
-        runner_up_pose = pose_of(best_rotation, best_u, best_v);
+        runner_up_pose = best_pose;
       }
       if (runner_up >= 0.0 && !apart(found, runner_up_pose)) runner_up = -1.0;  // it was the same peak
       best = n.bound;
-      best_rotation = n.rotation;
-      best_u = n.u;
-      best_v = n.v;
-    } else if (n.bound > runner_up && best >= 0.0 && apart(pose_of(n.rotation, n.u, n.v), pose_of(best_rotation, best_u, best_v))) {
+      best_pose = found;
+      return best;
+    }
+    if (n.bound > runner_up && best >= 0.0 && apart(found, best_pose)) {
       runner_up = n.bound;
-      runner_up_pose = pose_of(n.rotation, n.u, n.v);
+      runner_up_pose = found;
     }
-  };
-
-  // Depth first, children best bound first.
-  std::vector<Node> top;
-  const int top_size = 1 << levels;
-  for (int rotation = 0; rotation < static_cast<int>(rotations.size()); ++rotation) {
-    for (int u = -w; u <= w; u += top_size) {
-      for (int v = -w; v <= w; v += top_size) {
-        top.push_back({rotation, u, v, levels, bound(rotations[static_cast<std::size_t>(rotation)], u, v, levels)});
-      }
-    }
-  }
-  std::sort(top.begin(), top.end(), [](const Node& a, const Node& b) { return a.bound > b.bound; });
-  std::vector<Node> stack;
-  for (const Node& start : top) {
-    if (start.bound <= best) break;
-    stack.push_back(start);
-    while (!stack.empty()) {
-      const Node n = stack.back();
-      stack.pop_back();
-      if (n.bound <= best) continue;
-      if (n.level == 0) {
-        leaf(n);
-        continue;
-      }
-      const int half = 1 << (n.level - 1);
-      Node children[4];
-      int count = 0;
-      for (int du : {0, half}) {
-        for (int dv : {0, half}) {
-          const int u = n.u + du, v = n.v + dv;
-          if (u > w || v > w) continue;
-          children[count++] = {n.rotation, u, v, n.level - 1,
-                               bound(rotations[static_cast<std::size_t>(n.rotation)], u, v, n.level - 1)};
-        }
-      }
-      std::sort(children, children + count, [](const Node& a, const Node& b) { return a.bound < b.bound; });
-      for (int i = 0; i < count; ++i) {
-        if (children[i].bound > best) stack.push_back(children[i]);
-      }
-    }
-  }
+    return threshold;
+  });
+  result.nodes = search.nodes;
   if (best < 0.0) return result;
-  result.pose = pose_of(best_rotation, best_u, best_v);
+  result.found = true;
+  if (config.exact_runner_up_share > 0.0) {
+    // The second search: the best leaf apart from the best one, among those
+    // above the share; nodes that cannot reach the share are cut.
+    double floor = std::max(runner_up, config.exact_runner_up_share * best);
+    if (config.runner_up_candidates > 0) {
+      floor = config.exact_runner_up_share * best;
+      std::vector<BranchAndBoundResult::Candidate>& peaks = result.candidates;
+      search.run(floor, [&](const Node& n, double threshold) {
+        const geometry::Pose2 found = pose_of(n);
+        if (!apart(found, best_pose)) return threshold;
+        for (BranchAndBoundResult::Candidate& c : peaks) {
+          if (!apart(found, c.pose)) {
+            if (n.bound > c.score) c = {found, n.bound};
+            return threshold;
+          }
+        }
+        peaks.push_back({found, n.bound});
+        if (n.bound > runner_up) {
+          runner_up = n.bound;
+          runner_up_pose = found;
+        }
+        return static_cast<int>(peaks.size()) >= config.runner_up_candidates ? std::numeric_limits<double>::infinity()
+                                                                              : threshold;
+      });
+      for (const BranchAndBoundResult::Candidate& c : peaks) {
+        if (c.score > runner_up) runner_up = c.score, runner_up_pose = c.pose;
+      }
+    } else {
+      search.run(floor, [&](const Node& n, double threshold) {
+        const geometry::Pose2 found = pose_of(n);
+        if (!apart(found, best_pose)) return threshold;
+        runner_up = n.bound;
+        runner_up_pose = found;
+        return config.stop_at_ambiguous ? std::numeric_limits<double>::infinity() : n.bound;
+      });
+    }
+    result.runner_up_exact = true;
+  }
+  result.pose = best_pose;
   result.score = best;
   result.runner_up_score = std::max(0.0, runner_up);
   result.runner_up = runner_up_pose;
   result.ambiguity = best > 0.0 ? result.runner_up_score / best : 1.0;
+  result.nodes = search.nodes;
   return result;
 }
 

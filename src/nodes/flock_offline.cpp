@@ -17,6 +17,7 @@
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/bag_reader.h"
+#include "flock_slam/ros/flock_runner.h"
 #include "flock_slam/slam/agent.h"
 #include "flock_slam/slam/config.h"
 
@@ -26,7 +27,10 @@ constexpr const char* kUsage =
     "usage: flock offline --bag BAG --out DIR [--config YAML] [--seed N] [--max-scans N]\n"
     "                     [--scan-topic T] [--odom-source auto|tf|odom_topic|none] [--odom-topic T]\n"
     "                     [--odom-frame F] [--base-frame F]\n"
-    "  writes DIR/trajectory.tum, map.yaml + map.pgm, map.tbm, timings.csv, summary.json\n";
+    "  writes DIR/trajectory.tum, map.yaml + map.pgm, map.tbm, timings.csv, summary.json\n"
+    "       flock offline --scenario SCENARIO.yaml --out DIR [--seed N]\n"
+    "  a flock: N agents from bags or parts of them, with a rendezvous schedule; writes\n"
+    "  DIR/<agent>/{trajectory.tum,map.*}, DIR/merged/{map.*,trajectory.tum}, DIR/merge_reports.json\n";
 
 double percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
@@ -50,9 +54,18 @@ int main(int argc, char** argv) {
   try {
     const io::CommandLine cli(argc, argv,
                               {"bag", "out", "config", "seed", "max-scans", "scan-topic", "odom-source", "odom-topic",
-                               "odom-frame", "base-frame"});
+                               "odom-frame", "base-frame", "scenario"});
     if (cli.help()) {
       std::cout << kUsage;
+      return 0;
+    }
+    if (cli.has("scenario")) {
+      const ros_bridge::FlockScenario scenario = ros_bridge::load_flock_scenario(cli.required("scenario"));
+      const std::string out = cli.required("out");
+      const ros_bridge::FlockRunSummary summary =
+          ros_bridge::run_flock_scenario(scenario, out, cli.has("seed") ? cli.get_int("seed", 1) : -1);
+      std::printf("%zu agents, %d merges accepted, %d rejected -> %s/\n", scenario.agents.size(),
+                  summary.merges_accepted, summary.merges_rejected, out.c_str());
       return 0;
     }
     const std::string bag_path = cli.required("bag");

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <type_traits>
 
 #include "flock_slam/common/random.h"
 #include "flock_slam/map/cell.h"
@@ -198,6 +199,14 @@ class GridAgent : public Agent {
   void save_map(const std::string& tbm_path) const override { map::save_map_file(tbm_path, map_); }
   std::size_t map_bytes() const override { return map_.bytes(); }
   const SlamConfig& config() const override { return config_; }
+  map::GridMap<map::TbmCell>* tbm_map() override {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) return &map_;
+    return nullptr;
+  }
+  const map::GridMap<map::TbmCell>* tbm_map() const override {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) return &map_;
+    return nullptr;
+  }
 
  private:
   // Odometry loosens the prior with the size of its step; with no odometry

@@ -11,6 +11,8 @@
 
 #include "flock_slam/geometry/laser_scan.h"
 #include "flock_slam/io/map_image.h"
+#include "flock_slam/map/cell.h"
+#include "flock_slam/map/grid_map.h"
 #include "flock_slam/slam/config.h"
 
 namespace flock_slam::slam {
@@ -68,6 +70,11 @@ class Agent {
   virtual void save_map(const std::string& tbm_path) const = 0;
   virtual std::size_t map_bytes() const = 0;
   virtual const SlamConfig& config() const = 0;
+
+  // The TBM grid, for the flock to match against and merge into (after a
+  // merge the agent goes on in the merged map); null for other cell models.
+  virtual map::GridMap<map::TbmCell>* tbm_map() { return nullptr; }
+  virtual const map::GridMap<map::TbmCell>* tbm_map() const { return nullptr; }
 
   void set_filter(std::unique_ptr<ScanFilterHook> filter) { filter_ = std::move(filter); }
 

@@ -1,0 +1,44 @@
+# The flock (method.md §4): relative pose at a rendezvous, conflict
+# detection, merging. Every key with its default: deleting a line keeps the
+# same behaviour. Used by flock_offline --scenario and multi_agent_node.
+
+relative_pose:                # branch and bound over the whole window, then a fine search
+  window_translation_m: 5.0   # ± around this agent's pose (the two are near each other)
+  window_rotation_rad: 3.141592653589793   # any heading
+  coarsen: 3                  # the global search runs on cells this many map cells a side
+  levels: 5                   # its pyramid: the coarsest node covers 2^levels of those
+  search_point_spacing_m: 0.15 # query points thinned to this for the global search
+  search_max_range_m: 15.0    # and cut at this range (sets the angular step)
+  refine_window_m: 0.3        # the fine search around the global result, at full resolution
+  refine_window_rad: 0.05
+  refine_point_spacing_m: 0.05
+  min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this
+  max_ambiguity: 0.9          # ... and no pose apart scoring more than this share of the best (fine scores)
+  coarse_share: 0.8           # poses apart above this share of the coarse best are refined as runner-ups ...
+  max_candidates: 8           # ... at most this many (more: ambiguous)
+  runner_up_min_distance_m: 0.5   # "apart": this far ...
+  runner_up_min_rotation_rad: 0.2 # ... or turned this much
+  min_points: 30
+  unknown_score: 0.0          # what a cell this map never observed scores
+  map_query_radius_m: 8.0     # the query adds a virtual 360° scan of the peer's own map (0: scan only)
+  map_query_rays: 720
+  map_query_occupied: 0.6
+
+merge:
+  rule: dempster              # dempster (TBM combination) | half_sum
+  conflict_weight: 0.0        # the peer's evidence in conflicting regions: 0 left out, else discounted to this share
+
+conflicts:                    # ORB on the two maps' walls, clusters of displaced matches
+  enabled: true
+  orb_features: 2000
+  occupied: 0.65              # a cell drawn as wall
+  consistent_tolerance_m: 0.15
+  min_offset_m: 0.3
+  max_offset_m: 3.0
+  cluster_tolerance_m: 0.15
+  cluster_radius_m: 6.0
+  min_cluster_matches: 4
+  region_margin_m: 0.6
+  max_hamming: 64             # matches: within max_offset_m, mutual best, at most this Hamming distance ...
+  ratio: 0.8                  # ... and this share of the next best within reach
+  grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints

@@ -1,0 +1,111 @@
+// Where one agent is in another's map (method.md §4, "relative pose"): the
+// other agent's scan (its points in its base frame) is matched against this
+// agent's whole map over a wide window around a prior — by default ±5 m and
+// any heading around this agent's own pose, since the two met. A coarse
+// branch-and-bound search on a max-pooled 2×-coarser grid with thinned
+// points finds the candidate, a fine branch-and-bound search at full
+// resolution refines it, and the match is accepted only when it scores well
+// and no pose clearly apart from it scores nearly as well (the ambiguity).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "flock_slam/geometry/laser_scan.h"
+#include "flock_slam/geometry/pose2.h"
+#include "flock_slam/map/cell.h"
+#include "flock_slam/map/grid_map.h"
+#include "flock_slam/matching/branch_and_bound_matcher.h"
+#include "flock_slam/matching/scan_points.h"
+
+namespace flock_slam::flock {
+
+struct RelativePoseConfig {
+  double window_translation_m = 5.0;  // ± around the prior, in x and y
+  double window_rotation_rad = 3.141592653589793;
+  int coarsen = 3;                    // the global search's cell: this many map cells a side
+  int levels = 5;                     // its pyramid: the coarsest node covers 2^levels coarse cells
+  double search_point_spacing_m = 0.15;  // points thinned for the global search
+  double search_max_range_m = 15.0;     // and cut at this range (sets the angular step too)
+  double refine_window_m = 0.3;         // ± of the fine search around the coarse result
+  double refine_window_rad = 0.05;
+  double refine_point_spacing_m = 0.05;
+  // Acceptance.
+  double min_score = 0.45;      // fine score (weighted mean occupancy at the points)
+  double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
+  double coarse_share = 0.8;    // poses apart above this share of the coarse best are refined as runner-ups
+  int max_candidates = 8;       // ... at most this many; more: ambiguous
+  double runner_up_min_distance_m = 0.5;  // what "clearly apart" means
+  double runner_up_min_rotation_rad = 0.2;
+  int min_points = 30;          // fewer usable points: rejected
+  double unknown_score = 0.0;   // what a never-observed cell of this map scores
+  // The query: the scan, and a virtual 360° scan ray-cast in the sending
+  // agent's own map around its pose (a 180° scan alone fits too many places).
+  double map_query_radius_m = 8.0;  // 0: the scan alone
+  int map_query_rays = 720;
+  double map_query_occupied = 0.6;  // a ray stops at the first cell this likely occupied
+  bool map_query_visible_only = true;  // false: every wall cell of the peer's map in the radius
+};
+
+// The points matched for one query, in the sending agent's base frame.
+struct QueryPoints {
+  matching::ScanPoints search;  // thinned for the global search
+  matching::ScanPoints refine;  // denser, for the refinement
+};
+
+// Rays cast from `pose` in `map`: where each first meets a cell at least
+// `occupied` likely, in the pose's frame (a 360° scan of what the map holds).
+std::vector<geometry::Point2> virtual_scan(const map::GridMap<map::TbmCell>& map, const geometry::Pose2& pose,
+                                           double radius_m, int rays, double occupied);
+
+// From the agent's scan and/or its own map and pose in it (either may be
+// null); unit weights.
+QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
+                       const geometry::Pose2& own_pose, const RelativePoseConfig& config);
+
+struct RelativePoseResult {
+  bool accepted = false;
+  std::string reason;       // why it was rejected, or "accepted"
+  geometry::Pose2 pose;     // the scan's base in this map (accepted or not: the best found)
+  double score = 0.0;       // fine score at `pose`
+  double coarse_score = 0.0;
+  double runner_up_score = 0.0;  // fine, the best refined candidate apart
+  geometry::Pose2 runner_up;
+  int candidates = 0;            // refined runner-up candidates
+  double ambiguity = 1.0;
+  int points = 0;
+  long nodes = 0;
+  double cpu_ms = 0.0;      // thread CPU time of the search (not of building the grids)
+};
+
+// Built once per map (the grids cost a few tens of ms for a 50 × 50 m map);
+// estimate() is const and may be called for many scans.
+class RelativePoseEstimator {
+ public:
+  // Throws std::invalid_argument on an empty map or a bad config.
+  RelativePoseEstimator(const map::GridMap<map::TbmCell>& map, const RelativePoseConfig& config);
+  ~RelativePoseEstimator();
+
+  // `scan` seen from a base that is near `prior` in this map (within the window).
+  RelativePoseResult estimate(const geometry::LaserScan& scan, const geometry::Pose2& prior) const;
+  // The same for a prepared query (make_query).
+  RelativePoseResult estimate(const QueryPoints& query, const geometry::Pose2& prior) const;
+
+  // The fine score of the query's refine points at `pose` (the acceptance score).
+  double score_at(const QueryPoints& query, const geometry::Pose2& pose) const;
+
+  const RelativePoseConfig& config() const { return config_; }
+  std::size_t grid_bytes() const;
+  double build_ms() const { return build_ms_; }
+
+ private:
+  RelativePoseConfig config_;
+  std::unique_ptr<matching::MatchGrid> coarse_;
+  std::unique_ptr<matching::MatchGrid> fine_;
+  matching::BranchAndBoundResult refine(const matching::ScanPoints& points, const geometry::Pose2& around) const;
+  double build_ms_ = 0.0;
+};
+
+void validate(const RelativePoseConfig& config);
+
+}  // namespace flock_slam::flock

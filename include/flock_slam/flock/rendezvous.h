@@ -1,0 +1,58 @@
+// What happens when two agents meet (method.md §4), ROS-free: the MultiAgent
+// handler node and the offline flock runner both call it. The computing
+// agent matches the peer's current scan (and a virtual scan of the peer's
+// own map around it) against its own map, near its own pose, since the two
+// are close; from the peer's base in this map and its pose in its own map
+// follows the pose of the peer's map frame in this agent's map frame. Then
+// conflict detection, and the merge into one or both maps.
+#pragma once
+
+#include <string>
+
+#include "flock_slam/flock/conflict.h"
+#include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/relative_pose.h"
+#include "flock_slam/geometry/laser_scan.h"
+
+namespace flock_slam::flock {
+
+struct FlockConfig {
+  RelativePoseConfig relative_pose;
+  MergeConfig merge;
+  bool detect_conflicts = true;
+  ConflictConfig conflicts;
+};
+
+// Reads config/flock.yaml (every key optional; unknown keys and bad values
+// are errors naming the file and key).
+FlockConfig load_flock_config(const std::string& path);
+void validate(const FlockConfig& config);
+
+// What the peer sends.
+struct PeerView {
+  std::string agent_id;
+  const TbmGrid* map = nullptr;
+  const geometry::LaserScan* scan = nullptr;
+  geometry::Pose2 pose;  // its base in its own map, at the scan
+};
+
+struct Alignment {
+  bool accepted = false;
+  std::string reason;
+  geometry::Pose2 peer_map_in_this_map;
+  RelativePoseResult match;
+  ConflictReport conflicts;
+  double grid_ms = 0.0;      // building the search grids of this map
+  double conflict_ms = 0.0;
+};
+
+// Checks the peer's data (a map of the same cell size, not empty, a scan),
+// then finds the relative pose and the conflicts. Never throws on bad peer
+// data: it comes back rejected with the reason.
+Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
+                     const FlockConfig& config);
+
+// A deep copy (grids own their tiles).
+TbmGrid copy_map(const TbmGrid& map);
+
+}  // namespace flock_slam::flock

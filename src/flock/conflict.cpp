@@ -1,0 +1,244 @@
+#include "flock_slam/flock/conflict.h"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+#include <opencv2/core.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace flock_slam::flock {
+namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+map::CellBounds join(const map::CellBounds& a, const map::CellBounds& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
+          std::max(a.max_y, b.max_y)};
+}
+
+// Walls black on white, row 0 = the top (max y), slightly blurred so that
+// corners are corners at ORB's scales.
+cv::Mat draw(const TbmGrid& map, const map::CellBounds& b, double occupied) {
+  cv::Mat image(b.height(), b.width(), CV_8UC1, cv::Scalar(255));
+  for (int y = b.min_y; y <= b.max_y; ++y) {
+    unsigned char* row = image.ptr<unsigned char>(b.max_y - y);
+    for (int x = b.min_x; x <= b.max_x; ++x) {
+      const map::TbmCell& cell = map.at(x, y);
+      if (cell.known() && cell.probability() > occupied) row[x - b.min_x] = 0;
+    }
+  }
+  cv::GaussianBlur(image, image, cv::Size(3, 3), 0.0);
+  return image;
+}
+
+struct Match {
+  double ax, ay, bx, by;  // metres, in the common frame
+  double dx, dy;
+  bool used = false;
+};
+
+bool wall_near(const TbmGrid& map, int x, int y, double occupied) {
+  for (int dy = -1; dy <= 1; ++dy) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      if (map.at(x + dx, y + dy).probability() > occupied) return true;
+    }
+  }
+  return false;
+}
+
+// The cluster's keypoints only sample the region: the maps themselves tell
+// its extent. Around the cluster (grown by grow_m), b's walls that sit on
+// a's walls once moved back by the cluster's offset, and not where they are,
+// belong to the displaced region; it becomes their box (2-98 % of them, to
+// drop strays) and that box moved back, where a holds the same content.
+void grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config, ConflictRegion* region) {
+  const double cell = a.cell_size_m();
+  const int grow = static_cast<int>(std::ceil(config.grow_m / cell));
+  const int ox = static_cast<int>(std::lround(region->offset_x_m / cell));
+  const int oy = static_cast<int>(std::lround(region->offset_y_m / cell));
+  std::vector<int> xs, ys;
+  const map::CellBounds w = region->cells;
+  for (int y = w.min_y - grow; y <= w.max_y + grow; ++y) {
+    for (int x = w.min_x - grow; x <= w.max_x + grow; ++x) {
+      if (b.at(x, y).probability() <= config.occupied) continue;
+      if (wall_near(a, x - ox, y - oy, config.occupied) && !wall_near(a, x, y, config.occupied)) {
+        xs.push_back(x);
+        ys.push_back(y);
+      }
+    }
+  }
+  if (xs.size() < 20) return;
+  std::sort(xs.begin(), xs.end());
+  std::sort(ys.begin(), ys.end());
+  const std::size_t lo = xs.size() * 2 / 100, hi = xs.size() - 1 - xs.size() * 2 / 100;
+  const int m = static_cast<int>(std::ceil(0.2 / cell));
+  map::CellBounds moved{xs[lo] - m, ys[lo] - m, xs[hi] + m, ys[hi] + m};
+  region->cells = {std::min(moved.min_x, moved.min_x - ox), std::min(moved.min_y, moved.min_y - oy),
+                   std::max(moved.max_x, moved.max_x - ox), std::max(moved.max_y, moved.max_y - oy)};
+}
+
+}  // namespace
+
+CellRegions ConflictReport::cells() const {
+  CellRegions out;
+  for (const ConflictRegion& r : regions) out.boxes.push_back(r.cells);
+  return out;
+}
+
+void validate(const ConflictConfig& c) {
+  const auto require = [](bool ok, const char* what) {
+    if (!ok) throw std::invalid_argument(std::string("conflict detection: ") + what);
+  };
+  require(c.orb_features >= 10, "orb_features must be >= 10");
+  require(c.occupied > 0.5 && c.occupied < 1.0, "occupied must be in (0.5, 1)");
+  require(c.consistent_tolerance_m > 0.0, "consistent_tolerance_m must be > 0");
+  require(c.min_offset_m >= c.consistent_tolerance_m, "min_offset_m must be >= consistent_tolerance_m");
+  require(c.max_offset_m > c.min_offset_m, "max_offset_m must be > min_offset_m");
+  require(c.cluster_tolerance_m > 0.0 && c.cluster_radius_m > 0.0, "cluster sizes must be > 0");
+  require(c.min_cluster_matches >= 2, "min_cluster_matches must be >= 2");
+  require(c.region_margin_m >= 0.0, "region_margin_m must be >= 0");
+  require(c.max_hamming > 0 && c.max_hamming <= 256, "max_hamming must be in (0, 256]");
+}
+
+ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config) {
+  validate(config);
+  if (std::abs(a.cell_size_m() - b.cell_size_m()) > 1e-9) {
+    throw std::invalid_argument("conflict detection: the maps' cell sizes differ");
+  }
+  ConflictReport report;
+  const double start = thread_cpu_ms();
+  const map::CellBounds bounds = join(a.bounds(), b.bounds());
+  if (bounds.empty()) return report;
+  const double cell = a.cell_size_m();
+  const cv::Mat image_a = draw(a, bounds, config.occupied), image_b = draw(b, bounds, config.occupied);
+  cv::Ptr<cv::ORB> orb = cv::ORB::create(config.orb_features);
+  std::vector<cv::KeyPoint> keys_a, keys_b;
+  cv::Mat desc_a, desc_b;
+  orb->detectAndCompute(image_a, cv::noArray(), keys_a, desc_a);
+  orb->detectAndCompute(image_b, cv::noArray(), keys_b, desc_b);
+  report.keypoints_a = static_cast<int>(keys_a.size());
+  report.keypoints_b = static_cast<int>(keys_b.size());
+  std::vector<Match> displaced;
+  if (!desc_a.empty() && !desc_b.empty()) {
+    // Matches are looked for only within max_offset_m (the maps are in one
+    // frame: anything further is a different place), best Hamming distance
+    // both ways (mutual), on a bucket grid of that size.
+    const auto metres = [&](const cv::Point2f& p, double* x, double* y) {
+      *x = (bounds.min_x + p.x + 0.5) * cell;
+      *y = (bounds.max_y - p.y + 0.5) * cell;
+    };
+    const double reach_px = config.max_offset_m / cell;
+    const auto bucket = [&](const cv::Point2f& p) {
+      return std::make_pair(static_cast<int>(p.x / reach_px), static_cast<int>(p.y / reach_px));
+    };
+    std::map<std::pair<int, int>, std::vector<int>> buckets_b;
+    for (std::size_t j = 0; j < keys_b.size(); ++j) buckets_b[bucket(keys_b[j].pt)].push_back(static_cast<int>(j));
+    const auto hamming = [&](int i, int j) { return cv::norm(desc_a.row(i), desc_b.row(j), cv::NORM_HAMMING); };
+    std::vector<int> best_for_a(keys_a.size(), -1);
+    std::vector<double> best_a_dist(keys_a.size(), 1e9), second_a_dist(keys_a.size(), 1e9);
+    std::vector<int> best_for_b(keys_b.size(), -1);
+    std::vector<double> best_b_dist(keys_b.size(), 1e9);
+    const double reach_sq = reach_px * reach_px;
+    for (std::size_t i = 0; i < keys_a.size(); ++i) {
+      const auto [bx, by] = bucket(keys_a[i].pt);
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = buckets_b.find({bx + dx, by + dy});
+          if (it == buckets_b.end()) continue;
+          for (int j : it->second) {
+            const cv::Point2f d = keys_b[static_cast<std::size_t>(j)].pt - keys_a[i].pt;
+            if (d.x * d.x + d.y * d.y > reach_sq) continue;
+            const double h = hamming(static_cast<int>(i), j);
+            if (h < best_a_dist[i]) {
+              second_a_dist[i] = best_a_dist[i];
+              best_a_dist[i] = h, best_for_a[i] = j;
+            } else if (h < second_a_dist[i]) {
+              second_a_dist[i] = h;
+            }
+            if (h < best_b_dist[static_cast<std::size_t>(j)]) {
+              best_b_dist[static_cast<std::size_t>(j)] = h;
+              best_for_b[static_cast<std::size_t>(j)] = static_cast<int>(i);
+            }
+          }
+        }
+      }
+    }
+    for (std::size_t i = 0; i < keys_a.size(); ++i) {
+      const int j = best_for_a[i];
+      if (j < 0 || best_for_b[static_cast<std::size_t>(j)] != static_cast<int>(i)) continue;
+      if (best_a_dist[i] > config.max_hamming) continue;
+      // Distinct (Lowe's ratio): repeated structure nearby matches anything.
+      if (best_a_dist[i] > config.ratio * second_a_dist[i]) continue;
+      ++report.matches;
+      Match d;
+      metres(keys_a[i].pt, &d.ax, &d.ay);
+      metres(keys_b[static_cast<std::size_t>(j)].pt, &d.bx, &d.by);
+      d.dx = d.bx - d.ax;
+      d.dy = d.by - d.ay;
+      const double offset = std::hypot(d.dx, d.dy);
+      if (offset < config.consistent_tolerance_m) {
+        ++report.consistent;
+      } else if (offset >= config.min_offset_m && offset <= config.max_offset_m) {
+        displaced.push_back(d);
+      }
+    }
+  }
+  // Clusters: the displaced matches that share an offset and lie together.
+  for (std::size_t i = 0; i < displaced.size(); ++i) {
+    if (displaced[i].used) continue;
+    std::vector<std::size_t> members;
+    for (std::size_t j = i; j < displaced.size(); ++j) {
+      if (displaced[j].used) continue;
+      if (std::hypot(displaced[j].dx - displaced[i].dx, displaced[j].dy - displaced[i].dy) > config.cluster_tolerance_m)
+        continue;
+      if (std::hypot(displaced[j].ax - displaced[i].ax, displaced[j].ay - displaced[i].ay) > config.cluster_radius_m)
+        continue;
+      members.push_back(j);
+    }
+    if (static_cast<int>(members.size()) < config.min_cluster_matches) continue;
+    double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300, sx = 0, sy = 0;
+    for (std::size_t j : members) {
+      Match& m = displaced[j];
+      m.used = true;
+      min_x = std::min({min_x, m.ax, m.bx}), max_x = std::max({max_x, m.ax, m.bx});
+      min_y = std::min({min_y, m.ay, m.by}), max_y = std::max({max_y, m.ay, m.by});
+      sx += m.dx, sy += m.dy;
+    }
+    ConflictRegion region;
+    const double margin = config.region_margin_m;
+    region.cells = {static_cast<int>(std::floor((min_x - margin) / cell)), static_cast<int>(std::floor((min_y - margin) / cell)),
+                    static_cast<int>(std::floor((max_x + margin) / cell)), static_cast<int>(std::floor((max_y + margin) / cell))};
+    region.offset_x_m = sx / members.size();
+    region.offset_y_m = sy / members.size();
+    region.matches = static_cast<int>(members.size());
+    if (config.grow_m > 0.0) grow_region(a, b, config, &region);
+    report.regions.push_back(region);
+  }
+  if (!report.regions.empty()) {
+    const CellRegions regions = report.cells();
+    std::size_t known = 0, flagged = 0;
+    for (int y = bounds.min_y; y <= bounds.max_y; ++y) {
+      for (int x = bounds.min_x; x <= bounds.max_x; ++x) {
+        if (!a.at(x, y).known() && !b.at(x, y).known()) continue;
+        ++known;
+        flagged += regions.contains(x, y);
+      }
+    }
+    report.flagged_share = known ? static_cast<double>(flagged) / known : 0.0;
+  }
+  report.cpu_ms = thread_cpu_ms() - start;
+  return report;
+}
+
+}  // namespace flock_slam::flock

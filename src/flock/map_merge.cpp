@@ -1,0 +1,152 @@
+#include "flock_slam/flock/map_merge.h"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+namespace flock_slam::flock {
+namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// The destination cells that can receive something from `other`: its known
+// bounds carried over by the transform, as a box.
+map::CellBounds carried_bounds(const TbmGrid& other, const geometry::Pose2& other_in_into, double into_cell) {
+  const map::CellBounds b = other.bounds();
+  map::CellBounds out;
+  if (b.empty()) return out;
+  const double c = other.cell_size_m();
+  double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
+  for (double x : {b.min_x * c, (b.max_x + 1) * c}) {
+    for (double y : {b.min_y * c, (b.max_y + 1) * c}) {
+      const geometry::Point2 p = other_in_into * geometry::Point2{x, y};
+      min_x = std::min(min_x, p.x), max_x = std::max(max_x, p.x);
+      min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
+    }
+  }
+  out.min_x = static_cast<int>(std::floor(min_x / into_cell)) - 1;
+  out.min_y = static_cast<int>(std::floor(min_y / into_cell)) - 1;
+  out.max_x = static_cast<int>(std::floor(max_x / into_cell)) + 1;
+  out.max_y = static_cast<int>(std::floor(max_y / into_cell)) + 1;
+  return out;
+}
+
+// Visits every destination cell of the carried bounds with the source cell
+// its centre falls in.
+template <typename Visit>
+void for_each_carried(const TbmGrid& other, const geometry::Pose2& other_in_into, double into_cell, Visit&& visit) {
+  const map::CellBounds d = carried_bounds(other, other_in_into, into_cell);
+  if (d.empty()) return;
+  const geometry::Pose2 into_to_other = other_in_into.inverse();
+  const double inv = 1.0 / other.cell_size_m();
+  const double c = std::cos(into_to_other.theta()), s = std::sin(into_to_other.theta());
+  for (int y = d.min_y; y <= d.max_y; ++y) {
+    const double cy = (y + 0.5) * into_cell;
+    for (int x = d.min_x; x <= d.max_x; ++x) {
+      const double cx = (x + 0.5) * into_cell;
+      const double ox = into_to_other.x() + c * cx - s * cy, oy = into_to_other.y() + s * cx + c * cy;
+      const int sx = static_cast<int>(std::floor(ox * inv)), sy = static_cast<int>(std::floor(oy * inv));
+      const map::TbmCell& source = other.at(sx, sy);
+      if (source.known()) visit(x, y, sx, sy, source);
+    }
+  }
+}
+
+}  // namespace
+
+std::size_t CellRegions::cells() const {
+  map::CellBounds all;
+  for (const map::CellBounds& b : boxes) {
+    if (all.empty()) {
+      all = b;
+      continue;
+    }
+    all.min_x = std::min(all.min_x, b.min_x), all.min_y = std::min(all.min_y, b.min_y);
+    all.max_x = std::max(all.max_x, b.max_x), all.max_y = std::max(all.max_y, b.max_y);
+  }
+  std::size_t n = 0;
+  for (int y = all.min_y; y <= all.max_y; ++y) {
+    for (int x = all.min_x; x <= all.max_x; ++x) n += contains(x, y);
+  }
+  return n;
+}
+
+void validate(const MergeConfig& config) {
+  if (config.rule != "dempster" && config.rule != "half_sum") {
+    throw std::invalid_argument("merge: unknown rule '" + config.rule + "' (valid: dempster, half_sum)");
+  }
+  if (!(config.conflict_weight >= 0.0 && config.conflict_weight <= 1.0)) {
+    throw std::invalid_argument("merge: conflict_weight must be in [0, 1]");
+  }
+}
+
+MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2& other_in_into,
+                      const MergeConfig& config, const CellRegions& conflicts_in_into,
+                      const CellRegions& conflicts_in_other) {
+  validate(config);
+  MergeStats stats;
+  const double start = thread_cpu_ms();
+  const bool half_sum = config.rule == "half_sum";
+  for_each_carried(other, other_in_into, into->cell_size_m(),
+                   [&](int x, int y, int sx, int sy, const map::TbmCell& source) {
+                     map::Masses m = source.masses();
+                     if (conflicts_in_into.contains(x, y) || conflicts_in_other.contains(sx, sy)) {
+                       if (config.conflict_weight <= 0.0) {
+                         ++stats.cells_excluded;
+                         return;
+                       }
+                       // Discounting: the evidence scaled, the rest unknown.
+                       m = {m.occupied * config.conflict_weight, m.empty * config.conflict_weight, 0.0};
+                       m.unknown = 1.0 - m.occupied - m.empty;
+                       ++stats.cells_discounted;
+                     }
+                     map::TbmCell& cell = into->mutable_at(x, y);
+                     if (!cell.known()) {
+                       cell.set(m);
+                       ++stats.cells_added;
+                       return;
+                     }
+                     ++stats.cells_combined;
+                     if (half_sum) {
+                       const map::Masses a = cell.masses();
+                       map::Masses h{(a.occupied + m.occupied) * 0.5, (a.empty + m.empty) * 0.5, 0.0};
+                       h.unknown = 1.0 - h.occupied - h.empty;
+                       cell.set(h);
+                     } else {
+                       cell.observe(m);
+                     }
+                   });
+  stats.cpu_ms = thread_cpu_ms() - start;
+  return stats;
+}
+
+TbmGrid transform_map(const TbmGrid& other, const geometry::Pose2& other_in_into, double cell_size_m) {
+  TbmGrid out(cell_size_m);
+  for_each_carried(other, other_in_into, cell_size_m, [&](int x, int y, int, int, const map::TbmCell& source) {
+    out.mutable_at(x, y) = source;
+  });
+  return out;
+}
+
+double agreement(const TbmGrid& a, const TbmGrid& b) {
+  const map::CellBounds bounds = a.bounds();
+  std::size_t both = 0, agree = 0;
+  for (int y = bounds.min_y; y <= bounds.max_y; ++y) {
+    for (int x = bounds.min_x; x <= bounds.max_x; ++x) {
+      const map::TbmCell& ca = a.at(x, y);
+      const map::TbmCell& cb = b.at(x, y);
+      if (!ca.known() || !cb.known()) continue;
+      ++both;
+      agree += (ca.probability() > 0.5) == (cb.probability() > 0.5);
+    }
+  }
+  return both ? static_cast<double>(agree) / both : 0.0;
+}
+
+}  // namespace flock_slam::flock

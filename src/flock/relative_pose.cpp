@@ -1,0 +1,251 @@
+#include "flock_slam/flock/relative_pose.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <cstdio>
+#include <stdexcept>
+#include <unordered_set>
+
+namespace flock_slam::flock {
+namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+std::string format(const char* pattern, double a, double b) {
+  char text[200];
+  std::snprintf(text, sizeof(text), pattern, a, b);
+  return text;
+}
+
+}  // namespace
+
+void validate(const RelativePoseConfig& c) {
+  const auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw std::invalid_argument("relative pose: " + what);
+  };
+  require(c.window_translation_m > 0.0 && c.window_translation_m <= 50.0, "window_translation_m must be in (0, 50]");
+  require(c.window_rotation_rad >= 0.0 && c.window_rotation_rad <= M_PI + 1e-9, "window_rotation_rad must be in [0, pi]");
+  require(c.coarsen >= 1 && c.coarsen <= 8, "coarsen must be in [1, 8]");
+  require(c.levels >= 0 && c.levels <= 10, "levels must be in [0, 10]");
+  require(c.search_point_spacing_m >= 0.0 && c.refine_point_spacing_m >= 0.0, "point spacings must be >= 0");
+  require(c.search_max_range_m >= 0.0, "search_max_range_m must be >= 0");
+  require(c.refine_window_m >= 0.0 && c.refine_window_rad >= 0.0, "refine windows must be >= 0");
+  require(c.min_score >= 0.0 && c.min_score <= 1.0, "min_score must be in [0, 1]");
+  require(c.max_ambiguity > 0.0 && c.max_ambiguity <= 1.0, "max_ambiguity must be in (0, 1]");
+  require(c.coarse_share > 0.0 && c.coarse_share <= 1.0, "coarse_share must be in (0, 1]");
+  require(c.max_candidates >= 1 && c.max_candidates <= 100, "max_candidates must be in [1, 100]");
+  require(c.min_points >= 1, "min_points must be >= 1");
+  require(c.unknown_score >= 0.0 && c.unknown_score < 0.5, "unknown_score must be in [0, 0.5)");
+  require(c.map_query_radius_m >= 0.0 && c.map_query_radius_m <= 30.0, "map_query_radius_m must be in [0, 30]");
+  require(c.map_query_rays >= 8 && c.map_query_rays <= 10000, "map_query_rays must be in [8, 10000]");
+  require(c.map_query_occupied > 0.5 && c.map_query_occupied <= 1.0, "map_query_occupied must be in (0.5, 1]");
+}
+
+RelativePoseEstimator::RelativePoseEstimator(const map::GridMap<map::TbmCell>& map, const RelativePoseConfig& config)
+    : config_(config) {
+  validate(config);
+  if (map.bounds().empty()) throw std::invalid_argument("relative pose: the map is empty");
+  const double start = thread_cpu_ms();
+  const float unknown = static_cast<float>(config.unknown_score);
+  coarse_ = std::make_unique<matching::MatchGrid>(map, config.levels, 1 << config.levels, config.coarsen, unknown);
+  fine_ = std::make_unique<matching::MatchGrid>(map, 2, 4, 1, unknown);
+  build_ms_ = thread_cpu_ms() - start;
+}
+
+RelativePoseEstimator::~RelativePoseEstimator() = default;
+
+std::size_t RelativePoseEstimator::grid_bytes() const { return coarse_->bytes() + fine_->bytes(); }
+
+namespace {
+
+// Thinned to spacing_m: along the list (a scan, in angle order: drop a
+// point closer than that to the last kept one), or with `voxel` at most one
+// point per square of that size (cells in raster order).
+void append_thinned(const std::vector<geometry::Point2>& in, double spacing_m, double max_range_m, bool voxel,
+                    matching::ScanPoints* out) {
+  std::unordered_set<std::uint64_t> taken;
+  const double spacing_sq = spacing_m * spacing_m;
+  bool have_last = false;
+  geometry::Point2 last;
+  for (const geometry::Point2& p : in) {
+    if (max_range_m > 0.0 && std::hypot(p.x, p.y) > max_range_m) continue;
+    if (spacing_m > 0.0 && voxel) {
+      const auto kx = static_cast<std::uint32_t>(static_cast<std::int32_t>(std::floor(p.x / spacing_m)));
+      const auto ky = static_cast<std::uint32_t>(static_cast<std::int32_t>(std::floor(p.y / spacing_m)));
+      if (!taken.insert((static_cast<std::uint64_t>(kx) << 32) | ky).second) continue;
+    } else if (spacing_m > 0.0 && have_last) {
+      const double dx = p.x - last.x, dy = p.y - last.y;
+      if (dx * dx + dy * dy < spacing_sq) continue;
+    }
+    last = p;
+    have_last = true;
+    out->points.push_back(p);
+    out->weights.push_back(1.0f);
+    out->weight_sum += 1.0;
+  }
+}
+
+// Every cell of `map` within radius_m of `pose` at least `occupied` likely,
+// in the pose's frame, seen or not from there.
+std::vector<geometry::Point2> map_walls(const map::GridMap<map::TbmCell>& map, const geometry::Pose2& pose,
+                                        double radius_m, double occupied) {
+  std::vector<geometry::Point2> points;
+  const double c = map.cell_size_m();
+  const map::CellIndex centre = map.index({pose.x(), pose.y()});
+  const int r = static_cast<int>(std::ceil(radius_m / c));
+  const geometry::Pose2 inverse = pose.inverse();
+  for (int y = centre.y - r; y <= centre.y + r; ++y) {
+    for (int x = centre.x - r; x <= centre.x + r; ++x) {
+      if (map.at(x, y).probability() < occupied) continue;
+      const geometry::Point2 p = inverse * geometry::Point2{(x + 0.5) * c, (y + 0.5) * c};
+      if (p.x * p.x + p.y * p.y <= radius_m * radius_m) points.push_back(p);
+    }
+  }
+  return points;
+}
+
+}  // namespace
+
+std::vector<geometry::Point2> virtual_scan(const map::GridMap<map::TbmCell>& map, const geometry::Pose2& pose,
+                                           double radius_m, int rays, double occupied) {
+  std::vector<geometry::Point2> points;
+  const double step = map.cell_size_m() * 0.5;
+  const int steps = static_cast<int>(radius_m / step);
+  for (int k = 0; k < rays; ++k) {
+    const double a = -M_PI + 2.0 * M_PI * k / rays;
+    const double c = std::cos(a), s = std::sin(a);
+    for (int i = 1; i <= steps; ++i) {
+      const double r = i * step;
+      const map::CellIndex cell = map.index(pose * geometry::Point2{r * c, r * s});
+      if (map.at(cell.x, cell.y).probability() >= occupied) {
+        points.push_back({r * c, r * s});
+        break;
+      }
+    }
+  }
+  return points;
+}
+
+QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
+                       const geometry::Pose2& own_pose, const RelativePoseConfig& config) {
+  std::vector<geometry::Point2> points, walls;
+  if (scan) {
+    matching::ScanPointsConfig all;
+    all.weighted = false;
+    points = matching::make_scan_points(*scan, all).points;
+  }
+  if (own_map && config.map_query_radius_m > 0.0) {
+    if (config.map_query_visible_only) {
+      const std::vector<geometry::Point2> more =
+          virtual_scan(*own_map, own_pose, config.map_query_radius_m, config.map_query_rays, config.map_query_occupied);
+      points.insert(points.end(), more.begin(), more.end());
+    } else {
+      walls = map_walls(*own_map, own_pose, config.map_query_radius_m, config.map_query_occupied);
+    }
+  }
+  QueryPoints query;
+  append_thinned(points, config.search_point_spacing_m, config.search_max_range_m, false, &query.search);
+  append_thinned(walls, config.search_point_spacing_m, config.search_max_range_m, true, &query.search);
+  append_thinned(points, config.refine_point_spacing_m, 0.0, false, &query.refine);
+  append_thinned(walls, config.refine_point_spacing_m, 0.0, true, &query.refine);
+  return query;
+}
+
+matching::BranchAndBoundResult RelativePoseEstimator::refine(const matching::ScanPoints& points,
+                                                             const geometry::Pose2& around) const {
+  matching::BranchAndBoundConfig local;
+  local.window_translation_m = config_.refine_window_m;
+  local.window_rotation_rad = config_.refine_window_rad;
+  local.levels = 2;
+  return matching::branch_and_bound_match(*fine_, points, around, local);
+}
+
+double RelativePoseEstimator::score_at(const QueryPoints& query, const geometry::Pose2& pose) const {
+  if (query.refine.weight_sum <= 0.0) return 0.0;
+  const double inv = 1.0 / fine_->cell_size_m();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < query.refine.size(); ++i) {
+    const geometry::Point2 p = pose * query.refine.points[i];
+    sum += query.refine.weights[i] *
+           fine_->at(0, static_cast<int>(std::floor(p.x * inv)), static_cast<int>(std::floor(p.y * inv)));
+  }
+  return sum / query.refine.weight_sum;
+}
+
+RelativePoseResult RelativePoseEstimator::estimate(const geometry::LaserScan& scan, const geometry::Pose2& prior) const {
+  return estimate(make_query(&scan, nullptr, geometry::Pose2(), config_), prior);
+}
+
+RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, const geometry::Pose2& prior) const {
+  const matching::ScanPoints& search_points = query.search;
+  const matching::ScanPoints& refine_points = query.refine;
+  RelativePoseResult result;
+  result.pose = prior;
+  result.points = static_cast<int>(search_points.size());
+  const double start = thread_cpu_ms();
+  if (static_cast<int>(search_points.size()) < config_.min_points || refine_points.size() == 0) {
+    result.reason = "only " + std::to_string(search_points.size()) + " usable points (need " +
+                    std::to_string(config_.min_points) + ")";
+    return result;
+  }
+  matching::BranchAndBoundConfig global;
+  global.window_translation_m = config_.window_translation_m;
+  global.window_rotation_rad = config_.window_rotation_rad;
+  global.levels = config_.levels;
+  global.runner_up_min_distance_m = config_.runner_up_min_distance_m;
+  global.runner_up_min_rotation_rad = config_.runner_up_min_rotation_rad;
+  global.exact_runner_up_share = config_.coarse_share;
+  global.runner_up_candidates = config_.max_candidates;
+  // The coarse grid's scores are max-pooled, about an upper bound of the
+  // fine ones: nothing above min_score there, nothing to refine.
+  global.min_score = config_.min_score;
+  const matching::BranchAndBoundResult coarse = matching::branch_and_bound_match(*coarse_, search_points, prior, global);
+  result.nodes = coarse.nodes;
+  if (!coarse.found) {
+    result.cpu_ms = thread_cpu_ms() - start;
+    result.reason = format("weak match: no pose in the window scores min_score %.3f (%.0f nodes)", config_.min_score,
+                           static_cast<double>(coarse.nodes));
+    return result;
+  }
+  result.coarse_score = coarse.score;
+  // The best and every runner-up candidate at full resolution: the fine
+  // scores decide (coarse cells blur a corridor's length).
+  matching::BranchAndBoundResult best = refine(refine_points, coarse.pose);
+  result.nodes += best.nodes;
+  result.candidates = static_cast<int>(coarse.candidates.size());
+  double runner_up = 0.0;
+  geometry::Pose2 runner_up_pose = coarse.pose;
+  for (const auto& candidate : coarse.candidates) {
+    matching::BranchAndBoundResult r = refine(refine_points, candidate.pose);
+    result.nodes += r.nodes;
+    if (r.score > best.score) std::swap(r, best);
+    const bool apart = std::hypot(r.pose.x() - best.pose.x(), r.pose.y() - best.pose.y()) >= config_.runner_up_min_distance_m ||
+                       std::abs(geometry::normalize_angle(r.pose.theta() - best.pose.theta())) >=
+                           config_.runner_up_min_rotation_rad;
+    if (apart && r.score > runner_up) runner_up = r.score, runner_up_pose = r.pose;
+  }
+  result.pose = best.pose;
+  result.score = best.score;
+  result.runner_up_score = runner_up;
+  result.runner_up = runner_up_pose;
+  result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
+  if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
+  result.cpu_ms = thread_cpu_ms() - start;
+  if (result.score < config_.min_score) {
+    result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
+  } else if (result.ambiguity > config_.max_ambiguity) {
+    result.reason = format("ambiguous: a pose apart scores %.3f of the best or more (max_ambiguity %.3f)",
+                           result.ambiguity, config_.max_ambiguity);
+  } else {
+    result.accepted = true;
+    result.reason = "accepted";
+  }
+  return result;
+}
+
+}  // namespace flock_slam::flock

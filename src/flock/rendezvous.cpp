@@ -1,0 +1,146 @@
+#include "flock_slam/flock/rendezvous.h"
+
+#include <time.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "flock_slam/io/config_reader.h"
+
+namespace flock_slam::flock {
+namespace {
+
+double thread_cpu_ms() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+}  // namespace
+
+void validate(const FlockConfig& config) {
+  validate(config.relative_pose);
+  validate(config.merge);
+  validate(config.conflicts);
+}
+
+FlockConfig load_flock_config(const std::string& path) {
+  const io::ConfigReader r(path);
+  const YAML::Node root = r.load();
+  FlockConfig c;
+  if (root.IsNull()) return c;
+  r.check_keys(root, "flock", {"relative_pose", "merge", "conflicts"});
+  if (const YAML::Node n = root["relative_pose"]) {
+    const std::string w = "relative_pose";
+    r.check_keys(n, w,
+                 {"window_translation_m", "window_rotation_rad", "coarsen", "levels", "search_point_spacing_m",
+                  "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "min_score",
+                  "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
+                  "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
+                  "map_query_visible_only"});
+    RelativePoseConfig& p = c.relative_pose;
+    p.window_translation_m = r.positive(n, "window_translation_m", w, p.window_translation_m);
+    p.window_rotation_rad = r.in_range(n, "window_rotation_rad", w, p.window_rotation_rad, 0.0, M_PI);
+    r.get(n, "coarsen", w, &p.coarsen);
+    r.get(n, "levels", w, &p.levels);
+    p.search_point_spacing_m = r.non_negative(n, "search_point_spacing_m", w, p.search_point_spacing_m);
+    p.search_max_range_m = r.non_negative(n, "search_max_range_m", w, p.search_max_range_m);
+    p.refine_window_m = r.non_negative(n, "refine_window_m", w, p.refine_window_m);
+    p.refine_window_rad = r.non_negative(n, "refine_window_rad", w, p.refine_window_rad);
+    p.refine_point_spacing_m = r.non_negative(n, "refine_point_spacing_m", w, p.refine_point_spacing_m);
+    p.min_score = r.in_range(n, "min_score", w, p.min_score, 0.0, 1.0);
+    p.max_ambiguity = r.in_range(n, "max_ambiguity", w, p.max_ambiguity, 0.0, 1.0);
+    p.coarse_share = r.in_range(n, "coarse_share", w, p.coarse_share, 0.0, 1.0);
+    r.get(n, "max_candidates", w, &p.max_candidates);
+    p.runner_up_min_distance_m = r.positive(n, "runner_up_min_distance_m", w, p.runner_up_min_distance_m);
+    p.runner_up_min_rotation_rad = r.positive(n, "runner_up_min_rotation_rad", w, p.runner_up_min_rotation_rad);
+    r.get(n, "min_points", w, &p.min_points);
+    p.unknown_score = r.in_range(n, "unknown_score", w, p.unknown_score, 0.0, 0.5);
+    p.map_query_radius_m = r.non_negative(n, "map_query_radius_m", w, p.map_query_radius_m);
+    r.get(n, "map_query_rays", w, &p.map_query_rays);
+    p.map_query_occupied = r.in_range(n, "map_query_occupied", w, p.map_query_occupied, 0.5, 1.0);
+    r.get(n, "map_query_visible_only", w, &p.map_query_visible_only);
+  }
+  if (const YAML::Node n = root["merge"]) {
+    r.check_keys(n, "merge", {"rule", "conflict_weight"});
+    c.merge.rule = r.choice(n, "rule", "merge", c.merge.rule, {"dempster", "half_sum"});
+    c.merge.conflict_weight = r.in_range(n, "conflict_weight", "merge", c.merge.conflict_weight, 0.0, 1.0);
+  }
+  if (const YAML::Node n = root["conflicts"]) {
+    const std::string w = "conflicts";
+    r.check_keys(n, w,
+                 {"enabled", "orb_features", "occupied", "consistent_tolerance_m", "min_offset_m", "max_offset_m",
+                  "cluster_tolerance_m", "cluster_radius_m", "min_cluster_matches", "region_margin_m", "max_hamming",
+                  "ratio", "grow_m"});
+    ConflictConfig& k = c.conflicts;
+    r.get(n, "enabled", w, &c.detect_conflicts);
+    r.get(n, "orb_features", w, &k.orb_features);
+    k.occupied = r.in_range(n, "occupied", w, k.occupied, 0.5, 1.0);
+    k.consistent_tolerance_m = r.positive(n, "consistent_tolerance_m", w, k.consistent_tolerance_m);
+    k.min_offset_m = r.positive(n, "min_offset_m", w, k.min_offset_m);
+    k.max_offset_m = r.positive(n, "max_offset_m", w, k.max_offset_m);
+    k.cluster_tolerance_m = r.positive(n, "cluster_tolerance_m", w, k.cluster_tolerance_m);
+    k.cluster_radius_m = r.positive(n, "cluster_radius_m", w, k.cluster_radius_m);
+    r.get(n, "min_cluster_matches", w, &k.min_cluster_matches);
+    k.region_margin_m = r.non_negative(n, "region_margin_m", w, k.region_margin_m);
+    r.get(n, "max_hamming", w, &k.max_hamming);
+    k.ratio = r.in_range(n, "ratio", w, k.ratio, 0.0, 1.0);
+    k.grow_m = r.non_negative(n, "grow_m", w, k.grow_m);
+  }
+  try {
+    validate(c);
+  } catch (const std::invalid_argument& error) {
+    r.fail("flock", error.what());
+  }
+  return c;
+}
+
+TbmGrid copy_map(const TbmGrid& map) {
+  TbmGrid out(map.cell_size_m());
+  map.for_each_tile([&](int tx, int ty, const TbmGrid::Tile& tile) { out.mutable_tile(tx, ty) = tile; });
+  return out;
+}
+
+Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
+                     const FlockConfig& config) {
+  Alignment out;
+  out.peer_map_in_this_map = geometry::Pose2();
+  if (!peer.map || !peer.scan) {
+    out.reason = "bad peer data: no map or no scan from '" + peer.agent_id + "'";
+    return out;
+  }
+  if (std::abs(peer.map->cell_size_m() - this_map.cell_size_m()) > 1e-9) {
+    out.reason = "bad peer data: its cells are " + std::to_string(peer.map->cell_size_m()) + " m, ours " +
+                 std::to_string(this_map.cell_size_m()) + " m";
+    return out;
+  }
+  if (peer.map->bounds().empty() || this_map.bounds().empty()) {
+    out.reason = "nothing to match: a map is empty";
+    return out;
+  }
+  if (!std::isfinite(peer.pose.x()) || !std::isfinite(peer.pose.y()) || !std::isfinite(peer.pose.theta())) {
+    out.reason = "bad peer data: its pose is not finite";
+    return out;
+  }
+  const double start = thread_cpu_ms();
+  const RelativePoseEstimator estimator(this_map, config.relative_pose);
+  out.grid_ms = thread_cpu_ms() - start;
+  const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose);
+  out.match = estimator.estimate(query, this_pose);
+  out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
+  if (!out.match.accepted) {
+    out.reason = out.match.reason;
+    return out;
+  }
+  if (config.detect_conflicts) {
+    const double conflict_start = thread_cpu_ms();
+    const TbmGrid peer_here = transform_map(*peer.map, out.peer_map_in_this_map, this_map.cell_size_m());
+    out.conflicts = detect_conflicts(this_map, peer_here, config.conflicts);
+    out.conflict_ms = thread_cpu_ms() - conflict_start;
+  }
+  out.accepted = true;
+  out.reason = "merged";
+  return out;
+}
+
+}  // namespace flock_slam::flock

@@ -1,0 +1,251 @@
+// The flock's parts without ROS: relative pose between two agents' maps,
+// map merging, conflict detection, and what a peer's bad data does.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "../sim_scan.h"
+#include "../test_util.h"
+#include "flock_slam/flock/conflict.h"
+#include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/relative_pose.h"
+#include "flock_slam/flock/rendezvous.h"
+#include "flock_slam/map/scan_update.h"
+#include "flock_slam/sim/world.h"
+
+namespace flock_slam::flock {
+namespace {
+
+using geometry::Pose2;
+
+std::vector<Pose2> route(const std::vector<Pose2>& corners, double step_m) {
+  std::vector<Pose2> poses;
+  for (std::size_t i = 0; i + 1 < corners.size(); ++i) {
+    const Pose2& a = corners[i];
+    const Pose2& b = corners[i + 1];
+    const double length = std::hypot(b.x() - a.x(), b.y() - a.y());
+    const double heading = std::atan2(b.y() - a.y(), b.x() - a.x());
+    for (double s = 0; s < length; s += step_m) {
+      poses.emplace_back(a.x() + s * std::cos(heading), a.y() + s * std::sin(heading), heading);
+    }
+  }
+  return poses;
+}
+
+// Two agents in the office world, each on its own loop; they share the
+// cross corridor (x = 14.7 and 15.3). Agent A's map frame is the world;
+// agent B's map frame sits at `b_frame_` in the world.
+class TwoAgents : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    lidar_.beams = 541;
+    lidar_.fov_rad = 1.5 * M_PI;
+    lidar_.mount = Pose2(0.15, 0.0, 0.0);
+    common::Random random(7);
+    for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}, {9, 5, 0}}, 0.4)) {
+      map::add_scan(&map_a_, scan(p, &random), p, map::ScanUpdateConfig());
+    }
+    for (const Pose2& p : route({{21, 15, 0}, {15.3, 15, 0}, {15.3, 5, 0}, {25, 5, 0}, {25, 15, 0}, {21, 15, 0}}, 0.4)) {
+      map::add_scan(&map_b_, scan(p, &random), b_frame_.inverse() * p, map::ScanUpdateConfig());
+    }
+    a_pose_ = Pose2(14.7, 10.0, M_PI / 2);
+    b_world_ = Pose2(16.5, 15.0, M_PI);
+    b_scan_ = scan(b_world_, &random);
+  }
+  geometry::LaserScan scan(const Pose2& pose, common::Random* random) {
+    return flock_slam::testing::simulated_scan(world_, lidar_, pose, random);
+  }
+  // The share of a map's wall cells (world frame) within 0.1 m of a wall of the world.
+  double wall_share_on_world_walls(const TbmGrid& map) const {
+    const map::CellBounds bounds = map.bounds();
+    int walls = 0, on_walls = 0;
+    for (int y = bounds.min_y; y <= bounds.max_y; ++y) {
+      for (int x = bounds.min_x; x <= bounds.max_x; ++x) {
+        if (map.at(x, y).probability() <= 0.65) continue;
+        ++walls;
+        const geometry::Point2 c{(x + 0.5) * 0.05, (y + 0.5) * 0.05};
+        bool near = false;
+        for (double dx = -0.1; dx <= 0.1 && !near; dx += 0.05) {
+          for (double dy = -0.1; dy <= 0.1 && !near; dy += 0.05) near = world_.is_wall({c.x + dx, c.y + dy});
+        }
+        on_walls += near;
+      }
+    }
+    return walls ? static_cast<double>(on_walls) / walls : 0.0;
+  }
+  PeerView peer() const { return {"b", &map_b_, &b_scan_, b_frame_.inverse() * b_world_}; }
+
+  sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
+  sim::LidarConfig lidar_;
+  Pose2 b_frame_{3.0, -2.0, 1.0};
+  TbmGrid map_a_{0.05}, map_b_{0.05};
+  Pose2 a_pose_, b_world_;
+  geometry::LaserScan b_scan_;
+};
+
+void expect_near(const Pose2& truth, const Pose2& found, double metres, double degrees) {
+  const Pose2 error = truth.between(found);
+  EXPECT_LT(error.translation_norm(), metres) << "truth " << truth << ", found " << found;
+  EXPECT_LT(std::abs(error.theta()) * 180 / M_PI, degrees) << "truth " << truth << ", found " << found;
+}
+
+TEST_F(TwoAgents, RelativePoseFromFarPriorsAnyHeading) {
+  RelativePoseConfig config;
+  const RelativePoseEstimator estimator(map_a_, config);
+  const QueryPoints query = make_query(&b_scan_, &map_b_, b_frame_.inverse() * b_world_, config);
+  for (const Pose2& offset : {Pose2(2.0, -1.5, 2.5), Pose2(-2.5, 1.0, -1.2), Pose2(0.5, 2.5, 3.1), Pose2(0, 0, 0)}) {
+    const Pose2 prior(b_world_.x() + offset.x(), b_world_.y() + offset.y(), b_world_.theta() + offset.theta());
+    const RelativePoseResult r = estimator.estimate(query, prior);
+    EXPECT_TRUE(r.accepted) << r.reason;
+    expect_near(b_world_, r.pose, 0.10, 1.0);
+    EXPECT_LT(r.ambiguity, config.max_ambiguity);
+  }
+}
+
+TEST_F(TwoAgents, AlignPeerGivesThePeersMapFrame) {
+  const Alignment a = align_peer(map_a_, a_pose_, peer(), FlockConfig());
+  ASSERT_TRUE(a.accepted) << a.reason;
+  EXPECT_EQ(a.reason, "merged");
+  expect_near(b_frame_, a.peer_map_in_this_map, 0.10, 1.0);
+  EXPECT_LT(a.conflicts.flagged_share, 0.02) << "clean maps: almost nothing flagged";
+}
+
+TEST_F(TwoAgents, AScanFromAnotherWorldIsRejected) {
+  const sim::World hall = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/hall.yaml");
+  common::Random random(3);
+  TbmGrid hall_map(0.05);
+  for (const Pose2& p : route({{6, 6, 0}, {14, 6, 0}, {14, 12, 0}}, 0.5)) {
+    map::add_scan(&hall_map, flock_slam::testing::simulated_scan(hall, lidar_, p, &random), p, map::ScanUpdateConfig());
+  }
+  const geometry::LaserScan stranger = flock_slam::testing::simulated_scan(hall, lidar_, Pose2(14, 9, 1.5), &random);
+  const PeerView view{"hall", &hall_map, &stranger, Pose2(14, 9, 1.5)};
+  const Alignment a = align_peer(map_a_, a_pose_, view, FlockConfig());
+  EXPECT_FALSE(a.accepted);
+  EXPECT_TRUE(a.reason.find("weak") != std::string::npos || a.reason.find("ambiguous") != std::string::npos) << a.reason;
+}
+
+TEST_F(TwoAgents, BadPeerDataIsRejectedWithAReason) {
+  const FlockConfig config;
+  TbmGrid coarse(0.1);
+  coarse.mutable_at(0, 0).set(map::Masses{0.9, 0.0, 0.1});
+  PeerView view = peer();
+  view.map = &coarse;
+  EXPECT_NE(align_peer(map_a_, a_pose_, view, config).reason.find("cells are 0.1"), std::string::npos);
+  const TbmGrid empty(0.05);
+  view.map = &empty;
+  EXPECT_NE(align_peer(map_a_, a_pose_, view, config).reason.find("empty"), std::string::npos);
+  view = peer();
+  view.pose = Pose2(std::numeric_limits<double>::quiet_NaN(), 0, 0);
+  EXPECT_NE(align_peer(map_a_, a_pose_, view, config).reason.find("not finite"), std::string::npos);
+  view = peer();
+  view.scan = nullptr;
+  EXPECT_FALSE(align_peer(map_a_, a_pose_, view, config).accepted);
+  // Nothing was merged anywhere: align_peer never writes.
+  EXPECT_FALSE(map_a_.at(map_a_.index({20.0, 10.0}).x, map_a_.index({20.0, 10.0}).y).known());
+}
+
+TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
+  const FlockConfig shipped = load_flock_config(flock_slam::testing::source_dir() + "/config/flock.yaml");
+  const FlockConfig defaults;
+  EXPECT_EQ(shipped.relative_pose.min_score, defaults.relative_pose.min_score);
+  EXPECT_EQ(shipped.relative_pose.max_ambiguity, defaults.relative_pose.max_ambiguity);
+  EXPECT_EQ(shipped.relative_pose.map_query_radius_m, defaults.relative_pose.map_query_radius_m);
+  EXPECT_EQ(shipped.merge.rule, defaults.merge.rule);
+  EXPECT_EQ(shipped.conflicts.min_cluster_matches, defaults.conflicts.min_cluster_matches);
+  const std::string dir = flock_slam::testing::temp_dir();
+  for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
+                                 "conflicts: {min_cluster_matches: 1}\n"}) {
+    flock_slam::testing::write_file(dir + "/bad.yaml", bad);
+    EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;
+  }
+}
+
+TEST_F(TwoAgents, MergedMapAgreesWithOneBuiltFromBothRoutes) {
+  const Alignment a = align_peer(map_a_, a_pose_, peer(), FlockConfig());
+  ASSERT_TRUE(a.accepted) << a.reason;
+  TbmGrid merged = copy_map(map_a_);
+  const MergeStats stats = merge_maps(&merged, map_b_, a.peer_map_in_this_map, MergeConfig());
+  EXPECT_GT(stats.cells_added, 10000u);
+  EXPECT_GT(stats.cells_combined, 1000u) << "the shared corridor";
+  // The same scans, all in the world frame, straight into one map.
+  TbmGrid truth_map = copy_map(map_a_);
+  merge_maps(&truth_map, map_b_, b_frame_, MergeConfig());
+  EXPECT_GT(agreement(merged, truth_map), 0.97);
+  // Merged walls are where the world's walls are, as much as in a single
+  // agent's map (the update's blur puts some a cell or two off).
+  EXPECT_GT(wall_share_on_world_walls(merged), wall_share_on_world_walls(map_a_) - 0.02);
+  EXPECT_GT(wall_share_on_world_walls(merged), 0.9);
+}
+
+TEST(MapMerge, RulesAndExcludedRegions) {
+  TbmGrid into(0.05), other(0.05);
+  into.mutable_at(0, 0).set({0.6, 0.0, 0.4});
+  other.mutable_at(0, 0).set({0.6, 0.0, 0.4});
+  other.mutable_at(10, 0).set({0.0, 0.8, 0.2});
+  other.mutable_at(20, 0).set({0.9, 0.0, 0.1});
+  TbmGrid half = copy_map(into);
+  MergeConfig dempster;
+  CellRegions excluded;
+  excluded.boxes.push_back({20, 0, 20, 0});
+  const MergeStats s = merge_maps(&into, other, Pose2(), dempster, excluded);
+  EXPECT_EQ(s.cells_combined, 1u);
+  EXPECT_EQ(s.cells_added, 1u);
+  EXPECT_EQ(s.cells_excluded, 1u);
+  EXPECT_NEAR(into.at(0, 0).masses().occupied, 1 - 0.4 * 0.4, 1e-3);  // Dempster: 0.84
+  EXPECT_NEAR(into.at(10, 0).masses().empty, 0.8, 1e-3);
+  EXPECT_FALSE(into.at(20, 0).known());
+  MergeConfig half_sum;
+  half_sum.rule = "half_sum";
+  merge_maps(&half, other, Pose2(), half_sum);
+  EXPECT_NEAR(half.at(0, 0).masses().occupied, 0.6, 1e-3);
+  // A transform: the other map's cell (10, 0) lands 1 m up after a quarter turn about the origin.
+  TbmGrid turned(0.05);
+  merge_maps(&turned, other, Pose2(0, 0, M_PI / 2), dempster);
+  EXPECT_TRUE(turned.at(-1, 10).known());
+  EXPECT_NEAR(turned.at(-1, 10).masses().empty, 0.8, 1e-3);
+  MergeConfig bad;
+  bad.rule = "max";
+  EXPECT_THROW(merge_maps(&turned, other, Pose2(), bad), std::invalid_argument);
+}
+
+// A region of one map displaced by 0.6 m (a wrong match never fixed): the
+// detector finds it and the merge leaves it out.
+TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
+  const map::CellBounds box{static_cast<int>(4.0 / 0.05), static_cast<int>(11.0 / 0.05), static_cast<int>(10.0 / 0.05),
+                            static_cast<int>(16.0 / 0.05)};
+  const int shift = static_cast<int>(0.6 / 0.05);
+  TbmGrid wrong = copy_map(map_a_);
+  for (int y = box.min_y; y <= box.max_y; ++y) {
+    for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x, y) = map::TbmCell();
+  }
+  for (int y = box.min_y; y <= box.max_y; ++y) {
+    for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x + shift, y) = map_a_.at(x, y);
+  }
+  const ConflictReport report = detect_conflicts(map_a_, wrong, ConflictConfig());
+  ASSERT_FALSE(report.regions.empty()) << report.matches << " matches, " << report.consistent << " consistent";
+  // IoU of the flagged cells with the displaced region (where it was and where it went).
+  const CellRegions flagged = report.cells();
+  CellRegions truth;
+  truth.boxes = {box, {box.min_x + shift, box.min_y, box.max_x + shift, box.max_y}};
+  std::size_t inter = 0, uni = 0;
+  for (int y = box.min_y - 200; y <= box.max_y + 200; ++y) {
+    for (int x = box.min_x - 200; x <= box.max_x + 200; ++x) {
+      const bool f = flagged.contains(x, y), t = truth.contains(x, y);
+      inter += f && t;
+      uni += f || t;
+    }
+  }
+  EXPECT_GE(static_cast<double>(inter) / uni, 0.5) << report.regions.size() << " regions";
+  EXPECT_NEAR(report.regions[0].offset_x_m, 0.6, 0.1);
+  // The merge leaves the wrong map's region out.
+  TbmGrid merged = copy_map(map_a_);
+  const MergeStats stats = merge_maps(&merged, wrong, Pose2(), MergeConfig(), flagged);
+  EXPECT_GT(stats.cells_excluded, 1000u);
+  // A clean copy: nothing (or almost) flagged.
+  const ConflictReport clean = detect_conflicts(map_a_, copy_map(map_a_), ConflictConfig());
+  EXPECT_LT(clean.flagged_share, 0.02);
+}
+
+}  // namespace
+}  // namespace flock_slam::flock

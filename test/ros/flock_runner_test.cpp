@@ -1,0 +1,107 @@
+// flock_offline --scenario's runner on the simulated three-robot bag (two of its robots): the
+// merge at the rendezvous recovers the robots' relative frames, bad events
+// are rejected in the report while the agents keep running, bad scenarios
+// are errors naming the file.
+#include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+
+#include "../test_util.h"
+#include "flock_slam/geometry/pose_timeline.h"
+#include "flock_slam/io/tum.h"
+#include "flock_slam/ros/flock_runner.h"
+
+namespace flock_slam::ros_bridge {
+namespace {
+
+using flock_slam::testing::source_dir;
+using flock_slam::testing::write_file;
+
+
+TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
+  // (sim_two's office is 180-degree symmetric about its centre and its two
+  // routes mirror each other: that meeting is ambiguous, and is rejected.)
+  const std::string dir = flock_slam::testing::temp_dir();
+  const std::string bags = source_dir() + "/bags";
+  write_file(dir + "/scenario.yaml",
+             "slam_config: " + source_dir() + "/config/slam.yaml\n"
+             "flock_config: " + source_dir() + "/config/flock.yaml\n"
+             "agents:\n"
+             "  - {name: robot2, bag: " + bags + "/sim_three.bag, scan_topic: /robot2/scan, end_s: 25}\n"
+             "  - {name: robot3, bag: " + bags + "/sim_three.bag, scan_topic: /robot3/scan, end_s: 25, delay_s: 0.05}\n"
+             "rendezvous_file: " + bags + "/sim_three.rendezvous.yaml\n"
+             "rendezvous:\n"
+             "  - {time_s: 10, agents: [robot2, robot9]}\n"
+             "  - {time_s: 0, agents: [robot2, robot3]}\n");
+  const FlockScenario scenario = load_flock_scenario(dir + "/scenario.yaml");
+  ASSERT_EQ(scenario.agents.size(), 2u);
+  const FlockRunSummary summary = run_flock_scenario(scenario, dir + "/out", 1);
+  const YAML::Node reports = YAML::LoadFile(dir + "/out/merge_reports.json");
+  ASSERT_GE(reports.size(), 4u);  // 2 explicit, the rest from the file, in time order
+  // At 0 s robot3 has no map; robot9 does not exist; robot1 is in the file
+  // but not in this scenario: all rejected with the reason, the run goes on.
+  const auto find = [&](const std::string& text) {
+    for (const YAML::Node& r : reports) {
+      if (r["reason"].as<std::string>().find(text) != std::string::npos) return r;
+    }
+    return YAML::Node();
+  };
+  ASSERT_TRUE(find("no map yet")) << "no 'no map yet' report";
+  EXPECT_FALSE(find("no map yet")["accepted"].as<bool>());
+  ASSERT_TRUE(find("unknown agent 'robot9'"));
+  EXPECT_FALSE(find("unknown agent 'robot9'")["accepted"].as<bool>());
+  EXPECT_TRUE(find("unknown agent 'robot1'"));
+  // The first meeting (18.3 s): robot3 computes; merged, with the robots'
+  // true relative frames (each map's frame is its robot's first pose).
+  YAML::Node meeting;
+  for (const YAML::Node& r : reports) {
+    if (std::abs(r["time_s"].as<double>() - 18.3) < 0.2) meeting = r;
+  }
+  ASSERT_TRUE(meeting) << "no report at 18.3 s";
+  ASSERT_TRUE(meeting["accepted"].as<bool>()) << meeting["reason"].as<std::string>();
+  EXPECT_EQ(meeting["computed_by"].as<std::string>(), "robot3");
+  geometry::PoseTimeline gt2, gt3;
+  for (const auto& p : io::read_tum(bags + "/sim_three.robot2.gt.tum")) gt2.add(p.stamp_ns, p.pose);
+  for (const auto& p : io::read_tum(bags + "/sim_three.robot3.gt.tum")) gt3.add(p.stamp_ns, p.pose);
+  const io::Trajectory t1 = io::read_tum(dir + "/out/robot2/trajectory.tum");
+  const io::Trajectory t2 = io::read_tum(dir + "/out/robot3/trajectory.tum");
+  const geometry::Pose2 truth = gt3.at(t2.front().stamp_ns, 0)->inverse() * *gt2.at(t1.front().stamp_ns, 0);
+  const YAML::Node rel = meeting["relative_pose"];
+  const geometry::Pose2 found(rel[0].as<double>(), rel[1].as<double>(), rel[2].as<double>());
+  const geometry::Pose2 error = truth.between(found);
+  EXPECT_LT(error.translation_norm(), 0.15) << "truth " << truth << " found " << found;
+  EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
+  EXPECT_GT(meeting["bytes_exchanged"].as<double>(), 10000);
+  EXPECT_GE(summary.merges_accepted, 1);
+  // Both agents ran to the end of their part, and the merged trajectory holds both.
+  EXPECT_GT(t1.size(), 200u);
+  EXPECT_GT(t2.size(), 200u);
+  EXPECT_EQ(io::read_tum(dir + "/out/merged/robot3.tum").size(), t2.size());
+  EXPECT_TRUE(flock_slam::testing::exists(dir + "/out/merged/map.pgm"));
+}
+
+TEST(FlockRunner, BadScenariosNameTheFileAndKey) {
+  const std::string dir = flock_slam::testing::temp_dir();
+  const std::string bag = source_dir() + "/bags/sim_two.bag";
+  const auto expect_error = [&](const std::string& text, const std::string& expected) {
+    write_file(dir + "/s.yaml", text);
+    try {
+      load_flock_scenario(dir + "/s.yaml");
+      ADD_FAILURE() << "no error for:\n" << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("s.yaml"), std::string::npos) << e.what();
+    }
+  };
+  expect_error("agents: []\n", "at least one agent");
+  expect_error("agents:\n  - {name: a, bag: /nonexistent.bag}\n", "does not exist");
+  expect_error("agents:\n  - {name: a, bag: " + bag + ", colour: red}\n", "colour");
+  expect_error("agents:\n  - {name: a, bag: " + bag + "}\n  - {name: a, bag: " + bag + "}\n", "used twice");
+  expect_error("agents:\n  - {name: a, bag: " + bag + ", begin_s: 5, end_s: 2}\n", "end_s");
+  expect_error("agents:\n  - {name: a, bag: " + bag + "}\nrendezvous:\n  - {time_s: 1, agents: [a, a]}\n",
+               "two different agents");
+}
+
+}  // namespace
+}  // namespace flock_slam::ros_bridge
