@@ -13,9 +13,9 @@ for sim in sim_two sim_three; do
   robots=$(sed -n 's/^ *- {name: \([a-z0-9]*\),.*/\1/p' bags/$sim.flock.yaml)
   for seed in $seeds; do
     run="$out/$sim/seed$seed"
+    mkdir -p "$run"
     echo "bench_flock_sim: $sim seed $seed" >&2
-    ./flock offline --scenario bags/$sim.flock.yaml --out "$run/flock" --seed "$seed" > "$run.log" 2>&1 || {
-      mkdir -p "$run"; ./flock offline --scenario bags/$sim.flock.yaml --out "$run/flock" --seed "$seed" > "$run.log" 2>&1; }
+    ./flock offline --scenario bags/$sim.flock.yaml --out "$run/flock" --seed "$seed" > "$run/flock.log" 2>&1
     k=0
     for robot in $robots; do
       ./flock offline --bag bags/$sim.bag --scan-topic /$robot/scan --out "$run/single_$robot" \
