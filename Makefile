@@ -1,7 +1,8 @@
 # flock_slam: one Makefile for a fresh Debian 12 machine.
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
-# Other targets: deps, build, bags, bench-odom, bench-slam, screenshot, clean.
+# Other targets: deps, build, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
+#   bench-flock-sim, bench-experiments, screenshot, clean.
 
 SHELL := /bin/bash
 # Debian's ROS lives in /usr: its python3 must come first, not another one on PATH.
@@ -24,7 +25,8 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bags bench-odom bench-slam bench-filter screenshot clean
+.PHONY: deps build test demo bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-experiments \
+  screenshot clean
 
 deps:
 	@scripts/install_deps.sh $(DEPS)
@@ -57,6 +59,21 @@ bench-slam: build
 bench-filter: build
 	@./flock bench_filter --bag bags/sim_single.bag --config config/filter_fast.yaml
 	@./flock bench_corridor
+
+# The flock's relative pose (>= 200 cases, Freiburg + simulator), conflict
+# detection and merge cost, 5 seeds (~12 min; SLAM runs cached in out/bench/).
+bench-relpose: build
+	@./flock bench_relpose --seeds "1 2 3 4 5" --cache out/bench/relpose_cache --out out/bench/relpose
+
+# The flock on the simulated two- and three-robot bags: ATE vs single agent, map vs world.
+bench-flock-sim: build
+	@scripts/bench_flock_sim.sh
+
+# The thesis's experiments 1 and 2 on the four Freiburg logs, 5 seeds (~40 min).
+bench-experiments: build
+	@for log in aces intel fr079 mit-csail; do for e in 1 2; do \
+	  ./flock experiment $$e --dataset $$log --out out/bench/experiment$$e/$$log; rc=$$?; \
+	  [ $$rc -eq 0 -o $$rc -eq 3 ] || exit 1; done; done
 
 # rviz under Xvfb while a bag plays: docs/rviz.png (installs rviz, xvfb, imagemagick).
 screenshot: build
