@@ -12,6 +12,7 @@ relative_pose:                # branch and bound over the whole window, then a f
   refine_window_m: 0.3        # the fine search around the global result, at full resolution
   refine_window_rad: 0.05
   refine_point_spacing_m: 0.05
+  polish_evaluations: 300     # then Monte-Carlo on interpolated occupancy, below a cell (0: off)
   min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this
   max_ambiguity: 0.9          # ... and no pose apart scoring more than this share of the best (fine scores)
   coarse_share: 0.8           # poses apart above this share of the coarse best are refined as runner-ups ...

@@ -62,13 +62,25 @@ bool wall_near(const TbmGrid& map, int x, int y, double occupied) {
 // a's walls once moved back by the cluster's offset, and not where they are,
 // belong to the displaced region; it becomes their box (2-98 % of them, to
 // drop strays) and that box moved back, where a holds the same content.
-void grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config, ConflictRegion* region) {
+// False if the walls do not bear it out: inside the cluster's own box,
+// fewer of b's walls sit on a's walls moved back than where they are.
+bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config, ConflictRegion* region) {
   const double cell = a.cell_size_m();
   const int grow = static_cast<int>(std::ceil(config.grow_m / cell));
   const int ox = static_cast<int>(std::lround(region->offset_x_m / cell));
   const int oy = static_cast<int>(std::lround(region->offset_y_m / cell));
   std::vector<int> xs, ys;
   const map::CellBounds w = region->cells;
+  int displaced = 0, in_place = 0;
+  for (int y = w.min_y; y <= w.max_y; ++y) {
+    for (int x = w.min_x; x <= w.max_x; ++x) {
+      if (b.at(x, y).probability() <= config.occupied) continue;
+      const bool moved = wall_near(a, x - ox, y - oy, config.occupied), here = wall_near(a, x, y, config.occupied);
+      displaced += moved && !here;
+      in_place += here && !moved;
+    }
+  }
+  if (displaced <= in_place) return false;
   for (int y = w.min_y - grow; y <= w.max_y + grow; ++y) {
     for (int x = w.min_x - grow; x <= w.max_x + grow; ++x) {
       if (b.at(x, y).probability() <= config.occupied) continue;
@@ -78,7 +90,7 @@ void grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
       }
     }
   }
-  if (xs.size() < 20) return;
+  if (xs.size() < 20) return true;
   std::sort(xs.begin(), xs.end());
   std::sort(ys.begin(), ys.end());
   const std::size_t lo = xs.size() * 2 / 100, hi = xs.size() - 1 - xs.size() * 2 / 100;
@@ -86,6 +98,7 @@ void grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
   map::CellBounds moved{xs[lo] - m, ys[lo] - m, xs[hi] + m, ys[hi] + m};
   region->cells = {std::min(moved.min_x, moved.min_x - ox), std::min(moved.min_y, moved.min_y - oy),
                    std::max(moved.max_x, moved.max_x - ox), std::max(moved.max_y, moved.max_y - oy)};
+  return true;
 }
 
 }  // namespace
@@ -222,7 +235,7 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
     region.offset_x_m = sx / members.size();
     region.offset_y_m = sy / members.size();
     region.matches = static_cast<int>(members.size());
-    if (config.grow_m > 0.0) grow_region(a, b, config, &region);
+    if (config.grow_m > 0.0 && !grow_region(a, b, config, &region)) continue;
     report.regions.push_back(region);
   }
   if (!report.regions.empty()) {

@@ -1,5 +1,8 @@
 #include "flock_slam/flock/relative_pose.h"
 
+#include "flock_slam/common/random.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+
 #include <time.h>
 
 #include <cmath>
@@ -40,6 +43,7 @@ void validate(const RelativePoseConfig& c) {
   require(c.coarse_share > 0.0 && c.coarse_share <= 1.0, "coarse_share must be in (0, 1]");
   require(c.max_candidates >= 1 && c.max_candidates <= 100, "max_candidates must be in [1, 100]");
   require(c.min_points >= 1, "min_points must be >= 1");
+  require(c.polish_evaluations >= 0 && c.polish_evaluations <= 100000, "polish_evaluations must be in [0, 100000]");
   require(c.unknown_score >= 0.0 && c.unknown_score < 0.5, "unknown_score must be in [0, 0.5)");
   require(c.map_query_radius_m >= 0.0 && c.map_query_radius_m <= 30.0, "map_query_radius_m must be in [0, 30]");
   require(c.map_query_rays >= 8 && c.map_query_rays <= 10000, "map_query_rays must be in [8, 10000]");
@@ -47,7 +51,7 @@ void validate(const RelativePoseConfig& c) {
 }
 
 RelativePoseEstimator::RelativePoseEstimator(const map::GridMap<map::TbmCell>& map, const RelativePoseConfig& config)
-    : config_(config) {
+    : config_(config), map_(&map) {
   validate(config);
   if (map.bounds().empty()) throw std::invalid_argument("relative pose: the map is empty");
   const double start = thread_cpu_ms();
@@ -231,6 +235,21 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   }
   result.pose = best.pose;
   result.score = best.score;
+  if (config_.polish_evaluations > 0) {
+    // Below the grid's steps: a local Monte-Carlo search on interpolated
+    // occupancy, no prior cost, a fixed seed (the result is reproducible).
+    matching::MonteCarloConfig polish;
+    polish.budget_evaluations = config_.polish_evaluations;
+    polish.sigma_translation_m = map_->cell_size_m();
+    polish.sigma_rotation_rad = 0.01;
+    polish.levels = 3;
+    polish.prior_translation_weight = 0.0;
+    polish.prior_rotation_weight = 0.0;
+    common::Random random(1);
+    const matching::MatchResult m = matching::monte_carlo_match(*map_, refine_points, best.pose, polish, &random);
+    const geometry::Pose2 step = best.pose.between(m.pose);
+    if (step.translation_norm() <= map_->cell_size_m() && std::abs(step.theta()) <= 0.02) result.pose = m.pose;
+  }
   result.runner_up_score = runner_up;
   result.runner_up = runner_up_pose;
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;

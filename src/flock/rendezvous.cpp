@@ -34,7 +34,7 @@ FlockConfig load_flock_config(const std::string& path) {
     const std::string w = "relative_pose";
     r.check_keys(n, w,
                  {"window_translation_m", "window_rotation_rad", "coarsen", "levels", "search_point_spacing_m",
-                  "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "min_score",
+                  "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "min_score",
                   "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
                   "map_query_visible_only"});
@@ -48,6 +48,7 @@ FlockConfig load_flock_config(const std::string& path) {
     p.refine_window_m = r.non_negative(n, "refine_window_m", w, p.refine_window_m);
     p.refine_window_rad = r.non_negative(n, "refine_window_rad", w, p.refine_window_rad);
     p.refine_point_spacing_m = r.non_negative(n, "refine_point_spacing_m", w, p.refine_point_spacing_m);
+    r.get(n, "polish_evaluations", w, &p.polish_evaluations);
     p.min_score = r.in_range(n, "min_score", w, p.min_score, 0.0, 1.0);
     p.max_ambiguity = r.in_range(n, "max_ambiguity", w, p.max_ambiguity, 0.0, 1.0);
     p.coarse_share = r.in_range(n, "coarse_share", w, p.coarse_share, 0.0, 1.0);

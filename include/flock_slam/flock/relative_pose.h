@@ -30,6 +30,7 @@ struct RelativePoseConfig {
   double refine_window_m = 0.3;         // ± of the fine search around the coarse result
   double refine_window_rad = 0.05;
   double refine_point_spacing_m = 0.05;
+  int polish_evaluations = 300;  // then Monte-Carlo with bilinear scores, below a cell (0: off)
   // Acceptance.
   double min_score = 0.45;      // fine score (weighted mean occupancy at the points)
   double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
@@ -101,6 +102,7 @@ class RelativePoseEstimator {
  private:
   RelativePoseConfig config_;
   std::unique_ptr<matching::MatchGrid> coarse_;
+  const map::GridMap<map::TbmCell>* map_;
   std::unique_ptr<matching::MatchGrid> fine_;
   matching::BranchAndBoundResult refine(const matching::ScanPoints& points, const geometry::Pose2& around) const;
   double build_ms_ = 0.0;
