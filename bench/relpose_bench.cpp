@@ -13,8 +13,6 @@
 //  - negatives: a scan from another log or world, which cannot fit.
 // Each case's prior is the answer moved up to 3 m in a random direction
 // with a random heading; the estimator searches ±5 m, ±pi.
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -26,6 +24,7 @@
 #include <sstream>
 #include <sys/stat.h>
 
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/common/random.h"
 #include "flock_slam/flock/conflict.h"
 #include "flock_slam/flock/map_merge.h"
@@ -34,6 +33,7 @@
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/geometry/pose_timeline.h"
 #include "flock_slam/io/cli.h"
+#include "flock_slam/io/paths.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/map/scan_update.h"
 #include "flock_slam/matching/scan_scorer.h"
@@ -264,12 +264,6 @@ Pose2 offset_prior(const Pose2& truth, common::Random* random) {
   return Pose2(truth.x() + r * std::cos(a), truth.y() + r * std::sin(a), truth.theta() + M_PI * (2 * random->uniform() - 1));
 }
 
-double cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
-
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -288,7 +282,7 @@ int main(int argc, char** argv) {
     g_cache = cli.get("cache", "");
     const int conflict_boxes = static_cast<int>(cli.get_int("conflict-boxes", 10));
     const bool merge_cost = cli.get("merge-cost", "yes") == "yes";
-    if (!g_cache.empty()) mkdir(g_cache.c_str(), 0755);
+    if (!g_cache.empty()) io::make_dirs(g_cache);
     if (cli.help()) {
       std::cout << kUsage;
       return 0;
@@ -345,7 +339,7 @@ int main(int argc, char** argv) {
     const std::string out = cli.get("out", "");
     std::ofstream csv;
     if (!out.empty()) {
-      mkdir(out.c_str(), 0755);
+      io::make_dirs(out);
       csv.open(out + "/cases.csv");
       csv << "seed,kind,map,query,accepted,reason,trans_err_m,rot_err_deg,score,ambiguity,ms,truth_score,points,runner_up_dx,runner_up_dy,runner_up_dth\n";
     }
@@ -521,12 +515,12 @@ int main(int argc, char** argv) {
       if (largest) {
         const Grid& a = *largest->map;
         const Grid& b = *largest->own_maps.front();
-        const double start = cpu_ms();
+        const double start = common::thread_cpu_ms();
         Grid merged = flock::copy_map(a);
         const flock::ConflictReport report = flock::detect_conflicts(a, b, flock::ConflictConfig());
-        const double detect_ms = cpu_ms() - start;
+        const double detect_ms = common::thread_cpu_ms() - start;
         const flock::MergeStats stats = flock::merge_maps(&merged, b, Pose2(), flock::MergeConfig(), report.cells());
-        const std::size_t bytes = map::encode_map(b).size();
+        const std::size_t bytes = map::encoded_size(b);
         std::printf("merge cost, %s (%.0f x %.0f m): conflict detection %.1f ms, merge %.1f ms, map message %.2f MB\n",
                     largest->name.c_str(), b.bounds().width() * 0.05, b.bounds().height() * 0.05, detect_ms,
                     stats.cpu_ms, bytes / 1e6);

@@ -1,7 +1,5 @@
 #include "flock_slam/flock/conflict.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -11,14 +9,11 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "flock_slam/common/cpu_time.h"
+
 namespace flock_slam::flock {
 namespace {
 
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 map::CellBounds join(const map::CellBounds& a, const map::CellBounds& b) {
   if (a.empty()) return b;
@@ -130,7 +125,7 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
     throw std::invalid_argument("conflict detection: the maps' cell sizes differ");
   }
   ConflictReport report;
-  const double start = thread_cpu_ms();
+  const double start = common::thread_cpu_ms();
   const map::CellBounds bounds = join(a.bounds(), b.bounds());
   if (bounds.empty()) return report;
   const double cell = a.cell_size_m();
@@ -250,7 +245,7 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
     }
     report.flagged_share = known ? static_cast<double>(flagged) / known : 0.0;
   }
-  report.cpu_ms = thread_cpu_ms() - start;
+  report.cpu_ms = common::thread_cpu_ms() - start;
   return report;
 }
 

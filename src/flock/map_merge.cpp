@@ -1,19 +1,14 @@
 #include "flock_slam/flock/map_merge.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
+#include "flock_slam/common/cpu_time.h"
+
 namespace flock_slam::flock {
 namespace {
 
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 // The destination cells that can receive something from `other`: its known
 // bounds carried over by the transform, as a box.
@@ -91,7 +86,7 @@ MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2
                       const CellRegions& conflicts_in_other) {
   validate(config);
   MergeStats stats;
-  const double start = thread_cpu_ms();
+  const double start = common::thread_cpu_ms();
   const bool half_sum = config.rule == "half_sum";
   for_each_carried(other, other_in_into, into->cell_size_m(),
                    [&](int x, int y, int sx, int sy, const map::TbmCell& source) {
@@ -122,7 +117,7 @@ MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2
                        cell.observe(m);
                      }
                    });
-  stats.cpu_ms = thread_cpu_ms() - start;
+  stats.cpu_ms = common::thread_cpu_ms() - start;
   return stats;
 }
 

@@ -1,23 +1,17 @@
 #include "flock_slam/flock/relative_pose.h"
 
-#include "flock_slam/common/random.h"
-#include "flock_slam/matching/monte_carlo_matcher.h"
-
-#include <time.h>
-
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <unordered_set>
 
+#include "flock_slam/common/cpu_time.h"
+#include "flock_slam/common/random.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+
 namespace flock_slam::flock {
 namespace {
 
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 std::string format(const char* pattern, double a, double b) {
   char text[200];
@@ -54,11 +48,11 @@ RelativePoseEstimator::RelativePoseEstimator(const map::GridMap<map::TbmCell>& m
     : config_(config), map_(&map) {
   validate(config);
   if (map.bounds().empty()) throw std::invalid_argument("relative pose: the map is empty");
-  const double start = thread_cpu_ms();
+  const double start = common::thread_cpu_ms();
   const float unknown = static_cast<float>(config.unknown_score);
   coarse_ = std::make_unique<matching::MatchGrid>(map, config.levels, 1 << config.levels, config.coarsen, unknown);
   fine_ = std::make_unique<matching::MatchGrid>(map, 2, 4, 1, unknown);
-  build_ms_ = thread_cpu_ms() - start;
+  build_ms_ = common::thread_cpu_ms() - start;
 }
 
 RelativePoseEstimator::~RelativePoseEstimator() = default;
@@ -191,7 +185,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   RelativePoseResult result;
   result.pose = prior;
   result.points = static_cast<int>(search_points.size());
-  const double start = thread_cpu_ms();
+  const double start = common::thread_cpu_ms();
   if (static_cast<int>(search_points.size()) < config_.min_points || refine_points.size() == 0) {
     result.reason = "only " + std::to_string(search_points.size()) + " usable points (need " +
                     std::to_string(config_.min_points) + ")";
@@ -211,7 +205,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   const matching::BranchAndBoundResult coarse = matching::branch_and_bound_match(*coarse_, search_points, prior, global);
   result.nodes = coarse.nodes;
   if (!coarse.found) {
-    result.cpu_ms = thread_cpu_ms() - start;
+    result.cpu_ms = common::thread_cpu_ms() - start;
     result.reason = format("weak match: no pose in the window scores min_score %.3f (%.0f nodes)", config_.min_score,
                            static_cast<double>(coarse.nodes));
     return result;
@@ -254,7 +248,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.runner_up = runner_up_pose;
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
   if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
-  result.cpu_ms = thread_cpu_ms() - start;
+  result.cpu_ms = common::thread_cpu_ms() - start;
   if (result.score < config_.min_score) {
     result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
   } else if (result.ambiguity > config_.max_ambiguity) {

@@ -1,20 +1,14 @@
 #include "flock_slam/flock/rendezvous.h"
 
-#include <time.h>
-
 #include <cmath>
 #include <stdexcept>
 
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/io/config_reader.h"
 
 namespace flock_slam::flock {
 namespace {
 
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 }  // namespace
 
@@ -123,9 +117,9 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
     out.reason = "bad peer data: its pose is not finite";
     return out;
   }
-  const double start = thread_cpu_ms();
+  const double start = common::thread_cpu_ms();
   const RelativePoseEstimator estimator(this_map, config.relative_pose);
-  out.grid_ms = thread_cpu_ms() - start;
+  out.grid_ms = common::thread_cpu_ms() - start;
   const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
@@ -134,10 +128,10 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
     return out;
   }
   if (config.detect_conflicts) {
-    const double conflict_start = thread_cpu_ms();
+    const double conflict_start = common::thread_cpu_ms();
     const TbmGrid peer_here = transform_map(*peer.map, out.peer_map_in_this_map, this_map.cell_size_m());
     out.conflicts = detect_conflicts(this_map, peer_here, config.conflicts);
-    out.conflict_ms = thread_cpu_ms() - conflict_start;
+    out.conflict_ms = common::thread_cpu_ms() - conflict_start;
   }
   out.accepted = true;
   out.reason = "merged";

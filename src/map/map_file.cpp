@@ -94,6 +94,13 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size, std::uint32_t cr
 }
 
 template <typename Cell>
+std::size_t encoded_size(const GridMap<Cell>& map) {
+  const std::size_t header = sizeof(kMagic) + 4 + 4 + std::string(Cell::kName).size() + 8 + 4 + 4;
+  const std::size_t tile = 8 + static_cast<std::size_t>(GridMap<Cell>::kTileSize) * GridMap<Cell>::kTileSize * 4;
+  return header + map.allocated_tiles() * tile + 4;
+}
+
+template <typename Cell>
 std::vector<std::uint8_t> encode_map(const GridMap<Cell>& map) {
   using Tile = typename GridMap<Cell>::Tile;
   Writer w;
@@ -199,6 +206,8 @@ GridMap<Cell> load_map_file(const std::string& path) {
   return map;
 }
 
+template std::size_t encoded_size<TbmCell>(const GridMap<TbmCell>&);
+template std::size_t encoded_size<BayesCell>(const GridMap<BayesCell>&);
 template std::vector<std::uint8_t> encode_map<TbmCell>(const GridMap<TbmCell>&);
 template std::vector<std::uint8_t> encode_map<BayesCell>(const GridMap<BayesCell>&);
 template void decode_map<TbmCell>(const std::vector<std::uint8_t>&, GridMap<TbmCell>*);

@@ -204,42 +204,26 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
   if (best < 0.0) return result;
   result.found = true;
   if (config.exact_runner_up_share > 0.0) {
-    // The second search: the best leaf apart from the best one, among those
-    // above the share; nodes that cannot reach the share are cut.
-    double floor = std::max(runner_up, config.exact_runner_up_share * best);
-    if (config.runner_up_candidates > 0) {
-      floor = config.exact_runner_up_share * best;
-      std::vector<BranchAndBoundResult::Candidate>& peaks = result.candidates;
-      search.run(floor, [&](const Node& n, double threshold) {
-        const geometry::Pose2 found = pose_of(n);
-        if (!apart(found, best_pose)) return threshold;
-        for (BranchAndBoundResult::Candidate& c : peaks) {
-          if (!apart(found, c.pose)) {
-            if (n.bound > c.score) c = {found, n.bound};
-            return threshold;
-          }
+    // The second search: every peak apart from the best above the share;
+    // nodes that cannot reach it are cut.
+    const double floor = config.exact_runner_up_share * best;
+    std::vector<BranchAndBoundResult::Candidate>& peaks = result.candidates;
+    const int most = std::max(1, config.runner_up_candidates);
+    search.run(floor, [&](const Node& n, double threshold) {
+      const geometry::Pose2 found = pose_of(n);
+      if (!apart(found, best_pose)) return threshold;
+      for (BranchAndBoundResult::Candidate& c : peaks) {
+        if (!apart(found, c.pose)) {
+          if (n.bound > c.score) c = {found, n.bound};
+          return threshold;
         }
-        peaks.push_back({found, n.bound});
-        if (n.bound > runner_up) {
-          runner_up = n.bound;
-          runner_up_pose = found;
-        }
-        return static_cast<int>(peaks.size()) >= config.runner_up_candidates ? std::numeric_limits<double>::infinity()
-                                                                              : threshold;
-      });
-      for (const BranchAndBoundResult::Candidate& c : peaks) {
-        if (c.score > runner_up) runner_up = c.score, runner_up_pose = c.pose;
       }
-    } else {
-      search.run(floor, [&](const Node& n, double threshold) {
-        const geometry::Pose2 found = pose_of(n);
-        if (!apart(found, best_pose)) return threshold;
-        runner_up = n.bound;
-        runner_up_pose = found;
-        return config.stop_at_ambiguous ? std::numeric_limits<double>::infinity() : n.bound;
-      });
+      peaks.push_back({found, n.bound});
+      return static_cast<int>(peaks.size()) >= most ? std::numeric_limits<double>::infinity() : threshold;
+    });
+    for (const BranchAndBoundResult::Candidate& c : peaks) {
+      if (c.score > runner_up) runner_up = c.score, runner_up_pose = c.pose;
     }
-    result.runner_up_exact = true;
   }
   result.pose = best_pose;
   result.score = best;

@@ -15,6 +15,7 @@
 
 #include "flock_slam/io/cli.h"
 #include "flock_slam/io/map_image.h"
+#include "flock_slam/io/paths.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/bag_reader.h"
 #include "flock_slam/ros/flock_runner.h"
@@ -80,14 +81,7 @@ int main(int argc, char** argv) {
     options.odom_frame = cli.get("odom-frame", "");
     options.base_frame = cli.get("base-frame", "");
     ros_bridge::BagReader reader(bag_path, options);
-    // Like mkdir -p.
-    for (std::size_t slash = out.find('/', 1); ; slash = out.find('/', slash + 1)) {
-      const std::string part = out.substr(0, slash);
-      if (mkdir(part.c_str(), 0755) != 0 && errno != EEXIST) {
-        throw std::runtime_error("cannot create output folder '" + part + "'");
-      }
-      if (slash == std::string::npos) break;
-    }
+    io::make_dirs(out);
     std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
     std::fprintf(stderr, "flock_offline: %s: %zu scans on %s, %s cells of %.3f m, seed %llu\n", bag_path.c_str(),
                  reader.scan_messages(), reader.scan_topic().c_str(), config.cell_model.c_str(), config.cell_size_m,

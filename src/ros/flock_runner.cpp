@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "flock_slam/io/config_reader.h"
+#include "flock_slam/io/paths.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/ros/bag_reader.h"
@@ -21,23 +22,9 @@ namespace {
 
 using geometry::Pose2;
 
-std::string resolve(const std::string& base_file, const std::string& path) {
-  if (path.empty() || path[0] == '/') return path;
-  const std::size_t slash = base_file.rfind('/');
-  return slash == std::string::npos ? path : base_file.substr(0, slash + 1) + path;
-}
-
 bool exists(const std::string& path) {
   struct stat st;
   return stat(path.c_str(), &st) == 0;
-}
-
-void make_dirs(const std::string& out) {
-  for (std::size_t slash = out.find('/', 1);; slash = out.find('/', slash + 1)) {
-    const std::string part = out.substr(0, slash);
-    if (mkdir(part.c_str(), 0755) != 0 && errno != EEXIST) throw std::runtime_error("cannot create '" + part + "'");
-    if (slash == std::string::npos) break;
-  }
 }
 
 struct Step {
@@ -81,8 +68,12 @@ FlockScenario load_flock_scenario(const std::string& path) {
   if (!root.IsMap()) r.fail("scenario", "must be a mapping with 'agents'");
   r.check_keys(root, "scenario", {"slam_config", "flock_config", "agents", "rendezvous", "rendezvous_file", "merge_both",
                                   "retry_period_s", "retry_window_s"});
-  if (root["slam_config"]) s.slam = slam::load_slam_config(resolve(path, root["slam_config"].as<std::string>()));
-  if (root["flock_config"]) s.flock = flock::load_flock_config(resolve(path, root["flock_config"].as<std::string>()));
+  if (root["slam_config"]) {
+    s.slam = slam::load_slam_config(io::resolve_beside(path, root["slam_config"].as<std::string>()));
+  }
+  if (root["flock_config"]) {
+    s.flock = flock::load_flock_config(io::resolve_beside(path, root["flock_config"].as<std::string>()));
+  }
   r.get(root, "merge_both", "scenario", &s.merge_both);
   s.retry_period_s = r.positive(root, "retry_period_s", "scenario", s.retry_period_s);
   s.retry_window_s = r.non_negative(root, "retry_window_s", "scenario", s.retry_window_s);
@@ -100,7 +91,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
     }
     r.get(n, "bag", w, &a.bag);
     if (a.bag.empty()) r.fail(w + ".bag", "is required");
-    a.bag = resolve(path, a.bag);
+    a.bag = io::resolve_beside(path, a.bag);
     if (!exists(a.bag)) r.fail(w + ".bag", "'" + a.bag + "' does not exist");
     r.get(n, "scan_topic", w, &a.scan_topic);
     a.begin_s = r.non_negative(n, "begin_s", w, a.begin_s);
@@ -131,7 +122,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
   if (root["rendezvous_file"]) {
     // The simulator's file: bag times of the closest approach, converted
     // with the first agent's part.
-    const std::string file = resolve(path, root["rendezvous_file"].as<std::string>());
+    const std::string file = io::resolve_beside(path, root["rendezvous_file"].as<std::string>());
     const io::ConfigReader rf(file);
     const YAML::Node events = rf.load("rendezvous file")["events"];
     if (!events || !events.IsSequence()) rf.fail("rendezvous", "has no 'events' list");
@@ -208,7 +199,7 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
   std::stable_sort(events.begin(), events.end(),
                    [](const RendezvousEvent& x, const RendezvousEvent& y) { return x.time_s < y.time_s; });
 
-  make_dirs(out);
+  io::make_dirs(out);
   std::ostringstream reports;
   reports << "[";
   FlockRunSummary summary;
@@ -262,9 +253,9 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
       alignment = flock::align_peer(map_b, b.agent->pose(), peer, scenario.flock);
       reason = alignment.reason;
       // What would cross the link: a's scan and map to b, b's map back.
-      bytes = map::encode_map(map_a).size() + a.last->scan.beams.size() * 4 + 64;
+      bytes = map::encoded_size(map_a) + a.last->scan.beams.size() * 4 + 64;
       if (alignment.accepted) {
-        bytes += map::encode_map(map_b).size();
+        bytes += map::encoded_size(map_b);
         const flock::CellRegions conflicts = alignment.conflicts.cells();
         const flock::TbmGrid b_before = flock::copy_map(map_b);
         merged_b = flock::merge_maps(&map_b, map_a, alignment.peer_map_in_this_map, scenario.flock.merge, conflicts);
@@ -332,9 +323,10 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
   std::ofstream(out + "/merge_reports.json") << reports.str();
 
   io::Trajectory merged;
+  io::make_dirs(out + "/merged");
   for (AgentState& a : agents) {
     const std::string dir = out + "/" + a.part.name;
-    make_dirs(dir);
+    io::make_dirs(dir);
     std::sort(a.trajectory.begin(), a.trajectory.end(),
               [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns < y.stamp_ns; });
     io::write_tum(dir + "/trajectory.tum", a.trajectory);
@@ -343,7 +335,6 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
     if (a.linked) {
       io::Trajectory in_root;
       for (const io::StampedPose& p : a.trajectory) in_root.push_back({p.stamp_ns, a.map_in_root * p.pose});
-      make_dirs(out + "/merged");
       io::write_tum(out + "/merged/" + a.part.name + ".tum", in_root);
       merged.insert(merged.end(), in_root.begin(), in_root.end());
     }
@@ -355,7 +346,6 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
   merged.erase(std::unique(merged.begin(), merged.end(),
                            [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns == y.stamp_ns; }),
                merged.end());
-  make_dirs(out + "/merged");
   io::write_tum(out + "/merged/trajectory.tum", merged);
   io::write_map_image(out + "/merged/map.yaml", out + "/merged/map.pgm", agents[0].agent->occupancy_image());
   std::ofstream summary_file(out + "/summary.json");

@@ -1,12 +1,11 @@
 #include "flock_slam/slam/agent.h"
 
-#include <time.h>
-
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
 #include <type_traits>
 
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/common/random.h"
 #include "flock_slam/map/cell.h"
 #include "flock_slam/map/grid_map.h"
@@ -20,11 +19,6 @@ namespace {
 
 using geometry::Pose2;
 
-double thread_cpu_ms() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
-}
 
 // The correlation filter in the loop: travel per scan from successive priors.
 class CorrelationFilterHook : public ScanFilterHook {
@@ -82,9 +76,9 @@ class GridAgent : public Agent {
     // The filter comes first: a dropped scan costs nothing more.
     if (initialized_ && filter_) {
       std::string reason;
-      const double filter_start = thread_cpu_ms();
+      const double filter_start = common::thread_cpu_ms();
       const bool keep = filter_->accept(scan, prior, &reason);
-      result.filter_us = (thread_cpu_ms() - filter_start) * 1e3;
+      result.filter_us = (common::thread_cpu_ms() - filter_start) * 1e3;
       if (!keep) {
         advance(scan.stamp_ns, prior, odom);
         result.status = StepStatus::kFiltered;
@@ -93,7 +87,7 @@ class GridAgent : public Agent {
         return result;
       }
     }
-    const double start = thread_cpu_ms();
+    const double start = common::thread_cpu_ms();
     const matching::ScanPoints points = matching::make_scan_points(scan, config_.scan_points);
     result.points = static_cast<int>(points.size());
     if (static_cast<int>(points.size()) < config_.min_valid_points) {
@@ -113,11 +107,11 @@ class GridAgent : public Agent {
       result.status = StepStatus::kInitialized;
       result.pose = pose_;
       result.map_updated = true;
-      result.update_ms = thread_cpu_ms() - start;
+      result.update_ms = common::thread_cpu_ms() - start;
       return result;
     }
     const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, prior_weights(odom, odom_step), &random_);
-    const double matched = thread_cpu_ms();
+    const double matched = common::thread_cpu_ms();
     result.match_ms = matched - start;
     result.status = StepStatus::kMatched;
     result.score = match.score;
@@ -131,7 +125,7 @@ class GridAgent : public Agent {
       last_update_pose_ = pose_;
       result.map_updated = true;
     }
-    result.update_ms = thread_cpu_ms() - matched;
+    result.update_ms = common::thread_cpu_ms() - matched;
     result.pose = pose_;
     return result;
   }

@@ -188,6 +188,14 @@ TEST_F(MapFile, RoundTripIsExact) {
   }
 }
 
+TEST_F(MapFile, EncodedSizeIsTheEncodingsSize) {
+  EXPECT_EQ(encoded_size(map_), encode_map(map_).size());
+  EXPECT_EQ(encoded_size(map_), flock_slam::testing::read_file(path_).size());
+  GridMap<BayesCell> bayes(0.05);
+  bayes.mutable_at(-40, 70).observe(Masses{0.9, 0.0, 0.1});
+  EXPECT_EQ(encoded_size(bayes), encode_map(bayes).size());
+}
+
 TEST_F(MapFile, CorruptTruncatedOrForeignFilesAreRejected) {
   const std::string bytes = flock_slam::testing::read_file(path_);
   const std::string dir = flock_slam::testing::temp_dir();

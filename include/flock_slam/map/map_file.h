@@ -20,6 +20,10 @@ std::uint32_t crc32(const std::uint8_t* data, std::size_t size, std::uint32_t cr
 template <typename Cell>
 std::vector<std::uint8_t> encode_map(const GridMap<Cell>& map);
 
+// encode_map(map).size(), without encoding (what a map costs to send).
+template <typename Cell>
+std::size_t encoded_size(const GridMap<Cell>& map);
+
 // Throws std::runtime_error (the message says what is wrong).
 template <typename Cell>
 void decode_map(const std::vector<std::uint8_t>& bytes, GridMap<Cell>* map);

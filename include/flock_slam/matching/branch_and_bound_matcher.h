@@ -26,19 +26,14 @@ struct BranchAndBoundConfig {
   double angular_step_rad = 0.0;        // 0: from the scan's reach, one cell at its farthest point
   double runner_up_min_distance_m = 0.5;    // a runner-up is at least this far from the best ...
   double runner_up_min_rotation_rad = 0.2;  // ... or turned at least this much
-  // > 0: a second search finds the best pose apart from the best one among
-  // those scoring at least this share of it, so that the ambiguity is exact
-  // whenever it reaches the share (0: the runner-up is only the best such
-  // pose the first search happened to reach, a lower bound).
+  // > 0: a second search collects the peaks apart from the best (and from
+  // each other, each the best leaf of its peak) scoring at least this share
+  // of it, up to runner_up_candidates (reaching the count stops it), for the
+  // caller to compare at a finer resolution; the runner-up is then exact
+  // whenever it reaches the share. 0: the runner-up is only the best such
+  // pose the first search happened to reach, a lower bound.
   double exact_runner_up_share = 0.0;
-  // Stop the second search at the first pose apart reaching the share (the
-  // match is ambiguous, by how much matters less than the time).
-  bool stop_at_ambiguous = false;
-  // > 0: instead, the second search collects up to this many poses above
-  // the share, apart from the best and from each other (each the best of
-  // its peak), for the caller to compare at a finer resolution; reaching
-  // the count stops it.
-  int runner_up_candidates = 0;
+  int runner_up_candidates = 8;
   // Only poses scoring above this are searched for: nothing better means no
   // result (score 0), found fast, since the bounds cut almost everything.
   double min_score = 0.0;
@@ -50,13 +45,12 @@ struct BranchAndBoundResult {
   double runner_up_score = 0.0;  // the best pose found apart from `pose` (a lower bound of the true one)
   geometry::Pose2 runner_up;
   double ambiguity = 0.0;        // runner_up_score / score
-  bool runner_up_exact = false;  // a second search confirmed the runner-up (or that none reaches the share)
   bool found = false;            // a pose above min_score
   struct Candidate {
     geometry::Pose2 pose;
     double score = 0.0;
   };
-  std::vector<Candidate> candidates;  // runner_up_candidates > 0: the peaks apart above the share
+  std::vector<Candidate> candidates;  // exact_runner_up_share > 0: the peaks apart above the share
   long nodes = 0;                // bound evaluations
   int rotations = 0;
 };
