@@ -18,8 +18,8 @@ find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 
-add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg)
-add_service_files(FILES SaveMap.srv)
+add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg FlockExchange.msg Proximity.msg)
+add_service_files(FILES SaveMap.srv Meet.srv)
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
 
 catkin_package(
@@ -66,6 +66,7 @@ add_library(flock_slam_ros
   src/ros/flock_runner.cpp
   src/ros/map_msg.cpp
   src/ros/sim_bag_writer.cpp
+  src/ros/multi_agent_handler.cpp
   src/ros/slam_node.cpp
 )
 add_dependencies(flock_slam_ros ${PROJECT_NAME}_generate_messages_cpp)
@@ -132,6 +133,9 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest_gtest(slam_node_test test/ros/slam_node.test test/ros/slam_node_test.cpp)
   target_link_libraries(slam_node_test flock_slam_ros)
   add_dependencies(slam_node_test flock_slam_node)
+  add_rostest_gtest(flock_node_test test/ros/flock_node.test test/ros/flock_node_test.cpp)
+  target_link_libraries(flock_node_test flock_slam_ros)
+  add_dependencies(flock_node_test flock_slam_node)
   add_rostest_gtest(scan_filter_node_test test/ros/scan_filter_node.test test/ros/scan_filter_node_test.cpp)
   target_link_libraries(scan_filter_node_test flock_slam_ros)
   add_dependencies(scan_filter_node_test scan_filter_node)

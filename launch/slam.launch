@@ -9,6 +9,11 @@
   <arg name="seed" default="-1"/>
   <arg name="save_prefix_on_shutdown" default=""/>
   <arg name="output" default="screen"/>
+  <!-- A flock agent: its name (the MultiAgentHandler runs when it is set) and its configs. -->
+  <arg name="agent_id" default=""/>
+  <arg name="flock_config" default="$(find flock_slam)/config/flock.yaml"/>
+  <arg name="flock_node_config" default="$(find flock_slam)/config/flock_node.yaml"/>
+  <arg name="rendezvous_file" default=""/>
 
   <node pkg="flock_slam" type="flock_slam_node" name="flock_slam" output="$(arg output)">
     <rosparam file="$(arg node_config)" command="load"/>
@@ -19,5 +24,9 @@
     <param name="base_frame" value="$(arg base_frame)"/>
     <param name="seed" value="$(arg seed)"/>
     <param name="save_prefix_on_shutdown" value="$(arg save_prefix_on_shutdown)"/>
+    <param name="agent_id" value="$(arg agent_id)"/>
+    <param if="$(eval arg('agent_id') != '')" name="flock_config" value="$(arg flock_config)"/>
+    <rosparam if="$(eval arg('agent_id') != '')" file="$(arg flock_node_config)" command="load" ns="flock"/>
+    <param if="$(eval arg('agent_id') != '')" name="flock/rendezvous_file" value="$(arg rendezvous_file)"/>
   </node>
 </launch>

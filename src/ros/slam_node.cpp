@@ -64,12 +64,18 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   scan_sub_ = nh_.subscribe(params_.scan_topic, 100, &SlamNode::on_scan, this);
   map_timer_ = nh_.createTimer(ros::Duration(params_.map_publish_period_s), &SlamNode::publish_map, this);
   tf_timer_ = nh_.createTimer(ros::Duration(params_.tf_publish_period_s), &SlamNode::publish_tf, this);
+  FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
+  if (!flock_params.agent_id.empty()) {
+    if (!agent_->tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
+    flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
+  }
   ROS_INFO("flock_slam: %s cells of %.3f m, scans on %s, frames %s -> %s -> %s, config %s", config.cell_model.c_str(),
            config.cell_size_m, scan_sub_.getTopic().c_str(), params_.map_frame.c_str(), params_.odom_frame.c_str(),
            params_.base_frame.c_str(), params_.config_file.empty() ? "(built-in defaults)" : params_.config_file.c_str());
 }
 
 SlamNode::~SlamNode() {
+  flock_.reset();
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     stopping_ = true;
@@ -162,7 +168,7 @@ void SlamNode::process(const sensor_msgs::LaserScan& msg) {
     std::lock_guard<std::mutex> lock(agent_mutex_);
     step = agent_->process(scan, odom);
     map_to_odom = agent_->map_to_odom();
-    if (step.map_updated) map_dirty_ = true;
+    if (step.map_updated) map_dirty_ = true, ++map_version_;
   }
   if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered) {
     ROS_WARN_THROTTLE(1.0, "flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
@@ -179,12 +185,33 @@ void SlamNode::process(const sensor_msgs::LaserScan& msg) {
     std::lock_guard<std::mutex> lock(agent_mutex_);
     last_map_to_odom_ = t;
     have_map_to_odom_ = true;
+    last_scan_ = boost::make_shared<sensor_msgs::LaserScan>(msg);
+    last_pose_ = step.pose;
     path_.header.stamp = msg.header.stamp;
     path_.poses.push_back(pose);
     path_dirty_ = true;
   }
   tf_broadcaster_.sendTransform(t);
   pose_pub_.publish(pose);
+}
+
+bool SlamNode::snapshot(Snapshot* out) {
+  std::lock_guard<std::mutex> lock(agent_mutex_);
+  const flock::TbmGrid* map = agent_->tbm_map();
+  if (!last_scan_ || !mount_ || !map || map->bounds().empty()) return false;
+  out->map.emplace(flock::copy_map(*map));
+  out->scan_msg = *last_scan_;
+  out->mount = *mount_;
+  out->pose = last_pose_;
+  out->map_version = map_version_;
+  return true;
+}
+
+void SlamNode::change_map(const std::function<void(flock::TbmGrid*)>& change) {
+  std::lock_guard<std::mutex> lock(agent_mutex_);
+  change(agent_->tbm_map());
+  map_dirty_ = true;
+  ++map_version_;
 }
 
 void SlamNode::publish_tf(const ros::TimerEvent&) {
@@ -260,6 +287,8 @@ bool SlamNode::save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveM
 bool SlamNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   agent_->reset();
+  last_scan_.reset();
+  ++map_version_;
   path_.poses.clear();
   path_dirty_ = true;
   have_map_to_odom_ = false;

@@ -3,7 +3,9 @@
 // a latched nav_msgs/OccupancyGrid map, tf map → odom (REP-105), the pose
 // and the path - with services to save and reset the map. Scans are queued
 // for a worker thread; when it falls behind, the oldest are dropped and
-// counted.
+// counted. With ~agent_id set, the node is one agent of a flock: its
+// MultiAgentHandler (ros/multi_agent_handler.h) exchanges with the others
+// and merges their maps into this one.
 #pragma once
 
 #include <geometry_msgs/PoseStamped.h>
@@ -23,6 +25,7 @@
 #include <thread>
 
 #include "flock_slam/SaveMap.h"
+#include "flock_slam/ros/multi_agent_handler.h"
 #include "flock_slam/slam/agent.h"
 
 namespace flock_slam::ros_bridge {
@@ -43,10 +46,13 @@ struct SlamNodeParams {
 // Reads ~parameters; throws std::runtime_error on a bad value.
 SlamNodeParams read_params(const ros::NodeHandle& private_nh);
 
-class SlamNode {
+class SlamNode : public FlockMapOwner {
  public:
   SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
-  ~SlamNode();
+  ~SlamNode() override;
+
+  bool snapshot(Snapshot* out) override;
+  void change_map(const std::function<void(flock::TbmGrid*)>& change) override;
 
   std::size_t dropped() const { return dropped_; }
 
@@ -87,6 +93,10 @@ class SlamNode {
   std::size_t dropped_ = 0, processed_ = 0, warnings_ = 0;
   std::thread worker_;
   std::unique_ptr<geometry::Pose2> mount_;  // base → laser, looked up once
+  sensor_msgs::LaserScan::ConstPtr last_scan_;  // the latest processed, with the pose after it
+  geometry::Pose2 last_pose_;
+  std::uint32_t map_version_ = 0;  // grows with every map change
+  std::unique_ptr<MultiAgentHandler> flock_;  // with ~agent_id; stopped before the agent goes
 };
 
 }  // namespace flock_slam::ros_bridge

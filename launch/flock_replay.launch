@@ -1,0 +1,51 @@
+<launch>
+  <!-- The simulated flock replayed online: a bag with robot1..robotN (N = 2 or
+       3), one namespaced agent each, meeting where the simulator's rendezvous
+       file says (or when told: rosservice call /robot1/flock_slam/meet robot2,
+       or a flock_slam/Rendezvous on /flock/rendezvous).
+       roslaunch flock_slam flock_replay.launch                      (sim_three)
+       roslaunch flock_slam flock_replay.launch bag:=$(find flock_slam)/bags/sim_two.bag \
+         rendezvous_file:=$(find flock_slam)/bags/sim_two.rendezvous.yaml agents:=2 -->
+  <arg name="bag" default="$(find flock_slam)/bags/sim_three.bag"/>
+  <arg name="rendezvous_file" default="$(find flock_slam)/bags/sim_three.rendezvous.yaml"/>
+  <arg name="agents" default="3"/>
+  <arg name="rate" default="1.0"/>
+  <arg name="duration" default="0"/>  <!-- seconds of the bag to play; 0 = all -->
+  <arg name="delay" default="3.0"/>   <!-- lets the agents subscribe before the first scan -->
+  <arg name="config" default="$(find flock_slam)/config/slam.yaml"/>
+  <arg name="flock_config" default="$(find flock_slam)/config/flock.yaml"/>
+  <arg name="flock_node_config" default="$(find flock_slam)/config/flock_node.yaml"/>
+  <arg name="seed" default="-1"/>
+  <arg name="rviz" default="false"/>
+
+  <param name="/use_sim_time" value="true"/>
+  <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+        args="--clock --quiet -d $(arg delay) -r $(arg rate) -u $(arg duration) $(arg bag)"/>
+  <node unless="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+        args="--clock --quiet -d $(arg delay) -r $(arg rate) $(arg bag)"/>
+  <include file="$(find flock_slam)/launch/flock_agent.launch">
+    <arg name="agent" value="robot1"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="flock_config" value="$(arg flock_config)"/>
+    <arg name="flock_node_config" value="$(arg flock_node_config)"/>
+    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+  <include file="$(find flock_slam)/launch/flock_agent.launch">
+    <arg name="agent" value="robot2"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="flock_config" value="$(arg flock_config)"/>
+    <arg name="flock_node_config" value="$(arg flock_node_config)"/>
+    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+  <include if="$(eval int(arg('agents')) >= 3)" file="$(find flock_slam)/launch/flock_agent.launch">
+    <arg name="agent" value="robot3"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="flock_config" value="$(arg flock_config)"/>
+    <arg name="flock_node_config" value="$(arg flock_node_config)"/>
+    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="seed" value="$(arg seed)"/>
+  </include>
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find flock_slam)/rviz/flock.rviz"/>
+</launch>
