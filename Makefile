@@ -2,7 +2,7 @@
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
 # Other targets: deps, build, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
-#   bench-flock-sim, bench-experiments, screenshot, clean.
+#   bench-flock-sim, bench-flock-online, bench-experiments, screenshot, clean.
 
 SHELL := /bin/bash
 # Debian's ROS lives in /usr: its python3 must come first, not another one on PATH.
@@ -25,7 +25,7 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-experiments \
+.PHONY: deps build test demo bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
   screenshot clean
 
 deps:
@@ -75,10 +75,18 @@ bench-experiments: build
 	  ./flock experiment $$e --dataset $$log --out out/bench/experiment$$e/$$log; rc=$$?; \
 	  [ $$rc -eq 0 -o $$rc -eq 3 ] || exit 1; done; done
 
-# rviz under Xvfb while a bag plays: docs/rviz.png (installs rviz, xvfb, imagemagick).
+# The flock online: flock_replay.launch on the simulated bags at 1x (~5 min),
+# every merge report against ground truth, CPU and memory per agent.
+bench-flock-online: build
+	@./flock online --bag bags/sim_three.bag --agents 3 --out out/bench/flock_online/sim_three
+	@./flock online --bag bags/sim_two.bag --agents 2 --out out/bench/flock_online/sim_two
+
+# rviz under Xvfb while a bag plays: docs/rviz.png, and the three-robot flock
+# in docs/flock_rviz.png (installs rviz, xvfb, imagemagick).
 screenshot: build
 	@scripts/install_deps.sh rviz xvfb imagemagick
 	@scripts/rviz_screenshot.sh docs/rviz.png
+	@scripts/rviz_screenshot.sh docs/flock_rviz.png 84 flock
 
 clean:
 	rm -rf $(WS) out

@@ -15,7 +15,7 @@
   <arg name="config" default="$(find flock_slam)/config/slam.yaml"/>
   <arg name="flock_config" default="$(find flock_slam)/config/flock.yaml"/>
   <arg name="flock_node_config" default="$(find flock_slam)/config/flock_node.yaml"/>
-  <arg name="seed" default="-1"/>
+  <arg name="seed" default="-1"/>  <!-- robotK gets seed + K - 1, as flock offline does -->
   <arg name="rviz" default="false"/>
 
   <param name="/use_sim_time" value="true"/>
@@ -37,7 +37,7 @@
     <arg name="flock_config" value="$(arg flock_config)"/>
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
-    <arg name="seed" value="$(arg seed)"/>
+    <arg name="seed" value="$(eval int(arg('seed')) + 1 if int(arg('seed')) >= 0 else -1)"/>
   </include>
   <include if="$(eval int(arg('agents')) >= 3)" file="$(find flock_slam)/launch/flock_agent.launch">
     <arg name="agent" value="robot3"/>
@@ -45,7 +45,7 @@
     <arg name="flock_config" value="$(arg flock_config)"/>
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
-    <arg name="seed" value="$(arg seed)"/>
+    <arg name="seed" value="$(eval int(arg('seed')) + 2 if int(arg('seed')) >= 0 else -1)"/>
   </include>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find flock_slam)/rviz/flock.rviz"/>
 </launch>
