@@ -106,7 +106,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
     for (std::size_t i = 0; i < events.size(); ++i) {
       const YAML::Node n = events[i];
       const std::string w = "rendezvous[" + std::to_string(i) + "]";
-      r.check_keys(n, w, {"time_s", "agents", "source"});
+      r.check_keys(n, w, {"time_s", "agents", "source", "together_s"});
       RendezvousEvent e;
       e.time_s = r.non_negative(n, "time_s", w, 0.0);
       if (!n["time_s"]) r.fail(w + ".time_s", "is required");
@@ -116,6 +116,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
       e.agent_a = pair[0];
       e.agent_b = pair[1];
       r.get(n, "source", w, &e.source);
+      if (n["together_s"]) e.together_s = r.non_negative(n, "together_s", w, 0.0);
       s.events.push_back(e);
     }
   }
@@ -137,6 +138,9 @@ FlockScenario load_flock_scenario(const std::string& path) {
       RendezvousEvent e;
       e.time_s = closest;
       e.bag_time = true;
+      double end = closest;
+      rf.get(n, "end", w, &end);
+      e.together_s = std::max(0.0, end - closest);
       e.agent_a = pair[0];
       e.agent_b = pair[1];
       s.events.push_back(e);
@@ -277,10 +281,12 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
     }
     const bool accepted = alignment.accepted;
     accepted ? ++summary.merges_accepted : ++summary.merges_rejected;
-    // Weak or ambiguous: the two are still near each other, try again soon.
+    // Weak or ambiguous: try again soon, while the two are still together
+    // (and within the retry window).
     const double first = e.first_time_s >= 0.0 ? e.first_time_s : e.time_s;
+    const double window = e.together_s >= 0.0 ? std::min(e.together_s, scenario.retry_window_s) : scenario.retry_window_s;
     if (!accepted && (reason.rfind("weak", 0) == 0 || reason.rfind("ambiguous", 0) == 0) &&
-        e.time_s + scenario.retry_period_s <= first + scenario.retry_window_s + 1e-9) {
+        e.time_s + scenario.retry_period_s <= first + window + 1e-9) {
       RendezvousEvent retry = e;
       retry.time_s = e.time_s + scenario.retry_period_s;
       retry.first_time_s = first;

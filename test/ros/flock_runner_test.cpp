@@ -33,7 +33,8 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
              "rendezvous_file: " + bags + "/sim_three.rendezvous.yaml\n"
              "rendezvous:\n"
              "  - {time_s: 10, agents: [robot2, robot9]}\n"
-             "  - {time_s: 0, agents: [robot2, robot3]}\n");
+             "  - {time_s: 0, agents: [robot2, robot3]}\n"
+             "  - {time_s: 6, agents: [robot3, robot2], together_s: 1.5}\n");
   const FlockScenario scenario = load_flock_scenario(dir + "/scenario.yaml");
   ASSERT_EQ(scenario.agents.size(), 2u);
   const FlockRunSummary summary = run_flock_scenario(scenario, dir + "/out", 1);
@@ -52,6 +53,17 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   ASSERT_TRUE(find("unknown agent 'robot9'"));
   EXPECT_FALSE(find("unknown agent 'robot9'")["accepted"].as<bool>());
   EXPECT_TRUE(find("unknown agent 'robot1'"));
+  // At 6 s the two are far apart: a weak match, tried again every second
+  // while they are together (1.5 s here), then given up.
+  int early = 0;
+  for (const YAML::Node& r : reports) {
+    const double t = r["time_s"].as<double>();
+    if (t < 5.9 || t > 12.0 || r["agent_a"].as<std::string>() != "robot3") continue;
+    ++early;
+    EXPECT_FALSE(r["accepted"].as<bool>());
+    EXPECT_EQ(r["reason"].as<std::string>().rfind("weak", 0), 0u) << r["reason"].as<std::string>();
+  }
+  EXPECT_EQ(early, 2) << "attempts at 6 and 7 s";
   // The first meeting (18.3 s): robot3 computes; merged, with the robots'
   // true relative frames (each map's frame is its robot's first pose).
   YAML::Node meeting;

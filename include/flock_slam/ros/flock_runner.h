@@ -37,6 +37,8 @@ struct RendezvousEvent {
   std::string agent_b;  // computes the relative pose
   std::string source = "schedule";
   double first_time_s = -1.0;  // of the first attempt, when this one is a retry
+  double together_s = -1.0;    // how long after time_s the two are still together (retries stop then);
+                               // < 0: the scenario's retry_window_s. From the simulator's file: its end.
 };
 
 struct FlockScenario {
