@@ -26,7 +26,7 @@ relative_pose:                # branch and bound over the whole window, then a f
   map_query_occupied: 0.6
 
 merge:
-  rule: dempster              # dempster (TBM combination) | half_sum
+  rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)
   conflict_weight: 0.0        # the peer's evidence in conflicting regions: 0 left out, else discounted to this share
 
 conflicts:                    # ORB on the two maps' walls, clusters of displaced matches

@@ -4,35 +4,50 @@
 # each robot alone with the same seed; ATE against ground truth for both,
 # and the share of the merged map's known cells that agree with the world.
 #   scripts/bench_flock_sim.sh [SEEDS]      (default "1 2 3 4 5")
+# FLOCK_CONFIG=config/other.yaml runs the flock with another flock config,
+# into out/bench/flock_sim_<its name>; the single-agent runs (which do not
+# depend on it) are kept in out/bench/flock_sim and reused.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+root=$PWD
 seeds=${1:-1 2 3 4 5}
-out=out/bench/flock_sim
+singles=out/bench/flock_sim
+out=$singles
+[[ -n ${FLOCK_CONFIG:-} ]] && out=out/bench/flock_sim_$(basename "$FLOCK_CONFIG" .yaml)
 mkdir -p "$out"
 for sim in sim_two sim_three; do
   robots=$(sed -n 's/^ *- {name: \([a-z0-9]*\),.*/\1/p' bags/$sim.flock.yaml)
+  scenario=bags/$sim.flock.yaml
+  if [[ -n ${FLOCK_CONFIG:-} ]]; then
+    scenario=$out/$sim.flock.yaml
+    sed -e "s#^flock_config: .*#flock_config: $(readlink -f "$FLOCK_CONFIG")#" -e "s#^slam_config: \.\./#slam_config: $root/#" \
+      -e "s#bag: #bag: $root/bags/#" -e "s#^rendezvous_file: #rendezvous_file: $root/bags/#" bags/$sim.flock.yaml > "$scenario"
+  fi
   for seed in $seeds; do
     run="$out/$sim/seed$seed"
-    mkdir -p "$run"
+    single_run="$singles/$sim/seed$seed"
+    mkdir -p "$run" "$single_run"
     echo "bench_flock_sim: $sim seed $seed" >&2
-    ./flock offline --scenario bags/$sim.flock.yaml --out "$run/flock" --seed "$seed" > "$run/flock.log" 2>&1
+    ./flock offline --scenario "$scenario" --out "$run/flock" --seed "$seed" > "$run/flock.log" 2>&1
     k=0
     for robot in $robots; do
-      ./flock offline --bag bags/$sim.bag --scan-topic /$robot/scan --out "$run/single_$robot" \
-        --seed $((seed + k)) > "$run/single_$robot.log" 2>&1
-      for kind in flock/$robot single_$robot; do
-        ./flock eval ate --gt bags/$sim.$robot.gt.tum --est "$run/$kind/trajectory.tum" \
-          --json "$run/$kind/ate.json" > /dev/null
-      done
+      if [[ ! -f $single_run/single_$robot/ate.json ]]; then
+        ./flock offline --bag bags/$sim.bag --scan-topic /$robot/scan --out "$single_run/single_$robot" \
+          --seed $((seed + k)) > "$single_run/single_$robot.log" 2>&1
+        ./flock eval ate --gt bags/$sim.$robot.gt.tum --est "$single_run/single_$robot/trajectory.tum" \
+          --json "$single_run/single_$robot/ate.json" > /dev/null
+      fi
+      ./flock eval ate --gt bags/$sim.$robot.gt.tum --est "$run/flock/$robot/trajectory.tum" \
+        --json "$run/flock/$robot/ate.json" > /dev/null
       k=$((k + 1))
     done
   done
 done
-/usr/bin/python3 - "$out" "$seeds" <<'PY'
+/usr/bin/python3 - "$out" "$seeds" "$singles" <<'PY'
 import json, os, sys, math
 import numpy as np
 import yaml
-out, seeds = sys.argv[1], sys.argv[2].split()
+out, seeds, singles = sys.argv[1], sys.argv[2].split(), sys.argv[3]
 
 def read_pgm(path):
     data = open(path, "rb").read()
@@ -97,7 +112,7 @@ for sim in ["sim_two", "sim_three"]:
         reports = json.load(open(os.path.join(run, "flock", "merge_reports.json")))
         accepted.append("%d/%d" % (sum(r["accepted"] for r in reports), len(reports)))
         for r in robots:
-            rows[r][0].append(json.load(open(os.path.join(run, "single_" + r, "ate.json")))["ate_m"]["rmse"])
+            rows[r][0].append(json.load(open(os.path.join(singles, sim, "seed" + seed, "single_" + r, "ate.json")))["ate_m"]["rmse"])
             rows[r][1].append(json.load(open(os.path.join(run, "flock", r, "ate.json")))["ate_m"]["rmse"])
         # robot1's map frame in the world: its first ground-truth pose.
         gt = np.loadtxt("bags/%s.%s.gt.tum" % (sim, robots[0]))

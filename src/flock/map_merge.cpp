@@ -9,6 +9,28 @@
 namespace flock_slam::flock {
 namespace {
 
+// Denoeux's cautious rule on the frame {occupied, free}: a mass function is
+// the conjunction of a simple support for occupied (weight w_o = m(Ω) /
+// (m(occupied) + m(Ω))) and one for free; the combination keeps the smaller
+// weight of each - the stronger support - and normalises. It is idempotent:
+// evidence that reaches a map twice (a pair merging again, a map that holds
+// evidence merged from this one) is not counted twice, as it is by Dempster.
+constexpr double kFloor = 1e-6;  // a dogmatic cell keeps a trace of doubt
+
+map::Masses cautious(const map::Masses& a, const map::Masses& b) {
+  const auto w_occupied = [](const map::Masses& m) {
+    const double u = std::max(m.unknown, kFloor);
+    return u / (m.occupied + u);
+  };
+  const auto w_free = [](const map::Masses& m) {
+    const double u = std::max(m.unknown, kFloor);
+    return u / (m.empty + u);
+  };
+  const double wo = std::min(w_occupied(a), w_occupied(b)), wf = std::min(w_free(a), w_free(b));
+  const double o = (1.0 - wo) * wf, f = wo * (1.0 - wf), u = wo * wf;
+  const double k = o + f + u;  // 1 - the conflict between the two supports
+  return {o / k, f / k, u / k};
+}
 
 // The destination cells that can receive something from `other`: its known
 // bounds carried over by the transform, as a box.
@@ -73,8 +95,8 @@ std::size_t CellRegions::cells() const {
 }
 
 void validate(const MergeConfig& config) {
-  if (config.rule != "dempster" && config.rule != "half_sum") {
-    throw std::invalid_argument("merge: unknown rule '" + config.rule + "' (valid: dempster, half_sum)");
+  if (config.rule != "dempster" && config.rule != "half_sum" && config.rule != "cautious") {
+    throw std::invalid_argument("merge: unknown rule '" + config.rule + "' (valid: dempster, half_sum, cautious)");
   }
   if (!(config.conflict_weight >= 0.0 && config.conflict_weight <= 1.0)) {
     throw std::invalid_argument("merge: conflict_weight must be in [0, 1]");
@@ -88,6 +110,7 @@ MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2
   MergeStats stats;
   const double start = common::thread_cpu_ms();
   const bool half_sum = config.rule == "half_sum";
+  const bool cautious_rule = config.rule == "cautious";
   for_each_carried(other, other_in_into, into->cell_size_m(),
                    [&](int x, int y, int sx, int sy, const map::TbmCell& source) {
                      map::Masses m = source.masses();
@@ -113,6 +136,8 @@ MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2
                        map::Masses h{(a.occupied + m.occupied) * 0.5, (a.empty + m.empty) * 0.5, 0.0};
                        h.unknown = 1.0 - h.occupied - h.empty;
                        cell.set(h);
+                     } else if (cautious_rule) {
+                       cell.set(cautious(cell.masses(), m));
                      } else {
                        cell.observe(m);
                      }

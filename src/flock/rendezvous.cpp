@@ -58,7 +58,7 @@ FlockConfig load_flock_config(const std::string& path) {
   }
   if (const YAML::Node n = root["merge"]) {
     r.check_keys(n, "merge", {"rule", "conflict_weight"});
-    c.merge.rule = r.choice(n, "rule", "merge", c.merge.rule, {"dempster", "half_sum"});
+    c.merge.rule = r.choice(n, "rule", "merge", c.merge.rule, {"dempster", "half_sum", "cautious"});
     c.merge.conflict_weight = r.in_range(n, "conflict_weight", "merge", c.merge.conflict_weight, 0.0, 1.0);
   }
   if (const YAML::Node n = root["conflicts"]) {

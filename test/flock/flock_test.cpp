@@ -204,6 +204,26 @@ TEST(MapMerge, RulesAndExcludedRegions) {
   merge_maps(&turned, other, Pose2(0, 0, M_PI / 2), dempster);
   EXPECT_TRUE(turned.at(-1, 10).known());
   EXPECT_NEAR(turned.at(-1, 10).masses().empty, 0.8, 1e-3);
+  // Cautious: idempotent - a map merged with itself (or with what it already
+  // holds) is unchanged, and the stronger support of each kind is kept.
+  MergeConfig cautious;
+  cautious.rule = "cautious";
+  TbmGrid same = copy_map(other), stronger(0.05);
+  merge_maps(&same, other, Pose2(), cautious);
+  for (int x : {0, 10, 20}) {
+    EXPECT_NEAR(same.at(x, 0).masses().occupied, other.at(x, 0).masses().occupied, 1e-4) << x;
+    EXPECT_NEAR(same.at(x, 0).masses().empty, other.at(x, 0).masses().empty, 1e-4) << x;
+  }
+  stronger.mutable_at(0, 0).set({0.3, 0.0, 0.7});
+  merge_maps(&stronger, other, Pose2(), cautious);
+  EXPECT_NEAR(stronger.at(0, 0).masses().occupied, 0.6, 1e-3);
+  // Opposing supports: occupied 0.6 against free 0.8, normalised.
+  TbmGrid opposed(0.05);
+  opposed.mutable_at(0, 0).set({0.0, 0.8, 0.2});
+  merge_maps(&opposed, other, Pose2(), cautious);
+  const double wo = 0.4, wf = 0.2, k = (1 - wo) * wf + wo * (1 - wf) + wo * wf;
+  EXPECT_NEAR(opposed.at(0, 0).masses().occupied, (1 - wo) * wf / k, 1e-3);
+  EXPECT_NEAR(opposed.at(0, 0).masses().empty, wo * (1 - wf) / k, 1e-3);
   MergeConfig bad;
   bad.rule = "max";
   EXPECT_THROW(merge_maps(&turned, other, Pose2(), bad), std::invalid_argument);

@@ -31,7 +31,7 @@ struct CellRegions {
 };
 
 struct MergeConfig {
-  std::string rule = "dempster";  // dempster | half_sum
+  std::string rule = "dempster";  // dempster | half_sum | cautious (idempotent: nothing counted twice)
   double conflict_weight = 0.0;   // the other map's masses in conflicting regions are discounted to this share (0: left out)
 };
 
