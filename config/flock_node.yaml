@@ -8,7 +8,7 @@ exchange_timeout_s: 10.0             # wall time a peer gets to send its offer o
 proximity_max_distance_m: 3.0        # a reading on `proximity` this near starts a rendezvous ...
 proximity_min_signal_dbm: -50.0      # ... or a signal this strong
 proximity_fresh_s: 2.0               # a near reading counts this long (retries need one)
-cooldown_s: 30.0                     # after a merge with a peer, no new exchange with it this long
+cooldown_s: 30.0                     # proximity starts nothing with a peer this long after a merge (or failed retries)
 retry_period_s: 1.0                  # a weak or ambiguous match is tried again this often ...
 retry_window_s: 5.0                  # ... for this long while the two are still together
 rendezvous_file: ""                  # replays: the simulator's schedule (bag times of closest approach)

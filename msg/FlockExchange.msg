@@ -1,8 +1,8 @@
 # One step of a rendezvous exchange, on /flock/exchange: every agent listens
 # and keeps what is addressed to it (one topic, connected from the start, so
 # that nothing is lost to a publisher still connecting).
-#   OFFER: the agent that does not compute -> the one that does (agent_b of the
-#          Rendezvous): its latest scan with its pose, and its map.
+#   OFFER: the agent that does not compute -> the one that does (the greater
+#          name of the Rendezvous): its latest scan with its pose, and its map.
 #   REPLY: the computing agent -> the other: the report and, when merged, its
 #          map as it was before the merge and the conflicting regions, so that
 #          the other merges the same evidence the other way round.

@@ -1,6 +1,7 @@
 # Two agents met (or are told to merge): the start of an exchange, on
-# /flock/rendezvous. agent_b computes the relative pose and merges first;
-# agent_a offers its scan and map, then merges what agent_b replies.
+# /flock/rendezvous, in either order. The one with the greater name computes
+# the relative pose and merges first; the other offers its scan and map, then
+# merges the reply. (flock offline --scenario: agent_b computes.)
 time stamp
 string agent_a
 string agent_b

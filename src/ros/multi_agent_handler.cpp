@@ -32,6 +32,9 @@ std::uint64_t wire_bytes(const M& msg) {
 
 bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
 
+constexpr double kMaxCoordinate_m = 1e5;     // a pose from a peer beyond this is nonsense
+constexpr std::size_t kMaxConflictBoxes = 1000;
+
 }  // namespace
 
 FlockNodeParams read_flock_params(const ros::NodeHandle& pnh, const std::string& map_frame) {
@@ -76,12 +79,12 @@ MultiAgentHandler::MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private
   exchange_pub_ = nh_.advertise<flock_slam::FlockExchange>(params_.exchange_topic, 20);
   rendezvous_pub_ = nh_.advertise<flock_slam::Rendezvous>(params_.rendezvous_topic, 20);
   report_pub_ = nh_.advertise<flock_slam::MergeReport>(params_.reports_topic, 50);
-  worker_ = std::thread(&MultiAgentHandler::work, this);
   exchange_sub_ = nh_.subscribe(params_.exchange_topic, 20, &MultiAgentHandler::on_exchange, this);
   rendezvous_sub_ = nh_.subscribe(params_.rendezvous_topic, 20, &MultiAgentHandler::on_rendezvous, this);
   proximity_sub_ = nh_.subscribe("proximity", 20, &MultiAgentHandler::on_proximity, this);
   meet_srv_ = private_nh_.advertiseService("meet", &MultiAgentHandler::meet, this);
   timer_ = nh_.createWallTimer(ros::WallDuration(0.1), &MultiAgentHandler::tick, this);
+  worker_ = std::thread(&MultiAgentHandler::work, this);  // last: nothing after it may throw
   ROS_INFO("flock: agent '%s' (map frame %s) on %s, %s; proximity on %s (<= %.1f m or >= %.0f dBm)%s",
            params_.agent_id.c_str(), params_.map_frame.c_str(), params_.rendezvous_topic.c_str(),
            params_.exchange_topic.c_str(), proximity_sub_.getTopic().c_str(), params_.proximity_max_distance_m,
@@ -206,22 +209,31 @@ void MultiAgentHandler::on_rendezvous(const flock_slam::Rendezvous::ConstPtr& ms
     ROS_WARN("flock: %s: a rendezvous of an agent with itself: ignored", me.c_str());
     return;
   }
-  const bool computing = msg->agent_b == me;
-  const std::string peer = computing ? msg->agent_a : msg->agent_b;
+  // Whoever announced it and in whichever order, the greater name computes:
+  // both agents agree on their roles without a word (and the tf between
+  // their map frames always has the computing agent's frame as its child).
+  const std::string peer = msg->agent_a == me ? msg->agent_b : msg->agent_a;
+  const bool computing = me > peer;
   const ros::WallTime now = ros::WallTime::now();
   std::uint32_t id = 0;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    const auto taken = offer_taken_.find(peer);
+    if (computing && taken != offer_taken_.end() &&
+        now - taken->second < ros::WallDuration(params_.exchange_timeout_s)) {
+      offer_taken_.erase(taken);
+      return;  // its offer came first and was answered
+    }
     if (sessions_.count(peer)) {
       ROS_DEBUG("flock: %s: already exchanging with '%s': %s rendezvous ignored", me.c_str(), peer.c_str(),
                 msg->source.c_str());
       return;
     }
+    // A peer in sight stays in sight: proximity starts nothing while the
+    // last exchange with it is recent (commands, schedules and retries do).
     const auto cool = cooldown_until_.find(peer);
-    if (cool != cooldown_until_.end() && now < cool->second) {
-      ROS_INFO_THROTTLE(5.0, "flock: %s: merged with '%s' %.0f s ago: %s rendezvous ignored (~flock/cooldown_s)",
-                        me.c_str(), peer.c_str(), params_.cooldown_s - (cool->second - now).toSec(),
-                        msg->source.c_str());
+    if (msg->source == "proximity" && cool != cooldown_until_.end() && now < cool->second) {
+      ROS_DEBUG("flock: %s: exchanged with '%s' recently: proximity rendezvous ignored", me.c_str(), peer.c_str());
       return;
     }
     Session s;
@@ -279,7 +291,9 @@ void MultiAgentHandler::on_exchange(const flock_slam::FlockExchange::ConstPtr& m
       it->second.computing = true;
     }
     if (it == sessions_.end()) {
-      // An offer without a rendezvous seen here: the peer asks; take it.
+      // An offer without a rendezvous seen here: the peer asks; take it
+      // (and ignore the rendezvous if it comes after all).
+      offer_taken_[peer] = ros::WallTime::now();
       Session s;
       s.computing = true;
       s.source = s.origin = "offer";
@@ -290,17 +304,42 @@ void MultiAgentHandler::on_exchange(const flock_slam::FlockExchange::ConstPtr& m
     if (it->second.busy) return;  // a duplicate
     it->second.busy = true;
     it->second.id = msg->session;
-    post([this, msg] { compute(msg); });
+    post([this, msg] { guarded(msg->from_agent, [&] { compute(msg); }); });
   } else if (msg->kind == flock_slam::FlockExchange::REPLY) {
+    const auto late = given_up_.find(peer);
+    if (it == sessions_.end() && late != given_up_.end() && late->second == msg->session) {
+      // Given up on, but the peer merged: merge too, so that both maps agree.
+      Session s;
+      s.id = msg->session;
+      s.source = s.origin = "late reply";
+      it = sessions_.emplace(peer, s).first;
+      given_up_.erase(late);
+    }
     if (it == sessions_.end() || it->second.computing || it->second.id != msg->session || it->second.busy) {
       ROS_DEBUG("flock: %s: a stale reply from '%s' ignored", me.c_str(), peer.c_str());
       return;
     }
     it->second.busy = true;
-    post([this, msg] { merge_reply(msg); });
+    post([this, msg] { guarded(msg->from_agent, [&] { merge_reply(msg); }); });
   } else {
     ROS_WARN_THROTTLE(5.0, "flock: %s: an exchange message of unknown kind %u from '%s' ignored", me.c_str(), msg->kind,
                       peer.c_str());
+  }
+}
+
+void MultiAgentHandler::guarded(const std::string& peer, const std::function<void()>& step) {
+  try {
+    step();
+  } catch (const std::exception& error) {
+    // The session must end, or the peer would be shut out for good.
+    end_session(peer, false);
+    flock_slam::MergeReport report;
+    report.header.stamp = ros::Time::now();
+    report.header.frame_id = params_.map_frame;
+    report.agent_id = params_.agent_id;
+    report.peer_id = peer;
+    report.reason = std::string("exchange failed here: ") + error.what();
+    publish_report(report);
   }
 }
 
@@ -328,6 +367,12 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
       MapMsgLimits limits;
       limits.resolution_m = cell_size_m_;
       limits.max_bytes = static_cast<std::size_t>(params_.max_peer_map_mb * (1u << 20));
+      for (const geometry_msgs::Pose2D* p : {&offer->scan.pose, &offer->scan.mount}) {
+        if (!(std::abs(p->x) < kMaxCoordinate_m && std::abs(p->y) < kMaxCoordinate_m && std::isfinite(p->theta))) {
+          throw std::runtime_error("its pose or laser mount is not finite or beyond " +
+                                   std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+        }
+      }
       peer_map.emplace(from_map_msg(offer->map, limits));
       peer_scan = from_msg(offer->scan.scan, from_pose2d(offer->scan.mount));
     } catch (const std::exception& error) {
@@ -417,8 +462,13 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
   report.accepted = false;
   if (!theirs.accepted) {
     report.reason = "not merged by '" + peer + "': " + theirs.reason;
-  } else if (reply->conflict_boxes.size() % 4 != 0) {
-    report.reason = "bad data from '" + peer + "': conflict boxes not in fours";
+  } else if (reply->conflict_boxes.size() % 4 != 0 || reply->conflict_boxes.size() > 4 * kMaxConflictBoxes) {
+    report.reason = "bad data from '" + peer + "': " + std::to_string(reply->conflict_boxes.size()) +
+                    " conflict box numbers (4 a box, at most " + std::to_string(kMaxConflictBoxes) + " boxes)";
+  } else if (!(std::abs(theirs.relative_pose.x) < kMaxCoordinate_m && std::abs(theirs.relative_pose.y) < kMaxCoordinate_m &&
+               std::isfinite(theirs.relative_pose.theta))) {
+    report.reason = "bad data from '" + peer + "': its relative pose is not finite or beyond " +
+                    std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m";
   } else {
     try {
       MapMsgLimits limits;
@@ -428,6 +478,7 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
       flock::CellRegions conflicts;
       for (std::size_t i = 0; i < reply->conflict_boxes.size(); i += 4) {
         const auto& c = reply->conflict_boxes;
+        if (c[i] > c[i + 2] || c[i + 1] > c[i + 3]) throw std::runtime_error("a conflict box with min > max");
         conflicts.boxes.push_back({c[i], c[i + 1], c[i + 2], c[i + 3]});
       }
       flock::MergeStats stats;
@@ -451,10 +502,13 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
 void MultiAgentHandler::end_session(const std::string& peer, bool merged) {
   std::lock_guard<std::mutex> lock(mutex_);
   sessions_.erase(peer);
-  if (merged) {
-    cooldown_until_[peer] = ros::WallTime::now() + ros::WallDuration(params_.cooldown_s);
-    series_.erase(peer);
-  }
+  const ros::WallTime now = ros::WallTime::now();
+  // Proximity waits: after a merge, or a series of attempts that has run
+  // out of its window, cooldown_s; after a failed attempt, a retry period.
+  const auto series = series_.find(peer);
+  const bool spent = series == series_.end() || now - series->second.first >= ros::WallDuration(params_.retry_window_s);
+  cooldown_until_[peer] = now + ros::WallDuration(merged || spent ? params_.cooldown_s : params_.retry_period_s);
+  if (merged) series_.erase(peer);
 }
 
 bool MultiAgentHandler::still_together(const std::string& peer, const Session& session) const {
@@ -508,6 +562,8 @@ void MultiAgentHandler::tick(const ros::WallTimerEvent&) {
                  std::to_string(params_.exchange_timeout_s).substr(0, 4) + " s (" + it->second.source +
                  " rendezvous): exchange abandoned";
       abandoned.push_back(r);
+      cooldown_until_[it->first] = now + ros::WallDuration(params_.cooldown_s);  // a silent peer: not at once again
+      if (!it->second.computing) given_up_[it->first] = it->second.id;
       it = sessions_.erase(it);
     }
     for (auto it = retries_.begin(); it != retries_.end();) {
@@ -522,11 +578,12 @@ void MultiAgentHandler::tick(const ros::WallTimerEvent&) {
     // agent that computes announces them.
     if (!ros_now.isZero()) {
       for (ScheduledMeeting& m : schedule_) {
-        if (!m.done && m.agent_b == params_.agent_id && ros_now >= m.at) {
-          m.done = true;
+        if (m.done || ros_now < m.at) continue;
+        m.done = true;
+        // The computing agent announces; a meeting already over (a node
+        // started late, a bag played from further on) is skipped.
+        if (params_.agent_id == std::max(m.agent_a, m.agent_b) && ros_now <= m.end + ros::Duration(1.0)) {
           meetings.push_back(m);
-        } else if (!m.done && ros_now >= m.at) {
-          m.done = true;  // announced by the other
         }
       }
     }

@@ -53,6 +53,12 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   private_nh_.param("seed", seed, seed);
   if (seed >= 0) config.seed = static_cast<std::uint64_t>(seed);
   agent_ = slam::make_agent(config);
+  // Everything that can throw comes before the worker thread starts.
+  FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
+  if (!flock_params.agent_id.empty()) {
+    if (!agent_->tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
+    flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
+  }
   map_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("map", 1, true);
   metadata_pub_ = nh_.advertise<nav_msgs::MapMetaData>("map_metadata", 1, true);
   pose_pub_ = private_nh_.advertise<geometry_msgs::PoseStamped>("pose", 10);
@@ -64,11 +70,6 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   scan_sub_ = nh_.subscribe(params_.scan_topic, 100, &SlamNode::on_scan, this);
   map_timer_ = nh_.createTimer(ros::Duration(params_.map_publish_period_s), &SlamNode::publish_map, this);
   tf_timer_ = nh_.createTimer(ros::Duration(params_.tf_publish_period_s), &SlamNode::publish_tf, this);
-  FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
-  if (!flock_params.agent_id.empty()) {
-    if (!agent_->tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
-    flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
-  }
   ROS_INFO("flock_slam: %s cells of %.3f m, scans on %s, frames %s -> %s -> %s, config %s", config.cell_model.c_str(),
            config.cell_size_m, scan_sub_.getTopic().c_str(), params_.map_frame.c_str(), params_.odom_frame.c_str(),
            params_.base_frame.c_str(), params_.config_file.empty() ? "(built-in defaults)" : params_.config_file.c_str());

@@ -42,12 +42,16 @@ struct Seen {
   std::vector<nav_msgs::OccupancyGrid::ConstPtr> maps2;
   std::vector<nav_msgs::OccupancyGrid::ConstPtr> maps3;
 
+  // The accepted one (a weak first attempt may be retried), else the first.
   std::optional<flock_slam::MergeReport> report(const std::string& agent, const std::string& peer) {
     std::lock_guard<std::mutex> lock(mutex);
+    std::optional<flock_slam::MergeReport> out;
     for (const auto& r : reports) {
-      if (r.agent_id == agent && r.peer_id == peer) return r;
+      if (r.agent_id != agent || r.peer_id != peer) continue;
+      if (r.accepted) return r;
+      if (!out) out = r;
     }
-    return std::nullopt;
+    return out;
   }
 };
 
@@ -171,15 +175,17 @@ TEST(FlockNode, BadPeersAreRejectedWithTheirReasonAndNothingStalls) {
     for (int i = 0; i < 4; ++i) o->map.data[cell + i] = 0xF0;
     reseal(&o->map);
   });
-  send("lost", "pose is not finite", [](auto* o) { o->scan.pose.x = NAN; });
-  // A peer that is told to meet and never answers, both ways round.
+  send("lost", "pose or laser mount is not finite", [](auto* o) { o->scan.pose.x = NAN; });
+  // A peer that is told to meet and never answers, both ways round (the
+  // greater name computes: robot1 offers to 'sentinel' and waits for the
+  // reply; it computes for 'ghost2' and waits for the offer).
   flock_slam::Rendezvous r;
   r.stamp = ros::Time::now();
   r.agent_a = "robot1";
-  r.agent_b = "ghost";
+  r.agent_b = "sentinel";
   r.source = "command";
   rendezvous.publish(r);
-  cases.push_back({"ghost", "no reply from 'ghost'"});
+  cases.push_back({"sentinel", "no reply from 'sentinel'"});
   ros::ServiceClient meet = nh.serviceClient<flock_slam::Meet>("/robot1/flock_slam/meet");
   ASSERT_TRUE(meet.waitForExistence(ros::Duration(5.0)));
   flock_slam::Meet call;
@@ -298,8 +304,8 @@ TEST(FlockNode, RobotsTwoAndThreeMergeAtTheirScheduledMeeting) {
   // tf from the smaller name's map frame to the greater's.
   tf2_ros::Buffer buffer;
   tf2_ros::TransformListener listener(buffer);
-  std::string why;
-  ASSERT_TRUE(buffer.canTransform("robot2/map", "robot3/map", ros::Time(0), ros::Duration(5.0), &why)) << why;
+  std::string why;  // (polled in wall time: ROS time stops with the bag)
+  ASSERT_TRUE(wait_for([&] { return buffer.canTransform("robot2/map", "robot3/map", ros::Time(0), &why); }, 10.0)) << why;
   const Pose2 tf = flock_slam::ros_bridge::to_pose2(
       buffer.lookupTransform("robot2/map", "robot3/map", ros::Time(0)).transform);
   EXPECT_LT(tf.between(back).translation_norm(), 1e-3);

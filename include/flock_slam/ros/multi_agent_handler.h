@@ -3,7 +3,7 @@
 // told to (the ~meet service, a Rendezvous on /flock/rendezvous), when a peer
 // comes near (the agent's `proximity` topic) or when a schedule says so (the
 // simulator's rendezvous file, for replays); then the pair exchanges on
-// /flock/exchange. The agent named agent_b computes the relative pose on a
+// /flock/exchange. The agent with the greater name computes the relative pose on a
 // copy of its map while its SLAM goes on, merges the peer's map into its own,
 // publishes the tf between the two map frames and replies; the other merges
 // the reply. Both publish a MergeReport on /flock/merge_reports and go on
@@ -64,7 +64,7 @@ struct FlockNodeParams {
   double proximity_max_distance_m = 3.0;    // a reading at most this near starts a rendezvous
   double proximity_min_signal_dbm = -50.0;  // or a signal at least this strong
   double proximity_fresh_s = 2.0;           // a reading counts this long (for retries)
-  double cooldown_s = 30.0;                 // after a merge with a peer, no new exchange with it this long
+  double cooldown_s = 30.0;                 // proximity starts nothing with a peer this long after a merge or failed retries
   double retry_period_s = 1.0;              // a weak or ambiguous match is tried again this often ...
   double retry_window_s = 5.0;              // ... for this long, while the two are still together
   std::string rendezvous_file;              // ~flock/rendezvous_file: the simulator's schedule (bag times)
@@ -115,6 +115,7 @@ class MultiAgentHandler {
   void compute(const flock_slam::FlockExchange::ConstPtr& offer);
   void merge_reply(const flock_slam::FlockExchange::ConstPtr& reply);
   void publish_report(flock_slam::MergeReport report);
+  void guarded(const std::string& peer, const std::function<void()>& step);  // a step that throws ends the session
   void end_session(const std::string& peer, bool merged);
   bool still_together(const std::string& peer, const Session& session) const;  // holds mutex_
   void load_schedule(const std::string& path);
@@ -138,6 +139,8 @@ class MultiAgentHandler {
   std::map<std::string, Session> sessions_;  // by peer
   std::map<std::string, ros::WallTime> cooldown_until_;
   std::map<std::string, RetrySeries> series_;  // by peer
+  std::map<std::string, std::uint32_t> given_up_;  // by peer: the offer whose reply timed out
+  std::map<std::string, ros::WallTime> offer_taken_;  // by peer: an offer that came before its rendezvous
   std::map<std::string, std::pair<ros::WallTime, bool>> proximity_;  // by peer: last reading, near
   std::vector<ScheduledMeeting> schedule_;
   std::vector<PendingRetry> retries_;
