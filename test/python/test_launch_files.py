@@ -1,0 +1,56 @@
+"""The launch files: every one is well-formed XML (a '--' in a comment is
+enough to break roslaunch), and the flock's resolve to the parameters the
+nodes read: one namespaced agent per robot, each with its ~agent_id, its
+frames, the schedule and the seed flock offline would give it; a plain
+slam.launch starts no flock handler."""
+import glob
+import os
+import xml.etree.ElementTree as ET
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+FILES = sorted(glob.glob(os.path.join(ROOT, "launch", "*.launch")) + glob.glob(os.path.join(ROOT, "test", "ros", "*.test")))
+
+
+@pytest.mark.parametrize("path", FILES, ids=os.path.basename)
+def test_well_formed(path):
+    assert ET.parse(path).getroot().tag == "launch"
+
+
+def load(name, argv):
+    roslaunch_config = pytest.importorskip("roslaunch.config")
+    xmlloader = pytest.importorskip("roslaunch.xmlloader")
+    import rospkg
+    try:
+        rospkg.RosPack().get_path("flock_slam")
+    except rospkg.ResourceNotFound:
+        pytest.skip("flock_slam is not on ROS_PACKAGE_PATH (source the workspace's devel/setup.bash)")
+    config = roslaunch_config.ROSLaunchConfig()
+    xmlloader.XmlLoader().load(os.path.join(ROOT, "launch", name), config, argv=argv, verbose=False)
+    return {k: p.value for k, p in config.params.items()}, config.nodes
+
+
+def test_flock_replay_starts_one_agent_per_robot():
+    params, nodes = load("flock_replay.launch", ["seed:=5"])
+    agents = sorted(n.namespace for n in nodes if n.type == "flock_slam_node")
+    assert agents == ["/robot1/", "/robot2/", "/robot3/"]
+    for k, robot in enumerate(["robot1", "robot2", "robot3"]):
+        p = "/%s/flock_slam/" % robot
+        assert params[p + "agent_id"] == robot
+        assert params[p + "map_frame"] == robot + "/map"
+        assert params[p + "base_frame"] == robot + "/base_link"
+        assert params[p + "seed"] == 5 + k  # as flock offline --scenario seeds agent k
+        assert params[p + "flock/rendezvous_file"].endswith("bags/sim_three.rendezvous.yaml")
+        assert params[p + "flock/exchange_timeout_s"] > 0
+        assert params[p + "flock_config"].endswith("config/flock.yaml")
+    assert params["/use_sim_time"] is True
+    two, nodes = load("flock_replay.launch", ["agents:=2", "seed:=-1"])
+    assert sorted(n.namespace for n in nodes if n.type == "flock_slam_node") == ["/robot1/", "/robot2/"]
+    assert two["/robot2/flock_slam/seed"] == -1
+
+
+def test_single_robot_launch_has_no_flock():
+    params, _ = load("robot.launch", [])
+    assert params["/flock_slam/agent_id"] == ""
+    assert not any("/flock/" in k for k in params)
