@@ -6,7 +6,7 @@
 # tests fail: the verdict comes from the result files.)
 set -uo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
-ws="$root/.ws"
+ws="${FLOCK_WS:-$root/.ws}"  # another workspace of this tree: FLOCK_WS=DIR
 results="$ws/build/test_results"
 log="$ws/run_tests.log"
 export PATH="/usr/bin:/bin:$PATH"

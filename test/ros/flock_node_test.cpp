@@ -188,12 +188,20 @@ TEST(FlockNode, BadPeersAreRejectedWithTheirReasonAndNothingStalls) {
   cases.push_back({"sentinel", "no reply from 'sentinel'"});
   ros::ServiceClient meet = nh.serviceClient<flock_slam::Meet>("/robot1/flock_slam/meet");
   ASSERT_TRUE(meet.waitForExistence(ros::Duration(5.0)));
-  flock_slam::Meet call;
-  call.request.peer_id = "robot1";
-  ASSERT_TRUE(meet.call(call));
-  EXPECT_FALSE(call.response.success) << "meeting itself";
-  call.request.peer_id = "ghost2";
-  ASSERT_TRUE(meet.call(call));
+  // (Once, under the full suite, a call failed on the client side with no
+  // trace in the node: each is tried up to three times, a failure logged.)
+  const auto call_meet = [&](const std::string& peer) {
+    flock_slam::Meet call;
+    call.request.peer_id = peer;
+    for (int attempt = 0; attempt < 3; ++attempt) {
+      if (meet.call(call)) return call;
+      std::fprintf(stderr, "flock_node_test: ~meet call %d failed (transport), again\n", attempt + 1);
+      ros::WallDuration(0.5).sleep();
+    }
+    throw std::runtime_error("~meet could not be called");
+  };
+  EXPECT_FALSE(call_meet("robot1").response.success) << "meeting itself";
+  const flock_slam::Meet call = call_meet("ghost2");
   EXPECT_TRUE(call.response.success) << call.response.message;
   cases.push_back({"ghost2", "no offer from 'ghost2'"});
   // Proximity: a far reading starts nothing, a near one a rendezvous.
