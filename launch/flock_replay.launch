@@ -17,11 +17,12 @@
   <arg name="flock_node_config" default="$(find flock_slam)/config/flock_node.yaml"/>
   <arg name="seed" default="-1"/>  <!-- robotK gets seed + K - 1, as flock offline does -->
   <arg name="rviz" default="false"/>
+  <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->
 
   <param name="/use_sim_time" value="true"/>
-  <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+  <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="$(arg exit_with_bag)" output="screen"
         args="--clock --quiet -d $(arg delay) -r $(arg rate) -u $(arg duration) $(arg bag)"/>
-  <node unless="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+  <node unless="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="$(arg exit_with_bag)" output="screen"
         args="--clock --quiet -d $(arg delay) -r $(arg rate) $(arg bag)"/>
   <include file="$(find flock_slam)/launch/flock_agent.launch">
     <arg name="agent" value="robot1"/>

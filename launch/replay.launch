@@ -15,12 +15,13 @@
   <arg name="seed" default="-1"/>
   <arg name="save_prefix_on_shutdown" default=""/>
   <arg name="rviz" default="false"/>
+  <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->
   <arg name="rviz_config" default="$(find flock_slam)/rviz/flock_slam.rviz"/>
 
   <param name="/use_sim_time" value="true"/>
-  <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+  <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="$(arg exit_with_bag)" output="screen"
         args="--clock --quiet -d $(arg delay) -r $(arg rate) -s $(arg start) -u $(arg duration) $(arg bag)"/>
-  <node unless="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="true" output="screen"
+  <node unless="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="$(arg exit_with_bag)" output="screen"
         args="--clock --quiet -d $(arg delay) -r $(arg rate) -s $(arg start) $(arg bag)"/>
   <include file="$(find flock_slam)/launch/slam.launch">
     <arg name="config" value="$(arg config)"/>

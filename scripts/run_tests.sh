@@ -21,7 +21,9 @@ rm -rf "$results"
 mkdir -p "$results/flock_slam"
 
 echo "== GoogleTest and rostest (catkin run_tests); full log: $log"
-(cd "$ws" && catkin_make run_tests -j2) >"$log" 2>&1
+# One test at a time: the rostests replay bags at 1x, and two of them on two
+# cores beside a CPU-heavy gtest fall behind the bag.
+(cd "$ws" && catkin_make run_tests -j1) >"$log" 2>&1
 build_status=$?
 # Each gtest binary's own summary, and any failure it names.
 grep -E '^\[==========\] .* ran\.|^\[  (PASSED|FAILED|SKIPPED) +\]|: Failure$|rostest|^ERROR|error:' "$log" | grep -v '^-- ' || true
