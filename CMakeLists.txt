@@ -99,7 +99,7 @@ install(TARGETS flock_slam_core flock_slam_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION})
 install(DIRECTORY include/flock_slam/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(PROGRAMS scripts/flock_eval DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(PROGRAMS scripts/flock_eval scripts/flock_sim_proximity DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY bags config launch rviz DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # --- Tests -------------------------------------------------------------------

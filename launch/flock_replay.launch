@@ -17,6 +17,10 @@
   <arg name="flock_node_config" default="$(find flock_slam)/config/flock_node.yaml"/>
   <arg name="seed" default="-1"/>  <!-- robotK gets seed + K - 1, as flock offline does -->
   <arg name="rviz" default="false"/>
+  <!-- Meetings by proximity instead of the schedule: each robot's distance to the others from the
+       bag's ground truth on /robotK/proximity (scripts/flock_sim_proximity). -->
+  <arg name="proximity" default="false"/>
+  <arg name="proximity_m" default="4.0"/>  <!-- the simulator's meeting distance -->
   <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->
 
   <param name="/use_sim_time" value="true"/>
@@ -29,7 +33,7 @@
     <arg name="config" value="$(arg config)"/>
     <arg name="flock_config" value="$(arg flock_config)"/>
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
-    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(arg seed)"/>
   </include>
   <include file="$(find flock_slam)/launch/flock_agent.launch">
@@ -37,7 +41,7 @@
     <arg name="config" value="$(arg config)"/>
     <arg name="flock_config" value="$(arg flock_config)"/>
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
-    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 1 if int(arg('seed')) >= 0 else -1)"/>
   </include>
   <include if="$(eval int(arg('agents')) >= 3)" file="$(find flock_slam)/launch/flock_agent.launch">
@@ -45,8 +49,14 @@
     <arg name="config" value="$(arg config)"/>
     <arg name="flock_config" value="$(arg flock_config)"/>
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
-    <arg name="rendezvous_file" value="$(arg rendezvous_file)"/>
+    <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 2 if int(arg('seed')) >= 0 else -1)"/>
   </include>
+  <param if="$(arg proximity)" name="/robot1/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
+  <param if="$(arg proximity)" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
+  <param if="$(arg proximity)" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
+  <node if="$(arg proximity)" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
+    <param name="robots" value="$(eval 'robot1 robot2 robot3' if int(arg('agents')) >= 3 else 'robot1 robot2')"/>
+  </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find flock_slam)/rviz/flock.rviz"/>
 </launch>

@@ -48,6 +48,12 @@ def test_flock_replay_starts_one_agent_per_robot():
     two, nodes = load("flock_replay.launch", ["agents:=2", "seed:=-1"])
     assert sorted(n.namespace for n in nodes if n.type == "flock_slam_node") == ["/robot1/", "/robot2/"]
     assert two["/robot2/flock_slam/seed"] == -1
+    # Meetings by proximity: the schedule is off, the proximity source on.
+    near, nodes = load("flock_replay.launch", ["proximity:=true"])
+    assert all(near["/%s/flock_slam/flock/rendezvous_file" % r] == "" for r in ["robot1", "robot2", "robot3"])
+    assert any(n.type == "flock_sim_proximity" for n in nodes)
+    assert near["/robot2/flock_slam/flock/proximity_max_distance_m"] == 4.0
+    assert not any(n.type == "flock_sim_proximity" for n in load("flock_replay.launch", [])[1])
 
 
 def test_single_robot_launch_has_no_flock():
