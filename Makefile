@@ -75,11 +75,14 @@ bench-experiments: build
 	  ./flock experiment $$e --dataset $$log --out out/bench/experiment$$e/$$log; rc=$$?; \
 	  [ $$rc -eq 0 -o $$rc -eq 3 ] || exit 1; done; done
 
-# The flock online: flock_replay.launch on the simulated bags at 1x (~5 min),
+# The flock online: flock_replay.launch on the simulated bags at 1x (~7 min; a
+# four-robot bag is simulated into out/ from bench/sim_four.yaml),
 # every merge report against ground truth, CPU and memory per agent.
 bench-flock-online: build
 	@./flock online --bag bags/sim_three.bag --agents 3 --out out/bench/flock_online/sim_three
 	@./flock online --bag bags/sim_two.bag --agents 2 --out out/bench/flock_online/sim_two
+	@mkdir -p out/sim_four && ./flock sim --scenario bench/sim_four.yaml --out out/sim_four/sim_four
+	@./flock online --bag out/sim_four/sim_four.bag --agents 4 --out out/bench/flock_online/sim_four
 
 # rviz under Xvfb while a bag plays: docs/rviz.png, and the three-robot flock
 # in docs/flock_rviz.png (installs rviz, xvfb, imagemagick).

@@ -1,6 +1,6 @@
 <launch>
-  <!-- The simulated flock replayed online: a bag with robot1..robotN (N = 2 or
-       3), one namespaced agent each, meeting where the simulator's rendezvous
+  <!-- The simulated flock replayed online: a bag with robot1..robotN (N = 2 to
+       4), one namespaced agent each, meeting where the simulator's rendezvous
        file says (or when told: rosservice call /robot1/flock_slam/meet robot2,
        or a flock_slam/Rendezvous on /flock/rendezvous).
        roslaunch flock_slam flock_replay.launch                      (sim_three)
@@ -52,11 +52,20 @@
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 2 if int(arg('seed')) >= 0 else -1)"/>
   </include>
+  <include if="$(eval int(arg('agents')) >= 4)" file="$(find flock_slam)/launch/flock_agent.launch">
+    <arg name="agent" value="robot4"/>
+    <arg name="config" value="$(arg config)"/>
+    <arg name="flock_config" value="$(arg flock_config)"/>
+    <arg name="flock_node_config" value="$(arg flock_node_config)"/>
+    <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
+    <arg name="seed" value="$(eval int(arg('seed')) + 3 if int(arg('seed')) >= 0 else -1)"/>
+  </include>
   <param if="$(arg proximity)" name="/robot1/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
   <param if="$(arg proximity)" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
   <param if="$(arg proximity)" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
+  <param if="$(arg proximity)" name="/robot4/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
   <node if="$(arg proximity)" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
-    <param name="robots" value="$(eval 'robot1 robot2 robot3' if int(arg('agents')) >= 3 else 'robot1 robot2')"/>
+    <param name="robots" value="$(eval ' '.join('robot%d' % (k + 1) for k in range(int(arg('agents')))))"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find flock_slam)/rviz/flock.rviz"/>
 </launch>
