@@ -273,7 +273,7 @@ double median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  try {
+  return io::run_tool("flock bench_relpose", kUsage, [&]() -> int {
     const io::CommandLine cli(argc, argv, {"datasets", "logs", "sim", "seeds", "positives-per-source",
                                            "negatives-per-map", "config", "out", "min-score",
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
@@ -527,11 +527,5 @@ int main(int argc, char** argv) {
       }
     }
     return 0;
-  } catch (const io::UsageError& error) {
-    std::cerr << "flock bench_relpose: " << error.what() << "\n" << kUsage;
-    return 2;
-  } catch (const std::exception& error) {
-    std::cerr << "flock bench_relpose: error: " << error.what() << "\n";
-    return 1;
-  }
+  });
 }

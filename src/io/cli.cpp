@@ -1,5 +1,7 @@
 #include "flock_slam/io/cli.h"
 
+#include <iostream>
+
 namespace flock_slam::io {
 
 CommandLine::CommandLine(int argc, char** argv, const std::set<std::string>& options,
@@ -65,6 +67,18 @@ long long CommandLine::get_int(const std::string& name, long long fallback) cons
     return value;
   } catch (const std::exception&) {
     throw UsageError("option --" + name + " expects an integer, got '" + get(name, "") + "'");
+  }
+}
+
+int run_tool(const std::string& name, const std::string& usage, const std::function<int()>& body) {
+  try {
+    return body();
+  } catch (const UsageError& error) {
+    std::cerr << name << ": " << error.what() << "\n" << usage;
+    return 2;
+  } catch (const std::exception& error) {
+    std::cerr << name << ": error: " << error.what() << "\n";
+    return 1;
   }
 }
 

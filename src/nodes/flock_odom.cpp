@@ -18,7 +18,7 @@ constexpr const char* kUsage =
 
 int main(int argc, char** argv) {
   using namespace flock_slam;
-  try {
+  return io::run_tool("flock odom", kUsage, [&]() -> int {
     const io::CommandLine cli(argc, argv,
                               {"bag", "out", "scan-topic", "odom-source", "odom-topic", "odom-frame",
                                "base-frame", "max-extrapolation"});
@@ -48,11 +48,5 @@ int main(int argc, char** argv) {
     std::printf("%zu poses -> %s (%zu scans outside the odometry span, %zu malformed, skipped)\n",
                 trajectory.size(), out.c_str(), stats.scans_without_odom, stats.scans_malformed);
     return trajectory.empty() ? 1 : 0;
-  } catch (const io::UsageError& error) {
-    std::cerr << "flock odom: " << error.what() << "\n" << kUsage;
-    return 2;
-  } catch (const std::exception& error) {
-    std::cerr << "flock odom: error: " << error.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -52,7 +52,7 @@ double peak_rss_mb() {
 
 int main(int argc, char** argv) {
   using namespace flock_slam;
-  try {
+  return io::run_tool("flock offline", kUsage, [&]() -> int {
     const io::CommandLine cli(argc, argv,
                               {"bag", "out", "config", "seed", "max-scans", "scan-topic", "odom-source", "odom-topic",
                                "odom-frame", "base-frame", "scenario"});
@@ -164,11 +164,5 @@ int main(int argc, char** argv) {
     std::printf("%zu scans (%zu skipped), median %.3f ms/scan (p99 %.3f), peak RSS %.1f MB -> %s/\n", index, skipped,
                 median, p99, peak_rss_mb(), out.c_str());
     return 0;
-  } catch (const io::UsageError& error) {
-    std::cerr << "flock offline: " << error.what() << "\n" << kUsage;
-    return 2;
-  } catch (const std::exception& error) {
-    std::cerr << "flock offline: error: " << error.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -59,7 +59,7 @@ class ProgressSink : public flock_slam::sim::SimulationSink {
 
 int main(int argc, char** argv) {
   using namespace flock_slam;
-  try {
+  return io::run_tool("flock sim", kUsage, [&]() -> int {
     const io::CommandLine cli(argc, argv, {"scenario", "out", "seed", "duration"}, {"no-compress"});
     if (cli.help()) {
       std::cout << kUsage;
@@ -91,11 +91,5 @@ int main(int argc, char** argv) {
                 geometry::to_seconds(result.end_ns - result.begin_ns),
                 static_cast<unsigned long long>(scenario.seed), prefix.c_str());
     return 0;
-  } catch (const io::UsageError& error) {
-    std::cerr << "flock sim: " << error.what() << "\n" << kUsage;
-    return 2;
-  } catch (const std::exception& error) {
-    std::cerr << "flock sim: error: " << error.what() << "\n";
-    return 1;
-  }
+  });
 }

@@ -3,6 +3,7 @@
 // typed getters that name the option when a value does not parse.
 #pragma once
 
+#include <functional>
 #include <map>
 #include <set>
 #include <stdexcept>
@@ -37,5 +38,10 @@ class CommandLine {
   std::set<std::string> flags_;
   bool help_ = false;
 };
+
+// A tool's main: runs `body` and turns what it throws into the exit status
+// every flock tool uses - a UsageError: "NAME: why" and the usage, 2; any
+// other error: "NAME: error: why", 1.
+int run_tool(const std::string& name, const std::string& usage, const std::function<int()>& body);
 
 }  // namespace flock_slam::io
