@@ -8,6 +8,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "flock_slam/io/config_reader.h"
@@ -261,11 +262,12 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
       if (alignment.accepted) {
         bytes += map::encoded_size(map_b);
         const flock::CellRegions conflicts = alignment.conflicts.cells();
-        const flock::TbmGrid b_before = flock::copy_map(map_b);
+        std::optional<flock::TbmGrid> b_before;  // what a merges: b's map before b merged a's
+        if (scenario.merge_both) b_before.emplace(flock::copy_map(map_b));
         merged_b = flock::merge_maps(&map_b, map_a, alignment.peer_map_in_this_map, scenario.flock.merge, conflicts);
         merge_ms += merged_b.cpu_ms;
         if (scenario.merge_both) {
-          merged_a = flock::merge_maps(&map_a, b_before, alignment.peer_map_in_this_map.inverse(), scenario.flock.merge,
+          merged_a = flock::merge_maps(&map_a, *b_before, alignment.peer_map_in_this_map.inverse(), scenario.flock.merge,
                                        {}, conflicts);
           merge_ms += merged_a.cpu_ms;
         }

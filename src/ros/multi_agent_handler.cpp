@@ -72,7 +72,9 @@ FlockNodeParams read_flock_params(const ros::NodeHandle& pnh, const std::string&
 
 MultiAgentHandler::MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private_nh, FlockNodeParams params,
                                      FlockMapOwner* owner, double cell_size_m)
-    : nh_(nh), private_nh_(private_nh), params_(std::move(params)), owner_(owner), cell_size_m_(cell_size_m) {
+    : nh_(nh), private_nh_(private_nh), params_(std::move(params)), owner_(owner) {
+  peer_limits_.resolution_m = cell_size_m;
+  peer_limits_.max_bytes = static_cast<std::size_t>(params_.max_peer_map_mb * (1u << 20));
   if (params_.agent_id.empty()) throw std::runtime_error("the flock handler needs ~agent_id");
   config_ = params_.flock_config.empty() ? flock::FlockConfig() : flock::load_flock_config(params_.flock_config);
   if (!params_.rendezvous_file.empty()) load_schedule(params_.rendezvous_file);
@@ -195,11 +197,9 @@ void MultiAgentHandler::on_proximity(const flock_slam::Proximity::ConstPtr& msg)
             (cool == cooldown_until_.end() || ros::WallTime::now() >= cool->second);
   }
   if (!start) return;
-  // Both robots may measure each other: the pair is ordered by name so that
-  // both announce the same rendezvous, and the second one is a duplicate.
-  const std::string& me = params_.agent_id;
-  const std::string a = std::min(me, msg->peer_id), b = std::max(me, msg->peer_id);
-  announce(a, b, "proximity", near_by_distance ? msg->distance_m : msg->signal_dbm);
+  // Both robots may measure each other: the second announcement finds the
+  // session open and is a duplicate (roles come from the names, not the order).
+  announce(params_.agent_id, msg->peer_id, "proximity", near_by_distance ? msg->distance_m : msg->signal_dbm);
 }
 
 void MultiAgentHandler::on_rendezvous(const flock_slam::Rendezvous::ConstPtr& msg) {
@@ -364,16 +364,13 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
     report.reason = "no map yet here: nothing merged";
   } else {
     try {
-      MapMsgLimits limits;
-      limits.resolution_m = cell_size_m_;
-      limits.max_bytes = static_cast<std::size_t>(params_.max_peer_map_mb * (1u << 20));
       for (const geometry_msgs::Pose2D* p : {&offer->scan.pose, &offer->scan.mount}) {
         if (!(std::abs(p->x) < kMaxCoordinate_m && std::abs(p->y) < kMaxCoordinate_m && std::isfinite(p->theta))) {
           throw std::runtime_error("its pose or laser mount is not finite or beyond " +
                                    std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
         }
       }
-      peer_map.emplace(from_map_msg(offer->map, limits));
+      peer_map.emplace(from_map_msg(offer->map, peer_limits_));
       peer_scan = from_msg(offer->scan.scan, from_pose2d(offer->scan.mount));
     } catch (const std::exception& error) {
       report.reason = std::string("bad data from '") + peer + "': " + error.what();
@@ -471,10 +468,7 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
                     std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m";
   } else {
     try {
-      MapMsgLimits limits;
-      limits.resolution_m = cell_size_m_;
-      limits.max_bytes = static_cast<std::size_t>(params_.max_peer_map_mb * (1u << 20));
-      const flock::TbmGrid peer_map = from_map_msg(reply->map, limits);
+      const flock::TbmGrid peer_map = from_map_msg(reply->map, peer_limits_);
       flock::CellRegions conflicts;
       for (std::size_t i = 0; i < reply->conflict_boxes.size(); i += 4) {
         const auto& c = reply->conflict_boxes;

@@ -116,7 +116,7 @@ void SlamNode::work() {
       queue_.pop_front();
     }
     try {
-      process(*msg);
+      process(msg);
     } catch (const std::exception& error) {
       ROS_ERROR_THROTTLE(1.0, "flock_slam: scan at %.3f not processed: %s", msg->header.stamp.toSec(), error.what());
     }
@@ -135,7 +135,8 @@ bool SlamNode::wait_for_transform(const std::string& target, const std::string& 
   return true;
 }
 
-void SlamNode::process(const sensor_msgs::LaserScan& msg) {
+void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
+  const sensor_msgs::LaserScan& msg = *scan_msg;
   if (!mount_) {
     std::string error;
     if (!wait_for_transform(params_.base_frame, msg.header.frame_id, ros::Time(0), &error)) {
@@ -186,7 +187,7 @@ void SlamNode::process(const sensor_msgs::LaserScan& msg) {
     std::lock_guard<std::mutex> lock(agent_mutex_);
     last_map_to_odom_ = t;
     have_map_to_odom_ = true;
-    last_scan_ = boost::make_shared<sensor_msgs::LaserScan>(msg);
+    last_scan_ = scan_msg;  // shared, not copied: the flock's offers read it
     last_pose_ = step.pose;
     path_.header.stamp = msg.header.stamp;
     path_.poses.push_back(pose);

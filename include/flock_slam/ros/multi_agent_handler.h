@@ -33,6 +33,7 @@
 #include "flock_slam/Proximity.h"
 #include "flock_slam/Rendezvous.h"
 #include "flock_slam/flock/rendezvous.h"
+#include "flock_slam/ros/map_msg.h"
 
 namespace flock_slam::ros_bridge {
 
@@ -127,7 +128,7 @@ class MultiAgentHandler {
   FlockNodeParams params_;
   flock::FlockConfig config_;
   FlockMapOwner* owner_;
-  double cell_size_m_;
+  MapMsgLimits peer_limits_;  // what a peer's map must satisfy: our cell size, ~flock/max_peer_map_mb
 
   ros::Publisher exchange_pub_, rendezvous_pub_, report_pub_;
   ros::Subscriber exchange_sub_, rendezvous_sub_, proximity_sub_;

@@ -59,7 +59,7 @@ class SlamNode : public FlockMapOwner {
  private:
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
   void work();
-  void process(const sensor_msgs::LaserScan& msg);
+  void process(const sensor_msgs::LaserScan::ConstPtr& scan_msg);
   bool wait_for_transform(const std::string& target, const std::string& source, const ros::Time& stamp,
                           std::string* error);
   void publish_map(const ros::TimerEvent&);
