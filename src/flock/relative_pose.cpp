@@ -222,9 +222,8 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     matching::BranchAndBoundResult r = refine(refine_points, candidate.pose);
     result.nodes += r.nodes;
     if (r.score > best.score) std::swap(r, best);
-    const bool apart = std::hypot(r.pose.x() - best.pose.x(), r.pose.y() - best.pose.y()) >= config_.runner_up_min_distance_m ||
-                       std::abs(geometry::normalize_angle(r.pose.theta() - best.pose.theta())) >=
-                           config_.runner_up_min_rotation_rad;
+    const bool apart = matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m,
+                                             config_.runner_up_min_rotation_rad);
     if (apart && r.score > runner_up) runner_up = r.score, runner_up_pose = r.pose;
   }
   result.pose = best.pose;

@@ -6,6 +6,11 @@
 #include <stdexcept>
 
 namespace flock_slam::matching {
+
+bool poses_apart(const geometry::Pose2& a, const geometry::Pose2& b, double min_distance_m, double min_rotation_rad) {
+  return std::hypot(a.x() - b.x(), a.y() - b.y()) >= min_distance_m ||
+         std::abs(geometry::normalize_angle(a.theta() - b.theta())) >= min_rotation_rad;
+}
 namespace {
 
 int floor_int(double v) { return static_cast<int>(std::floor(v)); }
@@ -173,8 +178,7 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
                            rotations[static_cast<std::size_t>(n.rotation)].theta);
   };
   const auto apart = [&](const geometry::Pose2& a, const geometry::Pose2& b) {
-    return std::hypot(a.x() - b.x(), a.y() - b.y()) >= config.runner_up_min_distance_m ||
-           std::abs(geometry::normalize_angle(a.theta() - b.theta())) >= config.runner_up_min_rotation_rad;
+    return poses_apart(a, b, config.runner_up_min_distance_m, config.runner_up_min_rotation_rad);
   };
   Search search{grid, points, rotations, levels, w, 1.0 / points.weight_sum};
   double best = -1.0;

@@ -19,6 +19,10 @@
 
 namespace flock_slam::matching {
 
+// Whether two poses are distinct peaks: at least min_distance_m apart or
+// turned at least min_rotation_rad (what "a runner-up apart from the best" means).
+bool poses_apart(const geometry::Pose2& a, const geometry::Pose2& b, double min_distance_m, double min_rotation_rad);
+
 struct BranchAndBoundConfig {
   double window_translation_m = 5.0;    // ± around the prior, in x and y
   double window_rotation_rad = 3.141592653589793;  // ± around the prior
