@@ -35,7 +35,7 @@ include(cmake/flock_core.cmake)
 add_library(flock_slam_core ${FLOCK_CORE_SOURCES})
 target_include_directories(flock_slam_core PUBLIC include)
 target_include_directories(flock_slam_core SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(flock_slam_core PUBLIC yaml-cpp PRIVATE ${OpenCV_LIBS})
+target_link_libraries(flock_slam_core PUBLIC yaml-cpp PRIVATE ${OpenCV_LIBS} Eigen3::Eigen)
 
 # --- ROS adapters ------------------------------------------------------------
 add_library(flock_slam_ros

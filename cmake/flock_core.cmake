@@ -21,6 +21,9 @@ set(FLOCK_CORE_SOURCES
   src/flock/rendezvous.cpp
   src/slam/agent.cpp
   src/slam/config.cpp
+  src/slam/loop_closure.cpp
+  src/slam/pose_graph.cpp
+  src/sim/perturbation.cpp
   src/sim/scenario.cpp
   src/sim/simulator.cpp
   src/sim/world.cpp
@@ -34,5 +37,6 @@ set(FLOCK_CORE_TESTS
   map_test:test/map/map_test.cpp
   matching_test:test/matching/matching_test.cpp
   slam_test:test/slam/slam_test.cpp
+  global_test:test/slam/global_test.cpp
   flock_test:test/flock/flock_test.cpp
 )

@@ -61,6 +61,48 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   prior_translation_scale_m: 0.0  # odometry step at which that weight halves (0: constant)
   prior_rotation_scale_rad: 0.1   # ... turn at which the rotation weight halves
   prior_min_share: 0.1            # the scaled weights never drop below this share
+  far_restarts: 0                 # > 0: a match this far from the prior is searched again this many times (best kept)
+  far_translation_m: 0.3
+  far_rotation_rad: 0.15
+
+loop_closure:            # the global layer (docs/loop_closure.md): submaps, loop search, pose graph
+  enabled: true
+  submap_scans: 40       # map scans per submap, a node of the pose graph
+  search_every_scans: 10 # a loop search every this many map scans
+  query_scans: 15        # the query: the last this many map scans' points, in the current scan's frame ...
+  query_spacing_m: 0.15  # ... one per square of this size ...
+  query_max_range_m: 15.0  # ... up to this range (0: all)
+  min_travel_m: 8.0      # a submap is searched once the robot drove this far since it
+  near_m: 3.0            # ... and is this close to the circle holding its poses
+  max_candidates: 2      # submaps searched per search, nearest first
+  window_m: 0.3          # search window +- around the local estimate: this ...
+  window_per_m: 0.02     # ... plus this per metre driven since the submap or the last loop edge (the local SLAM's drift) ...
+  window_max_m: 2.5      # ... at most this
+  window_rad: 0.05       # the same for the heading
+  window_rad_per_m: 0.001
+  window_max_rad: 0.2
+  min_score: 0.40        # a match scores at least this (weighted mean occupancy, nearest cell) ...
+  max_ambiguity: 0.85    # ... and no pose apart from it this share of that or more
+  runner_up_distance_m: 0.4   # "apart": this far ...
+  runner_up_rotation_rad: 0.1 # ... or turned this much
+  spread_cells: 10       # how well a match is fixed: the spread of the poses within this many cells (steps) ...
+  spread_share: 0.95     # ... scoring at least this share of it, plus loop_sigma_* as a floor
+  agree_chi2: 9.0        # a match this close to the local estimate, in those sigmas, is kept as an anchor: nothing moves
+  confirmations: 2       # a match that moves the robot waits for this many matches putting it at the same place ...
+  confirm_m: 0.1         # ... within this ...
+  confirm_rad: 0.02      # ... and this ...
+  confirm_within_searches: 6  # ... found within this many searches of the first
+  sequential_sigma_m: 0.01        # the local SLAM between consecutive submaps: sigma = base + per metre driven
+  sequential_sigma_per_m: 0.005
+  sequential_sigma_rad: 0.002
+  sequential_sigma_rad_per_m: 0.001
+  loop_sigma_m: 0.03     # a loop match's own noise (measured: 1.4 cm mean error on the simulated office)
+  loop_sigma_rad: 0.005
+  max_loop_chi2: 25.0    # after optimising, a loop edge still this far off (chi2, 3 dof) is dropped
+  rerender_m: 0.02       # the grid is rendered again from the stored scans when one moved this far
+  polish_evaluations: 0  # Monte-Carlo polish of a match below the grid's step (0: off; it biases towards unknown cells)
+  cached_submap_grids: 2 # submap grids kept for searching
+  submap_range_m: 15.0   # a searched submap's grid holds returns up to this range
 
 min_valid_points: 10     # fewer valid returns: the scan is ignored (with a warning)
 max_odom_jump_m: 2.0     # larger odometry steps between scans are ignored (warning)

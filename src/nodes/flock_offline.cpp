@@ -19,6 +19,7 @@
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/bag_reader.h"
 #include "flock_slam/ros/flock_runner.h"
+#include "flock_slam/sim/perturbation.h"
 #include "flock_slam/slam/agent.h"
 #include "flock_slam/slam/config.h"
 
@@ -27,8 +28,10 @@ namespace {
 constexpr const char* kUsage =
     "usage: flock offline --bag BAG --out DIR [--config YAML] [--seed N] [--max-scans N]\n"
     "                     [--scan-topic T] [--odom-source auto|tf|odom_topic|none] [--odom-topic T]\n"
-    "                     [--odom-frame F] [--base-frame F]\n"
+    "                     [--odom-frame F] [--base-frame F] [--perturb LIST]\n"
     "  writes DIR/trajectory.tum, map.yaml + map.pgm, map.tbm, timings.csv, summary.json\n"
+    "  --perturb: the log degraded as it is read, seeded by --seed (docs/robustness.md): a comma-separated\n"
+    "  list of as_recorded, odom_noise, drop_half, beams_third, range20, start_middle\n"
     "       flock offline --scenario SCENARIO.yaml --out DIR [--seed N]\n"
     "  a flock: N agents from bags or parts of them, with a rendezvous schedule; writes\n"
     "  DIR/<agent>/{trajectory.tum,map.*}, DIR/merged/{map.*,trajectory.tum}, DIR/merge_reports.json\n";
@@ -55,7 +58,7 @@ int main(int argc, char** argv) {
   return io::run_tool("flock offline", kUsage, [&]() -> int {
     const io::CommandLine cli(argc, argv,
                               {"bag", "out", "config", "seed", "max-scans", "scan-topic", "odom-source", "odom-topic",
-                               "odom-frame", "base-frame", "scenario"});
+                               "odom-frame", "base-frame", "scenario", "perturb"});
     if (cli.help()) {
       std::cout << kUsage;
       return 0;
@@ -82,6 +85,8 @@ int main(int argc, char** argv) {
     options.odom_frame = cli.get("odom-frame", options.odom_frame);
     options.base_frame = cli.get("base-frame", options.base_frame);
     ros_bridge::BagReader reader(bag_path, options);
+    const std::string perturb = cli.get("perturb", "as_recorded");
+    sim::Perturbation perturbation(sim::parse_perturbations(perturb, config.seed), reader.scan_messages());
     io::make_dirs(out);
     std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
     std::fprintf(stderr, "flock_offline: %s: %zu scans on %s, %s cells of %.3f m, seed %llu\n", bag_path.c_str(),
@@ -90,7 +95,7 @@ int main(int argc, char** argv) {
 
     std::ofstream timings(out + "/timings.csv");
     if (!timings) throw std::runtime_error("cannot write '" + out + "/timings.csv'");
-    timings << "index,stamp,status,cpu_ms,match_ms,update_ms,filter_us,wall_ms,points,evaluations,score,prior_score,reason\n";
+    timings << "index,stamp,status,cpu_ms,match_ms,update_ms,filter_us,wall_ms,points,evaluations,score,prior_score,loop_ms,reason\n";
     io::Trajectory trajectory;
     std::vector<double> cpu_ms, filter_us;
     std::size_t filtered = 0;
@@ -98,33 +103,39 @@ int main(int argc, char** argv) {
     std::size_t index = 0, skipped = 0, warnings = 0;
     const bool tty = isatty(fileno(stderr)) != 0;
     auto last_report = std::chrono::steady_clock::now();
-    while (const auto record = reader.next()) {
+    std::size_t read = 0;
+    while (auto record = reader.next()) {
       if (max_scans >= 0 && static_cast<long long>(index) >= max_scans) break;
+      if (!perturbation.keep(read++)) continue;
+      std::optional<geometry::Pose2> odom_pose =
+          record->has_odom ? std::optional<geometry::Pose2>(record->odom_pose) : std::nullopt;
+      perturbation.apply(&record->scan, &odom_pose);
       const auto wall_start = std::chrono::steady_clock::now();
-      const slam::StepResult step =
-          agent->process(record->scan, record->has_odom ? std::optional<geometry::Pose2>(record->odom_pose) : std::nullopt);
+      const slam::StepResult step = agent->process(record->scan, odom_pose);
       const double wall_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall_start).count();
       if (step.status == slam::StepStatus::kSkipped) {
         ++skipped;
       } else {
         trajectory.push_back({record->scan.stamp_ns, step.pose});
       }
-      if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered && warnings++ < 20) {
+      if (step.loop_closed) {
+        std::fprintf(stderr, "%sflock_offline: scan %zu: %s\n", tty ? "\n" : "", index, step.reason.c_str());
+      } else if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered && warnings++ < 20) {
         std::fprintf(stderr, "%sflock_offline: scan %zu (%s): %s\n", tty ? "\n" : "", index,
                      geometry::format_stamp(record->scan.stamp_ns).c_str(), step.reason.c_str());
       }
       const double cpu = step.match_ms + step.update_ms;
-      total_cpu_ms += cpu + step.filter_us * 1e-3;
+      total_cpu_ms += cpu + step.filter_us * 1e-3 + step.loop_ms;
       if (step.status == slam::StepStatus::kMatched) cpu_ms.push_back(cpu);
       if (step.status == slam::StepStatus::kFiltered) ++filtered;
       if (step.status == slam::StepStatus::kMatched || step.status == slam::StepStatus::kFiltered) {
         if (config.filter != "none") filter_us.push_back(step.filter_us);
       }
-      char line[256];
-      std::snprintf(line, sizeof(line), "%zu,%s,%s,%.4f,%.4f,%.4f,%.2f,%.4f,%d,%d,%.5f,%.5f,", index,
+      char line[288];
+      std::snprintf(line, sizeof(line), "%zu,%s,%s,%.4f,%.4f,%.4f,%.2f,%.4f,%d,%d,%.5f,%.5f,%.4f,", index,
                     geometry::format_stamp(record->scan.stamp_ns).c_str(), slam::to_string(step.status), cpu,
                     step.match_ms, step.update_ms, step.filter_us, wall_ms, step.points, step.evaluations, step.score,
-                    step.prior_score);
+                    step.prior_score, step.loop_ms);
       std::string reason = step.reason;
       std::replace(reason.begin(), reason.end(), '"', '\'');
       timings << line << '"' << reason << "\"\n";
@@ -141,7 +152,14 @@ int main(int argc, char** argv) {
     if (tty) std::fprintf(stderr, "\n");
     if (trajectory.empty()) throw std::runtime_error("no scan of the bag could be used");
 
+    // With the global layer, every pose as the last optimisation left it.
+    const std::vector<slam::TimedPose> optimized = agent->optimized_trajectory();
+    if (!optimized.empty()) {
+      trajectory.clear();
+      for (const slam::TimedPose& p : optimized) trajectory.push_back({p.stamp_ns, p.pose});
+    }
     io::write_tum(out + "/trajectory.tum", trajectory);
+    const slam::GlobalStats global = agent->global_stats();
     io::write_map_image(out + "/map.yaml", out + "/map.pgm", agent->occupancy_image());
     agent->save_map(out + "/map.tbm");
     const double median = percentile(cpu_ms, 0.5), p99 = percentile(cpu_ms, 0.99);
@@ -155,13 +173,24 @@ int main(int argc, char** argv) {
                   "  \"scans_dropped\": %zu,\n  \"filter\": \"%s\",\n  \"filter_us_median\": %.2f,\n"
                   "  \"total_cpu_ms\": %.1f,\n"
                   "  \"peak_rss_mb\": %.1f,\n  \"map_bytes\": %zu,\n  \"cell_model\": \"%s\",\n  \"cell_size_m\": %.4f,\n"
-                  "  \"seed\": %llu\n}\n",
+                  "  \"loop_closure\": %s,\n  \"submaps\": %d,\n  \"loop_searches\": %d,\n"
+                  "  \"loop_closures\": %d,\n  \"loop_anchors\": %d,\n  \"loop_closures_rejected\": %d,\n  \"map_rerenders\": %d,\n"
+                  "  \"restarted_matches\": %d,\n  \"loop_cpu_ms\": %.1f,\n  \"rerender_cpu_ms\": %.1f,\n  \"global_layer_bytes\": %zu,\n"
+                  "  \"perturb\": \"%s\",\n  \"seed\": %llu\n}\n",
                   bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, filtered, config.filter.c_str(),
                   percentile(filter_us, 0.5), total_cpu_ms, peak_rss_mb(),
                   agent->map_bytes(), config.cell_model.c_str(), config.cell_size_m,
-                  static_cast<unsigned long long>(config.seed));
+                  global.enabled ? "true" : "false", global.submaps, global.searches, global.loop_closures,
+                  global.loop_anchors, global.rejected_loop_closures, global.rerenders, global.restarted_matches, global.loop_cpu_ms, global.rerender_cpu_ms,
+                  global.bytes, perturb.c_str(), static_cast<unsigned long long>(config.seed));
     summary << text;
     if (config.filter != "none") std::printf("filter: %zu of %zu scans dropped\n", filtered, index);
+    if (global.enabled) {
+      std::printf("loop closure: %d submaps, %d loops closed (%d anchors, %d dropped), %d re-renders, %.0f ms "
+                  "searching, %.0f ms re-rendering\n",
+                  global.submaps, global.loop_closures, global.loop_anchors, global.rejected_loop_closures, global.rerenders,
+                  global.loop_cpu_ms, global.rerender_cpu_ms);
+    }
     std::printf("%zu scans (%zu skipped), median %.3f ms/scan (p99 %.3f), peak RSS %.1f MB -> %s/\n", index, skipped,
                 median, p99, peak_rss_mb(), out.c_str());
     return 0;

@@ -179,7 +179,7 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
     slam::SlamConfig config = scenario.slam;
     if (seed >= 0) config.seed = static_cast<std::uint64_t>(seed) + k;
     a.agent = slam::make_agent(config);
-    if (!a.agent->tbm_map()) throw std::runtime_error("the flock needs cell_model: tbm");
+    if (!a.agent->has_tbm_map()) throw std::runtime_error("the flock needs cell_model: tbm");
     std::fprintf(stderr, "flock_offline: agent %s: %zu scans of %s [%.1f, %.1f] s%s, starts at %.1f s\n",
                  a.part.name.c_str(), a.records.size(), a.part.bag.c_str(), part_begin - a.first_stamp_s,
                  part_end - a.first_stamp_s, a.part.reverse ? " backwards" : "", a.part.delay_s);

@@ -1,5 +1,7 @@
 #include "flock_slam/ros/slam_node.h"
 
+#include <utility>
+
 #include <nav_msgs/MapMetaData.h>
 #include <tf2/exceptions.h>
 
@@ -87,7 +89,7 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // Everything that can throw comes before the worker thread starts.
   FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
   if (!flock_params.agent_id.empty()) {
-    if (!agent_->tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
+    if (!agent_->has_tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
     flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
   }
   map_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("map", 1, true);
@@ -249,7 +251,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
 
 bool SlamNode::snapshot(Snapshot* out) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
-  const flock::TbmGrid* map = agent_->tbm_map();
+  const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
   if (!last_scan_ || !mount_ || !map || map->bounds().empty()) return false;
   out->map.emplace(flock::copy_map(*map));
   out->scan_msg = *last_scan_;
@@ -263,7 +265,7 @@ bool SlamNode::state(geometry::Pose2* pose, std::uint32_t* map_version) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   *pose = agent_->pose();
   *map_version = map_version_;
-  const flock::TbmGrid* map = agent_->tbm_map();
+  const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
   return map && !map->bounds().empty();
 }
 

@@ -46,7 +46,9 @@ class CorrelationFilterHook : public ScanFilterHook {
 template <typename Cell>
 class GridAgent : public Agent {
  public:
-  explicit GridAgent(const SlamConfig& config) : config_(config), map_(config.cell_size_m), random_(config.seed) {}
+  explicit GridAgent(const SlamConfig& config) : config_(config), map_(config.cell_size_m), random_(config.seed) {
+    make_global_layer();
+  }
 
   StepResult process(const geometry::LaserScan& scan, const std::optional<Pose2>& odom_pose) override {
     StepResult result;
@@ -92,6 +94,7 @@ class GridAgent : public Agent {
       result.filter_us = (common::thread_cpu_ms() - filter_start) * 1e3;
       if (!keep) {
         advance(scan.stamp_ns, prior, odom);
+        if (loop_) loop_->add_pose(scan.stamp_ns, pose_);
         result.status = StepStatus::kFiltered;
         result.reason = reason;
         result.pose = pose_;
@@ -115,13 +118,34 @@ class GridAgent : public Agent {
       last_update_pose_ = pose_;
       map::add_scan(&map_, scan, pose_, config_.map_update);
       advance(scan.stamp_ns, pose_, odom);
+      if (loop_) {
+        loop_->add_pose(scan.stamp_ns, pose_);
+        loop_->add_map_scan(scan, pose_);
+      }
       result.status = StepStatus::kInitialized;
       result.pose = pose_;
       result.map_updated = true;
       result.update_ms = common::thread_cpu_ms() - start;
       return result;
     }
-    const matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, prior_weights(odom, odom_step), &random_);
+    const matching::MonteCarloConfig weights = prior_weights(odom, odom_step);
+    matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, weights, &random_);
+    // A match far from the prior is where a stochastic search can sit in the
+    // wrong one of two basins (an odometry jump after a stall: mit-csail
+    // scan 803, intel scan 11552): search again from the prior with fresh
+    // samples and keep the best objective. Rare, so cheap.
+    const Pose2 off = prior.between(match.pose);
+    if (config_.matcher.far_restarts > 0 &&
+        (off.translation_norm() > config_.matcher.far_translation_m || std::abs(off.theta()) > config_.matcher.far_rotation_rad)) {
+      int evaluations = match.evaluations;
+      for (int k = 0; k < config_.matcher.far_restarts; ++k) {
+        const matching::MatchResult again = matching::monte_carlo_match(map_, points, prior, weights, &random_);
+        evaluations += again.evaluations;
+        if (again.objective > match.objective) match = again;
+      }
+      match.evaluations = evaluations;
+      ++stats_.restarted_matches;
+    }
     const double matched = common::thread_cpu_ms();
     result.match_ms = matched - start;
     result.status = StepStatus::kMatched;
@@ -129,16 +153,38 @@ class GridAgent : public Agent {
     result.prior_score = match.prior_score;
     result.evaluations = match.evaluations;
     advance(scan.stamp_ns, match.pose, odom);
+    if (loop_) loop_->add_pose(scan.stamp_ns, pose_);
     const Pose2 moved = last_update_pose_.between(pose_);
     if (moved.translation_norm() >= config_.min_update_travel_m ||
         std::abs(moved.theta()) >= config_.min_update_rotation_rad) {
       map::add_scan(&map_, scan, pose_, config_.map_update);
       last_update_pose_ = pose_;
       result.map_updated = true;
+      if (loop_) loop_->add_map_scan(scan, pose_);
     }
-    result.update_ms = common::thread_cpu_ms() - matched;
+    const double updated = common::thread_cpu_ms();
+    result.update_ms = updated - matched;
+    if (loop_ && result.map_updated) close_loops(&result);
+    result.loop_ms = common::thread_cpu_ms() - updated;
     result.pose = pose_;
     return result;
+  }
+
+  std::vector<TimedPose> optimized_trajectory() const override {
+    return loop_ ? loop_->trajectory() : std::vector<TimedPose>();
+  }
+
+  GlobalStats global_stats() const override {
+    GlobalStats g = stats_;
+    if (!loop_) return g;
+    g.enabled = true;
+    g.submaps = loop_->submaps();
+    g.searches = loop_->searches();
+    g.loop_closures = loop_->corrections();
+    g.loop_anchors = loop_->anchors();
+    g.rejected_loop_closures = loop_->rejected_loop_closures();
+    g.bytes = loop_->bytes();
+    return g;
   }
 
   Pose2 pose() const override { return pose_; }
@@ -154,6 +200,9 @@ class GridAgent : public Agent {
     last_stamp_ns_ = 0;
     random_ = common::Random(config_.seed);
     if (filter_) filter_->reset();
+    make_global_layer();
+    stats_ = GlobalStats();
+    foreign_map_ = false;
   }
 
   io::MapImage occupancy_image() const override {
@@ -214,6 +263,8 @@ class GridAgent : public Agent {
     }
     reset();
     map_ = std::move(loaded);
+    // The saved map's scans are not here: loop closures correct poses only.
+    foreign_map_ = true;
     pose_ = pose;
     resume_map_to_odom_ = map_to_odom;
     resuming_ = true;
@@ -221,7 +272,10 @@ class GridAgent : public Agent {
   std::size_t map_bytes() const override { return map_.bytes(); }
   const SlamConfig& config() const override { return config_; }
   map::GridMap<map::TbmCell>* tbm_map() override {
-    if constexpr (std::is_same_v<Cell, map::TbmCell>) return &map_;
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) {
+      foreign_map_ = true;  // a merge may write into it
+      return &map_;
+    }
     return nullptr;
   }
   const map::GridMap<map::TbmCell>* tbm_map() const override {
@@ -230,6 +284,38 @@ class GridAgent : public Agent {
   }
 
  private:
+  void make_global_layer() {
+    loop_.reset();
+    if (config_.loop_closure.enabled) {
+      loop_ = std::make_unique<LoopClosure>(config_.loop_closure, config_.cell_size_m, config_.map_update,
+                                            config_.scan_points, config_.seed);
+    }
+  }
+
+  // The global layer's turn after a scan entered the map: on a loop
+  // closure every pose the agent holds follows the optimised graph, and the
+  // grid is rendered again from the stored scans when they moved visibly.
+  void close_loops(StepResult* result) {
+    const LoopSearchReport report = loop_->maybe_close(pose_);
+    stats_.loop_cpu_ms += report.cpu_ms;
+    if (!report.optimised) return;
+    result->loop_closed = true;
+    result->reason = report.description;
+    pose_ = loop_->corrected(pose_);
+    last_update_pose_ = loop_->corrected(last_update_pose_);
+    odom_anchor_pose_ = loop_->corrected(odom_anchor_pose_);
+    if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_) return;
+    const double start = common::thread_cpu_ms();
+    map_.clear();
+    loop_->for_each_map_scan([this](const geometry::LaserScan& scan, const Pose2& pose) {
+      map::add_scan(&map_, scan, pose, config_.map_update);
+    });
+    stats_.rerender_cpu_ms += common::thread_cpu_ms() - start;
+    ++stats_.rerenders;
+    result->map_rerendered = true;
+    result->reason += "; map re-rendered";
+  }
+
   // Odometry loosens the prior with the size of its step; with no odometry
   // the motion is unknown and the prior (the last pose) gets the least weight.
   matching::MonteCarloConfig prior_weights(const std::optional<Pose2>& odom, const Pose2& odom_step) const {
@@ -265,6 +351,9 @@ class GridAgent : public Agent {
   bool initialized_ = false;
   bool resuming_ = false;  // a saved map was loaded: the next scan starts from it
   std::optional<Pose2> resume_map_to_odom_;
+  std::unique_ptr<LoopClosure> loop_;  // the global layer; null when loop_closure.enabled is false
+  GlobalStats stats_;
+  bool foreign_map_ = false;  // the grid holds what the stored scans do not (a resumed or merged map)
 };
 
 }  // namespace

@@ -10,7 +10,7 @@ SlamConfig load_slam_config(const std::string& path) {
   SlamConfig c;
   if (root.IsNull()) return c;  // an empty file means the defaults
   r.check_keys(root, "slam",
-               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher",
+               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher", "loop_closure",
                 "min_valid_points", "max_odom_jump_m", "max_odom_jump_rad", "min_update_travel_m",
                 "min_update_rotation_rad", "occupied_threshold", "free_threshold"});
   c.cell_model = r.choice(root, "cell_model", "slam", c.cell_model, {"tbm", "bayes"});
@@ -95,7 +95,8 @@ SlamConfig load_slam_config(const std::string& path) {
     r.check_keys(n, w,
                  {"budget_evaluations", "sigma_translation_m", "sigma_rotation_rad", "failures_per_level", "levels",
                   "bilinear", "prior_translation_weight", "prior_rotation_weight", "prior_translation_scale_m",
-                  "prior_rotation_scale_rad", "prior_min_share"});
+                  "prior_rotation_scale_rad", "prior_min_share", "far_restarts", "far_translation_m",
+                  "far_rotation_rad"});
     auto& m = c.matcher;
     r.get(n, "budget_evaluations", w, &m.budget_evaluations);
     if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "must be >= 1");
@@ -112,6 +113,64 @@ SlamConfig load_slam_config(const std::string& path) {
     m.prior_rotation_scale_rad = r.non_negative(n, "prior_rotation_scale_rad", w, m.prior_rotation_scale_rad);
     m.prior_min_share = r.non_negative(n, "prior_min_share", w, m.prior_min_share);
     if (m.prior_min_share > 1.0) r.fail(w + ".prior_min_share", "must be <= 1");
+    r.get(n, "far_restarts", w, &m.far_restarts);
+    if (m.far_restarts < 0) r.fail(w + ".far_restarts", "must be >= 0");
+    m.far_translation_m = r.positive(n, "far_translation_m", w, m.far_translation_m);
+    m.far_rotation_rad = r.positive(n, "far_rotation_rad", w, m.far_rotation_rad);
+  }
+  if (const YAML::Node n = root["loop_closure"]) {
+    const std::string w = "loop_closure";
+    r.check_keys(n, w,
+                 {"enabled", "submap_scans", "search_every_scans", "query_scans", "query_spacing_m", "query_max_range_m",
+                  "min_travel_m", "window_m", "window_per_m", "window_max_m", "window_rad", "window_rad_per_m",
+                  "window_max_rad", "near_m", "max_candidates", "min_score", "max_ambiguity", "runner_up_distance_m",
+                  "runner_up_rotation_rad", "sequential_sigma_m", "sequential_sigma_per_m", "sequential_sigma_rad",
+                  "sequential_sigma_rad_per_m", "loop_sigma_m", "loop_sigma_rad", "spread_cells", "spread_share", "agree_chi2", "confirmations", "confirm_m", "confirm_rad",
+                  "confirm_within_searches", "max_loop_chi2", "rerender_m",
+                  "polish_evaluations", "cached_submap_grids", "submap_range_m"});
+    auto& l = c.loop_closure;
+    r.get(n, "enabled", w, &l.enabled);
+    const auto at_least_one = [&](const char* key, int* value) {
+      r.get(n, key, w, value);
+      if (*value < 1) r.fail(w + "." + key, "must be >= 1");
+    };
+    at_least_one("submap_scans", &l.submap_scans);
+    at_least_one("search_every_scans", &l.search_every_scans);
+    at_least_one("query_scans", &l.query_scans);
+    at_least_one("max_candidates", &l.max_candidates);
+    at_least_one("cached_submap_grids", &l.cached_submap_grids);
+    at_least_one("confirmations", &l.confirmations);
+    at_least_one("confirm_within_searches", &l.confirm_within_searches);
+    l.confirm_m = r.positive(n, "confirm_m", w, l.confirm_m);
+    l.confirm_rad = r.positive(n, "confirm_rad", w, l.confirm_rad);
+    r.get(n, "polish_evaluations", w, &l.polish_evaluations);
+    if (l.polish_evaluations < 0) r.fail(w + ".polish_evaluations", "must be >= 0");
+    l.query_spacing_m = r.positive(n, "query_spacing_m", w, l.query_spacing_m);
+    l.query_max_range_m = r.non_negative(n, "query_max_range_m", w, l.query_max_range_m);
+    l.min_travel_m = r.non_negative(n, "min_travel_m", w, l.min_travel_m);
+    l.window_m = r.positive(n, "window_m", w, l.window_m);
+    l.window_per_m = r.non_negative(n, "window_per_m", w, l.window_per_m);
+    l.window_max_m = r.positive(n, "window_max_m", w, l.window_max_m);
+    l.window_rad = r.positive(n, "window_rad", w, l.window_rad);
+    l.window_rad_per_m = r.non_negative(n, "window_rad_per_m", w, l.window_rad_per_m);
+    l.window_max_rad = r.in_range(n, "window_max_rad", w, l.window_max_rad, 0.0, 3.15);
+    l.near_m = r.non_negative(n, "near_m", w, l.near_m);
+    l.min_score = r.in_range(n, "min_score", w, l.min_score, 0.0, 1.0);
+    l.max_ambiguity = r.in_range(n, "max_ambiguity", w, l.max_ambiguity, 0.0, 1.0);
+    l.runner_up_distance_m = r.positive(n, "runner_up_distance_m", w, l.runner_up_distance_m);
+    l.runner_up_rotation_rad = r.positive(n, "runner_up_rotation_rad", w, l.runner_up_rotation_rad);
+    l.sequential_sigma_m = r.positive(n, "sequential_sigma_m", w, l.sequential_sigma_m);
+    l.sequential_sigma_per_m = r.non_negative(n, "sequential_sigma_per_m", w, l.sequential_sigma_per_m);
+    l.sequential_sigma_rad = r.positive(n, "sequential_sigma_rad", w, l.sequential_sigma_rad);
+    l.sequential_sigma_rad_per_m = r.non_negative(n, "sequential_sigma_rad_per_m", w, l.sequential_sigma_rad_per_m);
+    l.loop_sigma_m = r.positive(n, "loop_sigma_m", w, l.loop_sigma_m);
+    l.loop_sigma_rad = r.positive(n, "loop_sigma_rad", w, l.loop_sigma_rad);
+    l.max_loop_chi2 = r.positive(n, "max_loop_chi2", w, l.max_loop_chi2);
+    at_least_one("spread_cells", &l.spread_cells);
+    l.spread_share = r.in_range(n, "spread_share", w, l.spread_share, 0.0, 1.0);
+    l.agree_chi2 = r.non_negative(n, "agree_chi2", w, l.agree_chi2);
+    l.rerender_m = r.non_negative(n, "rerender_m", w, l.rerender_m);
+    l.submap_range_m = r.non_negative(n, "submap_range_m", w, l.submap_range_m);
   }
   return c;
 }

@@ -3,9 +3,11 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <optional>
 
 #include "../test_util.h"
 #include "flock_slam/io/map_image.h"
+#include "flock_slam/sim/perturbation.h"
 #include "flock_slam/sim/scenario.h"
 #include "flock_slam/sim/simulator.h"
 #include "flock_slam/sim/world.h"
@@ -246,6 +248,81 @@ TEST(Simulate, WaypointInAWallOrMissingWorldIsAnError) {
   HashSink sink;
   EXPECT_THROW(simulate(scenario, World::load(scenario.world_yaml), &sink), std::runtime_error);
   EXPECT_THROW(World::load(dir + "/no_world.yaml"), std::runtime_error);
+}
+
+
+// The robustness benchmark's degradations (sim/perturbation.h).
+geometry::LaserScan perturbation_scan() {
+  std::vector<float> ranges;
+  for (int i = 0; i < 181; ++i) ranges.push_back(i % 2 ? 30.0f : 10.0f);
+  return geometry::make_scan(5, "laser", -M_PI / 2, M_PI / 180, 0.1, 80.0, ranges, geometry::Pose2());
+}
+
+TEST(Perturbation, NamesAreCheckedAndCombine) {
+  EXPECT_THROW(parse_perturbations("drop_half,odom_nois", 1), std::invalid_argument);
+  const PerturbationConfig c = parse_perturbations("drop_half,range20,beams_third", 4);
+  EXPECT_EQ(c.keep_every_scan, 2);
+  EXPECT_EQ(c.keep_every_beam, 3);
+  EXPECT_DOUBLE_EQ(c.max_range_m, 20.0);
+  EXPECT_DOUBLE_EQ(c.odometry_noise_share, 0.0);
+  EXPECT_EQ(c.seed, 4u);
+  const PerturbationConfig none = parse_perturbations("as_recorded", 1);
+  Perturbation p(none, 10);
+  for (std::size_t i = 0; i < 10; ++i) EXPECT_TRUE(p.keep(i));
+}
+
+TEST(Perturbation, DropsScansAndStartsWhereAsked) {
+  Perturbation half(parse_perturbations("drop_half", 1), 10);
+  Perturbation middle(parse_perturbations("start_middle", 1), 10);
+  for (std::size_t i = 0; i < 10; ++i) {
+    EXPECT_EQ(half.keep(i), i % 2 == 0) << i;
+    EXPECT_EQ(middle.keep(i), i >= 5) << i;
+  }
+}
+
+TEST(Perturbation, ThinsBeamsAndShortensTheLidar) {
+  Perturbation p(parse_perturbations("beams_third,range20", 1), 1);
+  geometry::LaserScan scan = perturbation_scan();
+  std::optional<geometry::Pose2> odom;
+  p.apply(&scan, &odom);
+  ASSERT_EQ(scan.beams.size(), 61u);
+  EXPECT_NEAR(scan.beams[1].angle_rad - scan.beams[0].angle_rad, 3 * M_PI / 180, 1e-9);
+  EXPECT_DOUBLE_EQ(scan.range_max_m, 20.0);
+  for (std::size_t i = 0; i < scan.beams.size(); ++i) {
+    // Beam 3i of the original: 30 m when odd, now no return.
+    const bool far = (3 * i) % 2 == 1;
+    EXPECT_EQ(scan.beams[i].status, far ? geometry::BeamStatus::kNoReturn : geometry::BeamStatus::kValid) << i;
+  }
+}
+
+TEST(Perturbation, OdometryNoiseGrowsWithTheMotionAndIsSeeded) {
+  const auto drive = [](std::uint64_t seed, double step_m) {
+    Perturbation p(parse_perturbations("odom_noise", seed), 1);
+    std::vector<geometry::Pose2> out;
+    for (int i = 0; i <= 400; ++i) {
+      geometry::LaserScan scan = perturbation_scan();
+      std::optional<geometry::Pose2> odom = geometry::Pose2(step_m * i, 0.0, 0.0);
+      p.apply(&scan, &odom);
+      out.push_back(*odom);
+    }
+    return out;
+  };
+  const auto a = drive(3, 0.1), b = drive(3, 0.1), c = drive(4, 0.1), still = drive(3, 0.0);
+  EXPECT_EQ(a.front().x(), 0.0);  // the first pose is the log's
+  EXPECT_EQ(a.back().x(), b.back().x());
+  EXPECT_EQ(a.back().theta(), b.back().theta());
+  EXPECT_NE(a.back().theta(), c.back().theta());
+  // Standing still: no noise at all.
+  EXPECT_EQ(still.back().translation_norm(), 0.0);
+  // 40 m in 0.1 m steps: the heading is a random walk of 400 steps of
+  // 0.001 rad (0.02 rad expected); the position drifts by metres, not by
+  // tens of metres.
+  double spread = 0.0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) spread += std::pow(drive(seed, 0.1).back().theta(), 2);
+  spread = std::sqrt(spread / 20);
+  EXPECT_GT(spread, 0.01);
+  EXPECT_LT(spread, 0.04);
+  EXPECT_LT(std::abs(a.back().y()), 5.0);
 }
 
 }  // namespace

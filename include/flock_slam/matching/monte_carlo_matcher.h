@@ -38,6 +38,11 @@ struct MonteCarloConfig {
   // ... but never below this share of it: however sharp the turn, a match
   // half a turn away from odometry stays costly.
   double prior_min_share = 0.1;
+  // The agent searches again this many times when a match lands further
+  // than these from the prior, and keeps the best (0: never).
+  int far_restarts = 0;
+  double far_translation_m = 0.3;
+  double far_rotation_rad = 0.15;
 };
 
 // The prior's weights for an odometry step of `translation_m` and

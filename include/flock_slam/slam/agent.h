@@ -1,8 +1,11 @@
 // The per-agent SLAM loop (method.md §2): for each scan, a filter hook may
 // drop it; otherwise the prior (last pose ⊕ odometry step) is refined by the
 // Monte-Carlo matcher against the agent's map and the scan is added to the
-// map from the corrected pose. One hypothesis, one grid, no pose graph.
-// ROS-free; flock_offline and flock_slam_node drive it.
+// map from the corrected pose. Above that local SLAM, a global layer
+// (slam/loop_closure.h) keeps the map's scans in submaps, searches for loop
+// closures and optimises a pose graph; when that moves scans, the grid is
+// re-rendered from them at their optimised poses and the agent goes on from
+// its corrected pose. ROS-free; flock_offline and flock_slam_node drive it.
 #pragma once
 
 #include <memory>
@@ -14,6 +17,7 @@
 #include "flock_slam/map/cell.h"
 #include "flock_slam/map/grid_map.h"
 #include "flock_slam/slam/config.h"
+#include "flock_slam/slam/loop_closure.h"
 
 namespace flock_slam::slam {
 
@@ -47,6 +51,24 @@ struct StepResult {
   double match_ms = 0.0;   // thread CPU time
   double update_ms = 0.0;  // thread CPU time
   double filter_us = 0.0;  // thread CPU time of the filter's decision
+  double loop_ms = 0.0;    // thread CPU time of the loop search, optimisation and re-render
+  bool loop_closed = false;     // a loop edge was added: the pose graph moved
+  bool map_rerendered = false;  // ... and the grid was rendered again from the stored scans
+};
+
+// What the global layer did so far.
+struct GlobalStats {
+  bool enabled = false;
+  int submaps = 0;
+  int searches = 0;
+  int loop_closures = 0;           // matches that moved the graph
+  int loop_anchors = 0;            // matches that agreed with the local SLAM (kept as edges)
+  int rejected_loop_closures = 0;  // loop edges the optimised graph disagreed with
+  int rerenders = 0;
+  double loop_cpu_ms = 0.0;  // searches and optimisations
+  double rerender_cpu_ms = 0.0;
+  std::size_t bytes = 0;     // stored scans, poses and cached submap grids
+  int restarted_matches = 0; // local matches searched again for landing far from the prior
 };
 
 class Agent {
@@ -79,12 +101,19 @@ class Agent {
   virtual void resume(const std::vector<std::uint8_t>& tbm, const geometry::Pose2& pose,
                       const std::optional<geometry::Pose2>& map_to_odom) = 0;
   virtual std::size_t map_bytes() const = 0;
+  // Every scan that was not skipped, at its pose after the last optimisation
+  // (empty without the global layer: the poses the steps returned stand).
+  virtual std::vector<TimedPose> optimized_trajectory() const = 0;
+  virtual GlobalStats global_stats() const = 0;
   virtual const SlamConfig& config() const = 0;
 
   // The TBM grid, for the flock to match against and merge into (after a
   // merge the agent goes on in the merged map); null for other cell models.
+  // The writable one marks the map as holding what its stored scans do not:
+  // from then on a loop closure corrects poses but no longer re-renders it.
   virtual map::GridMap<map::TbmCell>* tbm_map() { return nullptr; }
   virtual const map::GridMap<map::TbmCell>* tbm_map() const { return nullptr; }
+  bool has_tbm_map() const { return tbm_map() != nullptr; }
 
   void set_filter(std::unique_ptr<ScanFilterHook> filter) { filter_ = std::move(filter); }
 

@@ -10,6 +10,7 @@
 #include "flock_slam/map/scan_update.h"
 #include "flock_slam/matching/monte_carlo_matcher.h"
 #include "flock_slam/matching/scan_points.h"
+#include "flock_slam/slam/loop_closure.h"
 
 namespace flock_slam::slam {
 
@@ -36,6 +37,7 @@ struct SlamConfig {
   map::ScanUpdateConfig map_update;
   matching::ScanPointsConfig scan_points;
   matching::MonteCarloConfig matcher;
+  LoopClosureConfig loop_closure;  // the global layer: submaps, loop search, pose graph
   int min_valid_points = 10;       // fewer valid returns: the scan is not used
   double max_odom_jump_m = 2.0;    // larger odometry steps between scans are ignored
   double max_odom_jump_rad = 1.5;

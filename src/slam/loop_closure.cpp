@@ -1,0 +1,454 @@
+#include "flock_slam/slam/loop_closure.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <unordered_set>
+#include <utility>
+
+#include "flock_slam/common/cpu_time.h"
+#include "flock_slam/matching/monte_carlo_matcher.h"
+
+namespace flock_slam::slam {
+namespace {
+
+using geometry::Pose2;
+
+// Beams closer together than this share an evenly spaced layout.
+constexpr double kEvenSpacingTolerance = 1e-6;
+
+// Nearest-cell score of the query at a pose in a submap's search grid.
+double grid_score(const matching::MatchGrid& grid, const matching::ScanPoints& query, const Pose2& pose) {
+  if (query.weight_sum <= 0.0) return 0.0;
+  const double inv = 1.0 / grid.cell_size_m();
+  double sum = 0.0;
+  for (std::size_t i = 0; i < query.size(); ++i) {
+    const geometry::Point2 p = pose * query.points[i];
+    sum += query.weights[i] * grid.at(0, static_cast<int>(std::floor(p.x * inv)), static_cast<int>(std::floor(p.y * inv)));
+  }
+  return sum / query.weight_sum;
+}
+
+// The branch and bound's rotation step for a query: one cell at its farthest point.
+double angular_step(const matching::ScanPoints& query, double cell_m) {
+  double reach = cell_m;
+  for (const geometry::Point2& p : query.points) reach = std::max(reach, std::hypot(p.x, p.y));
+  return std::max(1e-3, std::acos(1.0 - cell_m * cell_m / (2.0 * reach * reach)));
+}
+
+}  // namespace
+
+MatchSpread match_spread(const matching::MatchGrid& grid, const matching::ScanPoints& query, const Pose2& best,
+                         int half_cells, double share, double angular_step_rad) {
+  MatchSpread out;
+  const double best_score = grid_score(grid, query, best);
+  const double c = grid.cell_size_m();
+  const double floor_var = c * c / 12.0;  // a cell's own
+  double n = 0.0, sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, syy = 0.0;
+  bool edge_x = false, edge_y = false;
+  for (int v = -half_cells; v <= half_cells; ++v) {
+    for (int u = -half_cells; u <= half_cells; ++u) {
+      const double x = u * c, y = v * c;
+      if (grid_score(grid, query, Pose2(best.x() + x, best.y() + y, best.theta())) < share * best_score) continue;
+      n += 1.0;
+      sx += x, sy += y, sxx += x * x, sxy += x * y, syy += y * y;
+      edge_x = edge_x || std::abs(u) == half_cells;
+      edge_y = edge_y || std::abs(v) == half_cells;
+    }
+  }
+  const double mx = sx / n, my = sy / n;
+  out.covariance_xy[0] = sxx / n - mx * mx + floor_var;
+  out.covariance_xy[1] = sxy / n - mx * my;
+  out.covariance_xy[2] = syy / n - my * my + floor_var;
+  // As good as the best to the end of the sweep: the geometry does not fix
+  // that direction within it; say so with a spread well beyond the sweep.
+  const double beyond = std::pow(2.0 * half_cells * c, 2);
+  if (edge_x) out.covariance_xy[0] += beyond;
+  if (edge_y) out.covariance_xy[2] += beyond;
+  double nr = 0.0, sr = 0.0, srr = 0.0;
+  for (int k = -half_cells; k <= half_cells; ++k) {
+    const double t = k * angular_step_rad;
+    if (grid_score(grid, query, Pose2(best.x(), best.y(), best.theta() + t)) < share * best_score) continue;
+    nr += 1.0, sr += t, srr += t * t;
+  }
+  out.variance_theta = srr / nr - (sr / nr) * (sr / nr) + angular_step_rad * angular_step_rad / 12.0;
+  return out;
+}
+
+double mahalanobis_sq(const double covariance_xy[3], double variance_theta, const Pose2& offset) {
+  const double a = covariance_xy[0], b = covariance_xy[1], d = covariance_xy[2];
+  const double det = a * d - b * b;
+  const double x = offset.x(), y = offset.y();
+  return (d * x * x - 2 * b * x * y + a * y * y) / det + offset.theta() * offset.theta() / variance_theta;
+}
+
+CompactScan CompactScan::from(const geometry::LaserScan& scan) {
+  CompactScan c;
+  c.stamp_ns = scan.stamp_ns;
+  c.mount = scan.mount;
+  c.range_min_m = static_cast<float>(scan.range_min_m);
+  c.range_max_m = static_cast<float>(scan.range_max_m);
+  const std::size_t n = scan.beams.size();
+  if (n > 0) c.angle_min_rad = static_cast<float>(scan.beams[0].angle_rad);
+  if (n > 1) c.angle_increment_rad = static_cast<float>((scan.beams[n - 1].angle_rad - scan.beams[0].angle_rad) / (n - 1));
+  bool even = true;
+  for (std::size_t i = 0; i < n && even; ++i) {
+    even = std::abs(scan.beams[i].angle_rad - (c.angle_min_rad + static_cast<double>(c.angle_increment_rad) * i)) <
+           kEvenSpacingTolerance + 1e-6 * std::abs(scan.beams[i].angle_rad);
+  }
+  if (!even) {
+    c.angles.reserve(n);
+    for (const geometry::Beam& b : scan.beams) c.angles.push_back(static_cast<float>(b.angle_rad));
+  }
+  c.ranges.reserve(n);
+  for (const geometry::Beam& b : scan.beams) {
+    if (b.status == geometry::BeamStatus::kNoReturn) {
+      c.ranges.push_back(kNoReturn);
+    } else if (b.status != geometry::BeamStatus::kValid) {
+      c.ranges.push_back(kUnusable);
+    } else {
+      const long units = std::lround(b.range_m / kRangeUnitM);
+      c.ranges.push_back(static_cast<std::uint16_t>(std::clamp<long>(units, 1, kNoReturn - 1)));
+    }
+  }
+  return c;
+}
+
+geometry::LaserScan CompactScan::expand() const {
+  geometry::LaserScan scan;
+  scan.stamp_ns = stamp_ns;
+  scan.mount = mount;
+  scan.range_min_m = range_min_m;
+  scan.range_max_m = range_max_m;
+  scan.beams.resize(ranges.size());
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    geometry::Beam& b = scan.beams[i];
+    b.angle_rad = angles.empty() ? angle_min_rad + static_cast<double>(angle_increment_rad) * i : angles[i];
+    if (ranges[i] == kNoReturn) {
+      b.status = geometry::BeamStatus::kNoReturn;
+      b.range_m = range_max_m;
+    } else if (ranges[i] == kUnusable) {
+      b.status = geometry::BeamStatus::kInvalid;
+    } else {
+      b.status = geometry::BeamStatus::kValid;
+      b.range_m = ranges[i] * kRangeUnitM;
+    }
+  }
+  return scan;
+}
+
+LoopClosure::LoopClosure(const LoopClosureConfig& config, double cell_size_m, const map::ScanUpdateConfig& update,
+                         const matching::ScanPointsConfig& points, std::uint64_t seed)
+    : config_(config), cell_size_m_(cell_size_m), update_(update), points_config_(points),
+      // Its own stream: the local matcher's samples do not depend on whether
+      // the global layer is on.
+      random_(seed ^ 0x9e3779b97f4a7c15ULL) {}
+
+void LoopClosure::start_submap(const Pose2& pose) {
+  Submap s;
+  s.node = graph_.add_node(pose);
+  s.travel_end_m = travel_m_;
+  if (!submaps_.empty()) {
+    Submap& previous = submaps_.back();
+    finish_extent(&previous);
+    PoseGraphEdge edge;
+    edge.from = previous.node;
+    edge.to = s.node;
+    edge.relative = graph_.pose(previous.node).between(pose);
+    // The local SLAM drifts with the distance it drives.
+    const double driven = std::max(edge.relative.translation_norm(), travel_m_ - previous.travel_start_m);
+    edge.sigma_xy_m = config_.sequential_sigma_m + config_.sequential_sigma_per_m * driven;
+    edge.sigma_theta_rad = config_.sequential_sigma_rad + config_.sequential_sigma_rad_per_m * driven;
+    edge.kind = EdgeKind::kSequential;
+    graph_.add_edge(edge);
+  }
+  s.travel_start_m = travel_m_;
+  submaps_.push_back(std::move(s));
+}
+
+void LoopClosure::finish_extent(Submap* submap) const {
+  if (submap->scans.empty()) return;
+  double sx = 0.0, sy = 0.0;
+  for (const StoredScan& s : submap->scans) sx += s.local.x(), sy += s.local.y();
+  submap->centre = {sx / submap->scans.size(), sy / submap->scans.size()};
+  double radius = 0.0;
+  for (const StoredScan& s : submap->scans) {
+    radius = std::max(radius, std::hypot(s.local.x() - submap->centre.x, s.local.y() - submap->centre.y));
+  }
+  submap->radius_m = radius;
+}
+
+void LoopClosure::add_pose(geometry::StampNs stamp, const Pose2& pose) {
+  if (have_last_pose_) travel_m_ += last_pose_.between(pose).translation_norm();
+  last_pose_ = pose;
+  have_last_pose_ = true;
+  if (submaps_.empty()) start_submap(pose);
+  const int active = static_cast<int>(submaps_.size()) - 1;
+  poses_.push_back({stamp, active, graph_.pose(submaps_.back().node).between(pose)});
+}
+
+void LoopClosure::add_map_scan(const geometry::LaserScan& scan, const Pose2& pose) {
+  if (submaps_.empty() || static_cast<int>(submaps_.back().scans.size()) >= config_.submap_scans) start_submap(pose);
+  Submap& s = submaps_.back();
+  const int active = static_cast<int>(submaps_.size()) - 1;
+  const Pose2 local = graph_.pose(s.node).between(pose);
+  s.scans.push_back({local, CompactScan::from(scan)});
+  s.travel_end_m = travel_m_;
+  recent_.push_back({active, local, matching::make_scan_points(scan, points_config_)});
+  while (static_cast<int>(recent_.size()) > std::max(1, config_.query_scans)) recent_.pop_front();
+  ++map_scans_;
+}
+
+matching::ScanPoints LoopClosure::make_query(const Pose2& pose) const {
+  matching::ScanPoints query;
+  std::unordered_set<std::uint64_t> taken;
+  const double inv = 1.0 / config_.query_spacing_m;
+  const Pose2 to_current = pose.inverse();
+  // Newest first: the current scan's own points are the ones kept in a square.
+  for (auto it = recent_.rbegin(); it != recent_.rend(); ++it) {
+    const Pose2 t = to_current * global(it->submap, it->local);
+    for (std::size_t i = 0; i < it->points.size(); ++i) {
+      const geometry::Point2 p = t * it->points.points[i];
+      if (config_.query_max_range_m > 0.0 && std::hypot(p.x, p.y) > config_.query_max_range_m) continue;
+      const auto kx = static_cast<std::int64_t>(std::floor(p.x * inv)), ky = static_cast<std::int64_t>(std::floor(p.y * inv));
+      const std::uint64_t key = (static_cast<std::uint64_t>(kx) << 32) ^ static_cast<std::uint32_t>(ky);
+      if (!taken.insert(key).second) continue;
+      query.points.push_back(p);
+      query.weights.push_back(it->points.weights[i]);
+      query.weight_sum += it->points.weights[i];
+    }
+  }
+  return query;
+}
+
+const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
+  for (auto it = grids_.begin(); it != grids_.end(); ++it) {
+    if (it->submap == submap) {
+      grids_.splice(grids_.begin(), grids_, it);
+      return grids_.front();
+    }
+  }
+  SubmapGrid g;
+  g.submap = submap;
+  g.map = std::make_unique<map::GridMap<map::TbmCell>>(cell_size_m_);
+  map::ScanUpdateConfig update = update_;
+  // No blur in front of the hits: it moves a wall's peak towards the robot
+  // that saw it, which a match seen from elsewhere reads as a shift.
+  update.blur_m = 0.0;
+  if (config_.submap_range_m > 0.0 && (update.max_range_m <= 0.0 || update.max_range_m > config_.submap_range_m)) {
+    update.max_range_m = config_.submap_range_m;
+  }
+  for (const StoredScan& s : submaps_[static_cast<std::size_t>(submap)].scans) {
+    map::add_scan(g.map.get(), s.scan.expand(), s.local, update);
+  }
+  constexpr int kLevels = 5;
+  g.match = std::make_unique<matching::MatchGrid>(*g.map, kLevels, 1 << kLevels);
+  // The grid itself is needed only by the polish.
+  if (config_.polish_evaluations <= 0) g.map.reset();
+  grids_.push_front(std::move(g));
+  while (static_cast<int>(grids_.size()) > std::max(1, config_.cached_submap_grids)) grids_.pop_back();
+  return grids_.front();
+}
+
+LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
+  LoopSearchReport report;
+  if (!config_.enabled || submaps_.size() < 2 || map_scans_ % std::max(1, config_.search_every_scans) != 0) return report;
+  report.searched = true;
+  ++searches_;
+  const double start = common::thread_cpu_ms();
+  // Older submaps the robot is back near, nearest first.
+  std::vector<std::pair<double, int>> near;
+  for (int i = 0; i + 1 < static_cast<int>(submaps_.size()); ++i) {
+    const Submap& s = submaps_[static_cast<std::size_t>(i)];
+    if (s.scans.empty() || travel_m_ - s.travel_end_m < config_.min_travel_m) continue;
+    // One loop edge a pair of submaps: more matches of the same two maps
+    // are not independent evidence (they share the maps' errors).
+    if (linked_.count({i, static_cast<int>(submaps_.size()) - 1})) continue;
+    const geometry::Point2 c = graph_.pose(s.node) * s.centre;
+    const double d = std::hypot(pose.x() - c.x, pose.y() - c.y);
+    if (d <= s.radius_m + config_.near_m) near.emplace_back(d, i);
+  }
+  std::sort(near.begin(), near.end());
+  if (static_cast<int>(near.size()) > config_.max_candidates) near.resize(static_cast<std::size_t>(config_.max_candidates));
+  report.candidates = static_cast<int>(near.size());
+  if (near.empty()) {
+    report.cpu_ms = common::thread_cpu_ms() - start;
+    return report;
+  }
+  const matching::ScanPoints query = make_query(pose);
+  const int active = static_cast<int>(submaps_.size()) - 1;
+  const Pose2 local = graph_.pose(submaps_.back().node).between(pose);
+  int new_edge = -1;
+  for (const auto& [distance, i] : near) {
+    const Submap& s = submaps_[static_cast<std::size_t>(i)];
+    // The drift the local SLAM may have gathered: since the robot left the
+    // submap, or since its pose was last tied to the graph by a loop edge,
+    // whichever is shorter.
+    const double since_m = std::min(travel_m_ - s.travel_end_m, travel_m_ - travel_at_last_loop_m_);
+    matching::BranchAndBoundConfig b;
+    b.window_translation_m = std::min(config_.window_max_m, config_.window_m + config_.window_per_m * since_m);
+    b.window_rotation_rad = std::min(config_.window_max_rad, config_.window_rad + config_.window_rad_per_m * since_m);
+    b.runner_up_min_distance_m = config_.runner_up_distance_m;
+    b.runner_up_min_rotation_rad = config_.runner_up_rotation_rad;
+    b.exact_runner_up_share = config_.max_ambiguity;
+    b.runner_up_candidates = 4;
+    b.min_score = config_.min_score;
+    const SubmapGrid& g = grid_of(i);
+    b.levels = g.match->levels();
+    const Pose2 prior = graph_.pose(s.node).between(pose);
+    const matching::BranchAndBoundResult r = matching::branch_and_bound_match(*g.match, query, prior, b);
+    if (!r.found || r.score < config_.min_score) continue;
+    const bool ambiguous = static_cast<int>(r.candidates.size()) >= b.runner_up_candidates ||
+                           r.ambiguity > config_.max_ambiguity;
+    if (ambiguous) continue;
+    Pose2 matched = r.pose;
+    if (config_.polish_evaluations > 0) {
+      matching::MonteCarloConfig polish;
+      polish.budget_evaluations = config_.polish_evaluations;
+      polish.sigma_translation_m = cell_size_m_;
+      polish.sigma_rotation_rad = 0.01;
+      polish.levels = 3;
+      polish.prior_translation_weight = 0.0;
+      polish.prior_rotation_weight = 0.0;
+      const matching::MatchResult m = matching::monte_carlo_match(*g.map, query, r.pose, polish, &random_);
+      const Pose2 step = r.pose.between(m.pose);
+      if (step.translation_norm() <= cell_size_m_ && std::abs(step.theta()) <= 0.02) matched = m.pose;
+    }
+    // How well the match is fixed, direction by direction: the spread of
+    // the poses about as good as it (along a corridor, wide), with the
+    // match's own noise as a floor.
+    const double step = angular_step(query, g.match->cell_size_m());
+    const MatchSpread spread = match_spread(*g.match, query, matched, config_.spread_cells, config_.spread_share, step);
+    const double floor_xy = config_.loop_sigma_m * config_.loop_sigma_m;
+    const double cov[3] = {spread.covariance_xy[0] + floor_xy, spread.covariance_xy[1],
+                           spread.covariance_xy[2] + floor_xy};
+    const double var_theta = spread.variance_theta + config_.loop_sigma_rad * config_.loop_sigma_rad;
+    PoseGraphEdge edge;
+    edge.from = s.node;
+    edge.to = submaps_[static_cast<std::size_t>(active)].node;
+    edge.relative = matched * local.inverse();
+    edge.sigma_xy_m = config_.loop_sigma_m;
+    edge.sigma_theta_rad = std::sqrt(var_theta);
+    for (int k = 0; k < 3; ++k) edge.covariance_xy[k] = cov[k];
+    edge.kind = EdgeKind::kLoop;
+    const Pose2 off = prior.between(matched);
+    // The offset in sigmas of the match (position in the submap's frame).
+    const double offset_chi2 = mahalanobis_sq(cov, var_theta, off);
+    char text[320];
+    std::snprintf(text, sizeof(text),
+                  "loop match in submap %d of %zu (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
+                  "estimate = chi2 %.1f with sigmas %.2f x %.2f m / %.3f rad, window %.2f m / %.2f rad)",
+                  i, submaps_.size(), r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
+                  std::sqrt(cov[0]), std::sqrt(cov[2]), std::sqrt(var_theta), b.window_translation_m,
+                  b.window_rotation_rad);
+    linked_.insert({i, active});
+    if (offset_chi2 < config_.agree_chi2) {
+      // The local SLAM closed this loop itself: an anchor for later
+      // optimisations, nothing moves now; and it contradicts a pending
+      // correction.
+      graph_.add_edge(edge);
+      travel_at_last_loop_m_ = travel_m_;
+      ++loop_closures_;
+      ++anchors_;
+      pending_.reset();
+      report.accepted = 1;
+      report.description = std::string(text) + ": agrees, kept as an anchor";
+      break;
+    }
+    // A correction: where this match puts the robot, as a move of the
+    // current pose in the map frame. One match alone is not trusted with
+    // it: a second one, from a later search, must put the robot at the same
+    // place (after the motion in between) before the graph moves.
+    const Pose2 corrected = graph_.pose(s.node) * matched;
+    if (pending_ && config_.confirmations > 1) {
+      const Pose2 predicted = pending_->correction * pose;
+      const Pose2 d = predicted.between(corrected);
+        if (d.translation_norm() < config_.confirm_m && std::abs(d.theta()) < config_.confirm_rad) {
+        ++pending_->count;
+        pending_->edges.push_back(edge);
+      } else {
+        pending_.reset();
+      }
+    }
+    if (!pending_) pending_ = Pending{corrected * pose.inverse(), 1, {edge}, searches_};
+    report.description = std::string(text) + (pending_->count >= config_.confirmations ? ": confirmed" : ": to be confirmed");
+    if (pending_->count >= config_.confirmations) {
+      for (const PoseGraphEdge& e : pending_->edges) new_edge = graph_.add_edge(e);
+      travel_at_last_loop_m_ = travel_m_;
+      pending_.reset();
+    }
+    break;  // one match a search: the next search comes a few scans later
+  }
+  if (pending_ && searches_ - pending_->search > config_.confirm_within_searches) pending_.reset();
+  if (new_edge < 0) {
+    report.cpu_ms = common::thread_cpu_ms() - start;
+    return report;
+  }
+  report.optimised = true;
+
+  std::vector<Pose2> before(static_cast<std::size_t>(graph_.nodes()));
+  for (int k = 0; k < graph_.nodes(); ++k) before[static_cast<std::size_t>(k)] = graph_.pose(k);
+  // Least squares: a robust loss would also weaken the one right edge that
+  // closes a long loop (its error is many sigmas before the optimisation).
+  // Wrong edges are caught afterwards: a loop edge the optimised graph still
+  // disagrees with by more than max_loop_chi2 is left out, the worst first,
+  // and the graph optimised again from where it was.
+  PoseGraphOptions options;
+  options.robust_scale = 0.0;
+  constexpr int kMaxDrops = 3;
+  for (int round = 0;; ++round) {
+    graph_.optimize(options);
+    int worst = -1;
+    double worst_chi2 = config_.max_loop_chi2;
+    for (int e = 0; e < static_cast<int>(graph_.edges().size()); ++e) {
+      const PoseGraphEdge& edge = graph_.edges()[static_cast<std::size_t>(e)];
+      if (edge.kind != EdgeKind::kLoop || !edge.active) continue;
+      const double chi2 = graph_.chi2(e);
+      if (chi2 > worst_chi2) worst = e, worst_chi2 = chi2;
+    }
+    if (worst < 0 || round == kMaxDrops) break;
+    graph_.set_active(worst, false);
+    ++rejected_;
+    ++report.rejected_edges;
+    for (int k = 0; k < graph_.nodes(); ++k) graph_.set_pose(k, before[static_cast<std::size_t>(k)]);
+  }
+  if (graph_.edges()[static_cast<std::size_t>(new_edge)].active) {
+    ++loop_closures_;
+    ++corrections_;
+    report.accepted = 1;
+  } else {
+    report.description += ", dropped: the optimised graph disagrees";
+  }
+  const int active_node = submaps_[static_cast<std::size_t>(active)].node;
+  last_correction_ = graph_.pose(active_node) * before[static_cast<std::size_t>(active_node)].inverse();
+  for (const Submap& s : submaps_) {
+    const Pose2& b = before[static_cast<std::size_t>(s.node)];
+    const Pose2& a = graph_.pose(s.node);
+    const double reach = std::hypot(s.centre.x, s.centre.y) + s.radius_m;
+    const double shift = std::hypot(a.x() - b.x(), a.y() - b.y()) +
+                         std::abs(geometry::normalize_angle(a.theta() - b.theta())) * reach;
+    report.max_shift_m = std::max(report.max_shift_m, shift);
+  }
+  report.cpu_ms = common::thread_cpu_ms() - start;
+  return report;
+}
+
+std::vector<TimedPose> LoopClosure::trajectory() const {
+  std::vector<TimedPose> out;
+  out.reserve(poses_.size());
+  for (const PoseRecord& r : poses_) out.push_back({r.stamp_ns, global(r.submap, r.local)});
+  return out;
+}
+
+std::size_t LoopClosure::bytes() const {
+  std::size_t total = poses_.capacity() * sizeof(PoseRecord) + submaps_.capacity() * sizeof(Submap);
+  for (const Submap& s : submaps_) {
+    for (const StoredScan& stored : s.scans) total += stored.scan.bytes() + sizeof(Pose2);
+  }
+  for (const SubmapGrid& g : grids_) total += (g.map ? g.map->bytes() : 0) + g.match->bytes();
+  for (const RecentScan& r : recent_) total += r.points.size() * (sizeof(geometry::Point2) + sizeof(float));
+  return total;
+}
+
+}  // namespace flock_slam::slam
