@@ -1,7 +1,7 @@
 # flock_slam: one Makefile for a fresh Debian 12 machine.
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
-# Other targets: deps, build, test-arm64, bench, bench-pi, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
+# Other targets: deps, build, test-arm64, bench, bench-pi, bench-robust, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
 #   bench-flock-sim, bench-flock-online, bench-flock-masters, bench-experiments, soak, fuzz, fuzz-corpus,
 #   screenshot, clean.
 
@@ -27,7 +27,7 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest procps iproute2 ethtool
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bench bench-pi bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
+.PHONY: deps build test demo bench bench-pi bench-robust bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
   bench-flock-masters soak fuzz fuzz-corpus screenshot clean test-arm64
 
 deps:
@@ -66,6 +66,12 @@ bench: build
 bench-pi: build
 	@scripts/install_deps.sh valgrind
 	@scripts/bench_all pi_budget
+
+# The robustness benchmark (issue 15): the four Freiburg logs x seeds x
+# perturbations of the log as it is read, and the filter preset; mean, worst
+# seed and failure rate per cell (~1.5 h for seeds 1-10 on 2 cores).
+bench-robust: build
+	@scripts/bench_robust --seeds "$(or $(BENCH_SEEDS),1 2 3 4 5 6 7 8 9 10)"
 
 # The odometry-only figures of docs/benchmarks.md.
 bench-odom: build
