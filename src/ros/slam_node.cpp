@@ -224,7 +224,9 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     map_to_odom = agent_->map_to_odom();
     if (step.map_updated) map_dirty_ = true, ++map_version_;
   }
-  if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered) {
+  if (step.loop_closed) {
+    ROS_INFO("flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
+  } else if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered) {
     ROS_WARN_THROTTLE(1.0, "flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
   }
   if (step.status == slam::StepStatus::kSkipped) return;
@@ -242,7 +244,19 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     last_scan_ = scan_msg;  // shared, not copied: the flock's offers read it
     last_pose_ = step.pose;
     path_.header.stamp = msg.header.stamp;
-    path_.poses.push_back(pose);
+    if (step.loop_closed) {
+      // The loop closure moved every pose so far: ~path (and the saved .tum) follow.
+      path_.poses.clear();
+      for (const slam::TimedPose& p : agent_->optimized_trajectory()) {
+        geometry_msgs::PoseStamped optimised;
+        optimised.header.stamp = to_ros_time(p.stamp_ns);
+        optimised.header.frame_id = params_.map_frame;
+        optimised.pose = to_pose_msg(p.pose);
+        path_.poses.push_back(optimised);
+      }
+    } else {
+      path_.poses.push_back(pose);
+    }
     path_dirty_ = true;
   }
   tf_broadcaster_.sendTransform(t);

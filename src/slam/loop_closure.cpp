@@ -333,8 +333,10 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
     for (int k = 0; k < 3; ++k) edge.covariance_xy[k] = cov[k];
     edge.kind = EdgeKind::kLoop;
     const Pose2 off = prior.between(matched);
-    // The offset in sigmas of the match (position in the submap's frame).
-    const double offset_chi2 = mahalanobis_sq(cov, var_theta, off);
+    // The offset in sigmas of the match: the spread is in the submap's
+    // frame, so is the offset here (not in the robot's).
+    const Pose2 off_in_submap(matched.x() - prior.x(), matched.y() - prior.y(), matched.theta() - prior.theta());
+    const double offset_chi2 = mahalanobis_sq(cov, var_theta, off_in_submap);
     char text[320];
     std::snprintf(text, sizeof(text),
                   "loop match in submap %d of %zu (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
