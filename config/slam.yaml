@@ -100,7 +100,6 @@ loop_closure:            # the global layer (docs/loop_closure.md): submaps, loo
   loop_sigma_rad: 0.005
   max_loop_chi2: 25.0    # after optimising, a loop edge still this far off (chi2, 3 dof) is dropped
   rerender_m: 0.02       # the grid is rendered again from the stored scans when one moved this far
-  polish_evaluations: 0  # Monte-Carlo polish of a match below the grid's step (0: off; it biases towards unknown cells)
   cached_submap_grids: 2 # submap grids kept for searching
   submap_range_m: 15.0   # a searched submap's grid holds returns up to this range
 

@@ -1,5 +1,7 @@
 #include "flock_slam/ros/flock_runner.h"
 
+#include <utility>
+
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -251,8 +253,10 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
     } else {
       AgentState& a = agents[ia->second];
       AgentState& b = agents[ib->second];
-      flock::TbmGrid& map_a = *a.agent->tbm_map();
-      flock::TbmGrid& map_b = *b.agent->tbm_map();
+      // Read-only until a merge is accepted: the writable map tells the
+      // agent it holds what its stored scans do not (no re-render after).
+      const flock::TbmGrid& map_a = *std::as_const(*a.agent).tbm_map();
+      const flock::TbmGrid& map_b = *std::as_const(*b.agent).tbm_map();
       flock::PeerView peer{a.part.name, &map_a, &a.last->scan, a.agent->pose()};
       alignment = flock::align_peer(map_b, b.agent->pose(), peer, scenario.flock);
       reason = alignment.reason;
@@ -263,10 +267,11 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const std::str
         const flock::CellRegions conflicts = alignment.conflicts.cells();
         std::optional<flock::TbmGrid> b_before;  // what a merges: b's map before b merged a's
         if (scenario.merge_both) b_before.emplace(flock::copy_map(map_b));
-        merged_b = flock::merge_maps(&map_b, map_a, alignment.peer_map_in_this_map, scenario.flock.merge, conflicts);
+        merged_b = flock::merge_maps(b.agent->tbm_map(), map_a, alignment.peer_map_in_this_map, scenario.flock.merge,
+                                     conflicts);
         merge_ms += merged_b.cpu_ms;
         if (scenario.merge_both) {
-          merged_a = flock::merge_maps(&map_a, *b_before, alignment.peer_map_in_this_map.inverse(), scenario.flock.merge,
+          merged_a = flock::merge_maps(a.agent->tbm_map(), *b_before, alignment.peer_map_in_this_map.inverse(), scenario.flock.merge,
                                        {}, conflicts);
           merge_ms += merged_a.cpu_ms;
         }

@@ -288,7 +288,7 @@ class GridAgent : public Agent {
     loop_.reset();
     if (config_.loop_closure.enabled) {
       loop_ = std::make_unique<LoopClosure>(config_.loop_closure, config_.cell_size_m, config_.map_update,
-                                            config_.scan_points, config_.seed);
+                                            config_.scan_points);
     }
   }
 

@@ -127,7 +127,7 @@ SlamConfig load_slam_config(const std::string& path) {
                   "runner_up_rotation_rad", "sequential_sigma_m", "sequential_sigma_per_m", "sequential_sigma_rad",
                   "sequential_sigma_rad_per_m", "loop_sigma_m", "loop_sigma_rad", "spread_cells", "spread_share", "agree_chi2", "confirmations", "confirm_m", "confirm_rad",
                   "confirm_within_searches", "max_loop_chi2", "rerender_m",
-                  "polish_evaluations", "cached_submap_grids", "submap_range_m"});
+                  "cached_submap_grids", "submap_range_m"});
     auto& l = c.loop_closure;
     r.get(n, "enabled", w, &l.enabled);
     const auto at_least_one = [&](const char* key, int* value) {
@@ -143,8 +143,6 @@ SlamConfig load_slam_config(const std::string& path) {
     at_least_one("confirm_within_searches", &l.confirm_within_searches);
     l.confirm_m = r.positive(n, "confirm_m", w, l.confirm_m);
     l.confirm_rad = r.positive(n, "confirm_rad", w, l.confirm_rad);
-    r.get(n, "polish_evaluations", w, &l.polish_evaluations);
-    if (l.polish_evaluations < 0) r.fail(w + ".polish_evaluations", "must be >= 0");
     l.query_spacing_m = r.positive(n, "query_spacing_m", w, l.query_spacing_m);
     l.query_max_range_m = r.non_negative(n, "query_max_range_m", w, l.query_max_range_m);
     l.min_travel_m = r.non_negative(n, "min_travel_m", w, l.min_travel_m);

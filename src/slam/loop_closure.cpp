@@ -8,7 +8,6 @@
 #include <utility>
 
 #include "flock_slam/common/cpu_time.h"
-#include "flock_slam/matching/monte_carlo_matcher.h"
 
 namespace flock_slam::slam {
 namespace {
@@ -139,11 +138,8 @@ geometry::LaserScan CompactScan::expand() const {
 }
 
 LoopClosure::LoopClosure(const LoopClosureConfig& config, double cell_size_m, const map::ScanUpdateConfig& update,
-                         const matching::ScanPointsConfig& points, std::uint64_t seed)
-    : config_(config), cell_size_m_(cell_size_m), update_(update), points_config_(points),
-      // Its own stream: the local matcher's samples do not depend on whether
-      // the global layer is on.
-      random_(seed ^ 0x9e3779b97f4a7c15ULL) {}
+                         const matching::ScanPointsConfig& points)
+    : config_(config), cell_size_m_(cell_size_m), update_(update), points_config_(points) {}
 
 void LoopClosure::start_submap(const Pose2& pose) {
   Submap s;
@@ -231,7 +227,7 @@ const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
   }
   SubmapGrid g;
   g.submap = submap;
-  g.map = std::make_unique<map::GridMap<map::TbmCell>>(cell_size_m_);
+  map::GridMap<map::TbmCell> grid(cell_size_m_);
   map::ScanUpdateConfig update = update_;
   // No blur in front of the hits: it moves a wall's peak towards the robot
   // that saw it, which a match seen from elsewhere reads as a shift.
@@ -240,12 +236,10 @@ const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
     update.max_range_m = config_.submap_range_m;
   }
   for (const StoredScan& s : submaps_[static_cast<std::size_t>(submap)].scans) {
-    map::add_scan(g.map.get(), s.scan.expand(), s.local, update);
+    map::add_scan(&grid, s.scan.expand(), s.local, update);
   }
   constexpr int kLevels = 5;
-  g.match = std::make_unique<matching::MatchGrid>(*g.map, kLevels, 1 << kLevels);
-  // The grid itself is needed only by the polish.
-  if (config_.polish_evaluations <= 0) g.map.reset();
+  g.match = std::make_unique<matching::MatchGrid>(grid, kLevels, 1 << kLevels);
   grids_.push_front(std::move(g));
   while (static_cast<int>(grids_.size()) > std::max(1, config_.cached_submap_grids)) grids_.pop_back();
   return grids_.front();
@@ -302,19 +296,7 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
     const bool ambiguous = static_cast<int>(r.candidates.size()) >= b.runner_up_candidates ||
                            r.ambiguity > config_.max_ambiguity;
     if (ambiguous) continue;
-    Pose2 matched = r.pose;
-    if (config_.polish_evaluations > 0) {
-      matching::MonteCarloConfig polish;
-      polish.budget_evaluations = config_.polish_evaluations;
-      polish.sigma_translation_m = cell_size_m_;
-      polish.sigma_rotation_rad = 0.01;
-      polish.levels = 3;
-      polish.prior_translation_weight = 0.0;
-      polish.prior_rotation_weight = 0.0;
-      const matching::MatchResult m = matching::monte_carlo_match(*g.map, query, r.pose, polish, &random_);
-      const Pose2 step = r.pose.between(m.pose);
-      if (step.translation_norm() <= cell_size_m_ && std::abs(step.theta()) <= 0.02) matched = m.pose;
-    }
+    const Pose2 matched = r.pose;
     // How well the match is fixed, direction by direction: the spread of
     // the poses about as good as it (along a corridor, wide), with the
     // match's own noise as a floor.
@@ -448,7 +430,7 @@ std::size_t LoopClosure::bytes() const {
   for (const Submap& s : submaps_) {
     for (const StoredScan& stored : s.scans) total += stored.scan.bytes() + sizeof(Pose2);
   }
-  for (const SubmapGrid& g : grids_) total += (g.map ? g.map->bytes() : 0) + g.match->bytes();
+  for (const SubmapGrid& g : grids_) total += g.match->bytes();
   for (const RecentScan& r : recent_) total += r.points.size() * (sizeof(geometry::Point2) + sizeof(float));
   return total;
 }

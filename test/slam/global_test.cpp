@@ -211,7 +211,7 @@ class LoopInOffice : public ::testing::Test {
 TEST_F(LoopInOffice, LoopEdgesAgreeWithTheTruth) {
   LoopClosureConfig config;
   const SlamConfig slam;
-  LoopClosure loop(config, slam.cell_size_m, slam.map_update, slam.scan_points, 1);
+  LoopClosure loop(config, slam.cell_size_m, slam.map_update, slam.scan_points);
   const std::vector<Pose2> truth = route();
   for (std::size_t i = 0; i < truth.size(); ++i) {
     const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;

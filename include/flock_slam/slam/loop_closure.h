@@ -23,7 +23,6 @@
 #include <string>
 #include <vector>
 
-#include "flock_slam/common/random.h"
 #include "flock_slam/geometry/laser_scan.h"
 #include "flock_slam/geometry/pose2.h"
 #include "flock_slam/map/cell.h"
@@ -83,7 +82,6 @@ struct LoopClosureConfig {
   int confirm_within_searches = 6;
   double max_loop_chi2 = 25.0;    // after optimising, a loop edge with a larger error is dropped
   double rerender_m = 0.02;       // a scan moved more than this: the agent re-renders its grid
-  int polish_evaluations = 0;  // Monte-Carlo polish of the match below the grid's step (0: off)
   int cached_submap_grids = 2;    // submap grids kept for searching (built again when evicted)
   double submap_range_m = 15.0;   // a submap's grid holds returns up to this range (bounds its size)
 };
@@ -144,7 +142,7 @@ struct LoopSearchReport {
 class LoopClosure {
  public:
   LoopClosure(const LoopClosureConfig& config, double cell_size_m, const map::ScanUpdateConfig& update,
-              const matching::ScanPointsConfig& points, std::uint64_t seed);
+              const matching::ScanPointsConfig& points);
 
   // Every scan the agent did not skip, at its pose (for the trajectory).
   void add_pose(geometry::StampNs stamp, const geometry::Pose2& pose);
@@ -195,7 +193,6 @@ class LoopClosure {
   };
   struct SubmapGrid {
     int submap = 0;
-    std::unique_ptr<map::GridMap<map::TbmCell>> map;
     std::unique_ptr<matching::MatchGrid> match;
   };
   struct RecentScan {
@@ -227,7 +224,6 @@ class LoopClosure {
   double cell_size_m_;
   map::ScanUpdateConfig update_;
   matching::ScanPointsConfig points_config_;
-  common::Random random_;
   PoseGraph graph_;
   std::vector<Submap> submaps_;
   std::vector<PoseRecord> poses_;
