@@ -20,6 +20,8 @@
   <depend>std_msgs</depend>
   <depend>std_srvs</depend>
   <depend>rosbag</depend>
+  <depend>roslz4</depend>
+  <depend>bzip2</depend>
   <depend>sensor_msgs</depend>
   <depend>nav_msgs</depend>
   <depend>geometry_msgs</depend>

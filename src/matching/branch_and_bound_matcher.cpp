@@ -44,22 +44,26 @@ MatchGrid::MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_
   width_ = cmax_x - cmin_x + 1 + 2 * pad_cells;
   height_ = cmax_y - cmin_y + 1 + 2 * pad_cells;
   const std::size_t size = static_cast<std::size_t>(width_) * height_;
-  pyramid_.assign(static_cast<std::size_t>(levels) + 1, std::vector<float>(size, 0.0f));
-  std::vector<float>& base = pyramid_[0];
+  pyramid_.assign(static_cast<std::size_t>(levels) + 1, std::vector<std::uint8_t>(size, 0));
+  const auto quantised = [](double p) {
+    return static_cast<std::uint8_t>(std::lround(std::clamp(p, 0.0, 1.0) * 255.0));
+  };
+  const std::uint8_t unknown_q = quantised(unknown);
+  std::vector<std::uint8_t>& base = pyramid_[0];
   for (int y = b.min_y; y <= b.max_y; ++y) {
     const std::size_t row = static_cast<std::size_t>(floor_div(y, coarsen) - min_y_) * width_;
     for (int x = b.min_x; x <= b.max_x; ++x) {
       const map::TbmCell& cell = map.at(x, y);
-      float& v = base[row + static_cast<std::size_t>(floor_div(x, coarsen) - min_x_)];
-      v = std::max(v, cell.known() ? static_cast<float>(cell.probability()) : unknown);
+      std::uint8_t& v = base[row + static_cast<std::size_t>(floor_div(x, coarsen) - min_x_)];
+      v = std::max(v, cell.known() ? quantised(cell.probability()) : unknown_q);
     }
   }
   for (int h = 1; h <= levels; ++h) {
     const int s = 1 << (h - 1);
-    const std::vector<float>& below = pyramid_[static_cast<std::size_t>(h) - 1];
-    std::vector<float>& level = pyramid_[static_cast<std::size_t>(h)];
-    const auto get = [&](int x, int y) {
-      return x < width_ && y < height_ ? below[static_cast<std::size_t>(y) * width_ + x] : 0.0f;
+    const std::vector<std::uint8_t>& below = pyramid_[static_cast<std::size_t>(h) - 1];
+    std::vector<std::uint8_t>& level = pyramid_[static_cast<std::size_t>(h)];
+    const auto get = [&](int x, int y) -> std::uint8_t {
+      return x < width_ && y < height_ ? below[static_cast<std::size_t>(y) * width_ + x] : 0;
     };
     for (int y = 0; y < height_; ++y) {
       for (int x = 0; x < width_; ++x) {

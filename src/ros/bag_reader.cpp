@@ -1,8 +1,6 @@
 #include "flock_slam/ros/bag_reader.h"
 
 #include <nav_msgs/Odometry.h>
-#include <rosbag/bag.h>
-#include <rosbag/view.h>
 #include <sensor_msgs/LaserScan.h>
 #include <tf2_msgs/TFMessage.h>
 
@@ -48,32 +46,14 @@ struct StaticTransform {
 
 }  // namespace
 
-struct BagReader::Iterator {
-  rosbag::View::iterator current;
-  rosbag::View::iterator end;
-};
-
 BagReader::BagReader(const std::string& path, const BagReaderOptions& options)
     : path_(path),
-      bag_(std::make_unique<rosbag::Bag>()),
       max_extrapolation_ns_(geometry::from_seconds(options.max_extrapolation_s)),
       tf_topic_(options.tf_topic),
       tf_static_topic_(options.tf_static_topic) {
-  try {
-    bag_->open(path, rosbag::bagmode::Read);
-  } catch (const rosbag::BagException& error) {
-    throw std::runtime_error("cannot open bag '" + path + "': " + error.what());
-  }
-  {
-    rosbag::View all(*bag_);
-    for (const rosbag::ConnectionInfo* info : all.getConnections()) {
-      topic_types_[info->topic] = info->datatype;
-    }
-    for (const auto& [topic, type] : topic_types_) {
-      rosbag::View one(*bag_, rosbag::TopicQuery(topic));
-      topic_counts_[topic] = one.size();
-    }
-  }
+  bag_ = std::make_unique<BagFile>(path);
+  topic_types_ = bag_->topic_types();
+  topic_counts_ = bag_->topic_counts();
   if (options.scan_topic.empty()) {
     scan_topic_ = only_topic_of_type(topic_types_, kScanType, path, "--scan-topic");
   } else {
@@ -88,8 +68,7 @@ BagReader::BagReader(const std::string& path, const BagReaderOptions& options)
   if (scan_messages_ == 0) throw std::runtime_error("bag '" + path + "': topic " + scan_topic_ + " is empty");
   resolve_frames(options);
   load_odometry(options);
-  scan_view_ = std::make_unique<rosbag::View>(*bag_, rosbag::TopicQuery(scan_topic_));
-  iterator_ = std::make_unique<Iterator>(Iterator{scan_view_->begin(), scan_view_->end()});
+  scan_entries_ = bag_->entries(scan_topic_);
 }
 
 BagReader::~BagReader() = default;
@@ -111,15 +90,14 @@ std::string BagReader::frame_id(const std::string& name) {
 
 void BagReader::resolve_frames(const BagReaderOptions& options) {
   {
-    rosbag::View first(*bag_, rosbag::TopicQuery(scan_topic_));
-    const auto scan = first.begin()->instantiate<sensor_msgs::LaserScan>();
+    const std::vector<BagEntry> scans = bag_->entries(scan_topic_);
+    const auto scan = scans.empty() ? std::nullopt : bag_->read<sensor_msgs::LaserScan>(scans.front());
     if (!scan) throw std::runtime_error("bag '" + path_ + "': cannot decode " + scan_topic_);
     laser_frame_ = frame_id(scan->header.frame_id);
   }
   std::map<std::string, StaticTransform> statics;
-  rosbag::View tf_static(*bag_, rosbag::TopicQuery(tf_static_topic_));
-  for (const rosbag::MessageInstance& m : tf_static) {
-    const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+  for (const BagEntry& m : bag_->entries(tf_static_topic_)) {
+    const auto msg = bag_->read<tf2_msgs::TFMessage>(m);
     if (!msg) continue;
     for (const auto& t : msg->transforms) {
       statics[frame_id(t.child_frame_id)] = {frame_id(t.header.frame_id), to_pose2(t.transform)};
@@ -134,11 +112,11 @@ void BagReader::resolve_frames(const BagReaderOptions& options) {
       bool constant = true;
     };
     std::map<std::string, Seen> seen;
-    rosbag::View tf(*bag_, rosbag::TopicQuery(tf_topic_));
-    const ros::Time until = tf.getBeginTime() + ros::Duration(30.0);
-    for (const rosbag::MessageInstance& m : tf) {
-      if (m.getTime() > until) break;
-      const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+    const std::vector<BagEntry> tf = bag_->entries(tf_topic_);
+    const std::uint64_t until = tf.empty() ? 0 : tf.front().time_ns + 30000000000ull;
+    for (const BagEntry& m : tf) {
+      if (m.time_ns > until) break;
+      const auto msg = bag_->read<tf2_msgs::TFMessage>(m);
       if (!msg) continue;
       for (const auto& t : msg->transforms) {
         const StaticTransform now{frame_id(t.header.frame_id), to_pose2(t.transform)};
@@ -189,9 +167,8 @@ void BagReader::load_odometry(const BagReaderOptions& options) {
   geometry::PoseTimeline from_tf;
   std::string tf_parent;
   if (odom_source_ != "odom_topic" && topic_types_.count(tf_topic_)) {
-    rosbag::View tf(*bag_, rosbag::TopicQuery(tf_topic_));
-    for (const rosbag::MessageInstance& m : tf) {
-      const auto msg = m.instantiate<tf2_msgs::TFMessage>();
+    for (const BagEntry& m : bag_->entries(tf_topic_)) {
+      const auto msg = bag_->read<tf2_msgs::TFMessage>(m);
       if (!msg) continue;
       for (const auto& t : msg->transforms) {
         if (frame_id(t.child_frame_id) != base_frame_) continue;
@@ -227,9 +204,8 @@ void BagReader::load_odometry(const BagReaderOptions& options) {
       throw std::runtime_error("bag '" + path_ + "' has no Odometry topic '" + topic +
                                "' (Odometry topics: " + list_of(topic_types_, kOdomType) + ")");
     }
-    rosbag::View odom(*bag_, rosbag::TopicQuery(topic));
-    for (const rosbag::MessageInstance& m : odom) {
-      const auto msg = m.instantiate<nav_msgs::Odometry>();
+    for (const BagEntry& m : bag_->entries(topic)) {
+      const auto msg = bag_->read<nav_msgs::Odometry>(m);
       if (!msg) continue;
       if (odom_frame_.empty()) odom_frame_ = frame_id(msg->header.frame_id);
       odometry_.add(to_stamp(msg->header.stamp), to_pose2(msg->pose.pose));
@@ -241,10 +217,9 @@ void BagReader::load_odometry(const BagReaderOptions& options) {
 }
 
 std::optional<ScanRecord> BagReader::next() {
-  while (iterator_->current != iterator_->end) {
-    const rosbag::MessageInstance& m = *iterator_->current;
-    const auto msg = m.instantiate<sensor_msgs::LaserScan>();
-    ++iterator_->current;
+  while (next_scan_ < scan_entries_.size()) {
+    const auto msg = bag_->read<sensor_msgs::LaserScan>(scan_entries_[next_scan_]);
+    ++next_scan_;
     if (!msg) continue;
     ++stats_.scans_read;
     ScanRecord record;

@@ -225,6 +225,10 @@ const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
       return grids_.front();
     }
   }
+  // Room for the new one first: at most cached_submap_grids are ever alive.
+  while (!grids_.empty() && static_cast<int>(grids_.size()) >= std::max(1, config_.cached_submap_grids)) {
+    grids_.pop_back();
+  }
   SubmapGrid g;
   g.submap = submap;
   map::GridMap<map::TbmCell> grid(cell_size_m_);
@@ -241,7 +245,6 @@ const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
   constexpr int kLevels = 5;
   g.match = std::make_unique<matching::MatchGrid>(grid, kLevels, 1 << kLevels);
   grids_.push_front(std::move(g));
-  while (static_cast<int>(grids_.size()) > std::max(1, config_.cached_submap_grids)) grids_.pop_back();
   return grids_.front();
 }
 

@@ -10,6 +10,7 @@
 // ratio as the ambiguity.
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "flock_slam/geometry/pose2.h"
@@ -62,6 +63,9 @@ struct BranchAndBoundResult {
 // The map's occupancy over a window, and its max-pooled pyramid: level h
 // holds, at (x, y), the largest probability in the 2^h × 2^h block whose
 // lowest corner is (x, y). Built once per map and reused for every scan.
+// A cell is one byte, the probability in 255ths (rounded): a quarter of
+// floats, and every level is still the exact maximum of the level below, so
+// the bounds stay bounds of the (quantised) scores.
 class MatchGrid {
  public:
   // Covers the map's known cells, padded by `pad_cells` (of this grid) on
@@ -72,20 +76,21 @@ class MatchGrid {
   // above lets a query reach past what this map has seen.
   MatchGrid(const map::GridMap<map::TbmCell>& map, int levels, int pad_cells, int coarsen = 1, float unknown = 0.0f);
   double cell_size_m() const { return cell_size_m_; }
-  std::size_t bytes() const { return pyramid_.size() * static_cast<std::size_t>(width_) * height_ * sizeof(float); }
+  std::size_t bytes() const { return pyramid_.size() * static_cast<std::size_t>(width_) * height_; }
   int levels() const { return static_cast<int>(pyramid_.size()) - 1; }
   // Level h at cell (x, y) of the map's frame; 0 outside.
   float at(int level, int x, int y) const {
     x -= min_x_;
     y -= min_y_;
     if (x < 0 || y < 0 || x >= width_ || y >= height_) return 0.0f;
-    return pyramid_[static_cast<std::size_t>(level)][static_cast<std::size_t>(y) * width_ + x];
+    return kUnit * pyramid_[static_cast<std::size_t>(level)][static_cast<std::size_t>(y) * width_ + x];
   }
 
  private:
+  static constexpr float kUnit = 1.0f / 255.0f;
   double cell_size_m_;
   int min_x_ = 0, min_y_ = 0, width_ = 0, height_ = 0;
-  std::vector<std::vector<float>> pyramid_;
+  std::vector<std::vector<std::uint8_t>> pyramid_;
 };
 
 BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoints& points,

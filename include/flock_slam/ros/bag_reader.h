@@ -2,6 +2,7 @@
 // (odom → base_link) interpolated at the scan's stamp and the laser's mount
 // (base_link → laser, from /tf_static). Used by the offline tools, which run
 // without a roscore. Topics and frames are found in the bag when not given.
+// The bag is read by the project's own reader (ros/bag_file.h), not rosbag's.
 #pragma once
 
 #include <map>
@@ -11,13 +12,9 @@
 #include <vector>
 
 #include "flock_slam/geometry/laser_scan.h"
+#include "flock_slam/ros/bag_file.h"
 #include "flock_slam/geometry/pose_timeline.h"
 #include "flock_slam/slam/config.h"
-
-namespace rosbag {
-class Bag;
-class View;
-}  // namespace rosbag
 
 namespace flock_slam::ros_bridge {
 
@@ -78,10 +75,9 @@ class BagReader {
   void load_odometry(const BagReaderOptions& options);
 
   std::string path_;
-  std::unique_ptr<rosbag::Bag> bag_;
-  std::unique_ptr<rosbag::View> scan_view_;
-  struct Iterator;
-  std::unique_ptr<Iterator> iterator_;
+  std::unique_ptr<BagFile> bag_;
+  std::vector<BagEntry> scan_entries_;
+  std::size_t next_scan_ = 0;
   std::map<std::string, std::size_t> topic_counts_;
   std::map<std::string, std::string> topic_types_;
   std::string scan_topic_;
