@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <deque>
 #include <stdexcept>
 #include <type_traits>
+#include <utility>
 
 #include "flock_slam/common/cpu_time.h"
 #include "flock_slam/common/random.h"
@@ -164,7 +166,7 @@ class GridAgent : public Agent {
     }
     const double updated = common::thread_cpu_ms();
     result.update_ms = updated - matched;
-    if (loop_ && result.map_updated) close_loops(&result);
+    if (loop_ && result.map_updated) close_loops(&result, odom);
     result.loop_ms = common::thread_cpu_ms() - updated;
     result.pose = pose_;
     return result;
@@ -286,6 +288,7 @@ class GridAgent : public Agent {
  private:
   void make_global_layer() {
     loop_.reset();
+    map_scan_odom_.clear();
     if (config_.loop_closure.enabled) {
       loop_ = std::make_unique<LoopClosure>(config_.loop_closure, config_.cell_size_m, config_.map_update,
                                             config_.scan_points);
@@ -295,15 +298,33 @@ class GridAgent : public Agent {
   // The global layer's turn after a scan entered the map: on a loop
   // closure every pose the agent holds follows the optimised graph, and the
   // grid is rendered again from the stored scans when they moved visibly.
-  void close_loops(StepResult* result) {
+  void close_loops(StepResult* result, const std::optional<Pose2>& odom) {
+    // The odometry at each recent map scan, for an outcome that comes late.
+    map_scan_odom_.emplace_back(loop_->map_scans(), odom);
+    while (static_cast<int>(map_scan_odom_.size()) > config_.loop_closure.apply_after_scans + 2) {
+      map_scan_odom_.pop_front();
+    }
     const LoopSearchReport report = loop_->maybe_close(pose_);
-    stats_.loop_cpu_ms += report.cpu_ms;
+    stats_.loop_cpu_ms += report.cpu_ms + report.worker_cpu_ms;
+    stats_.loop_scan_path_cpu_ms += report.cpu_ms;
+    stats_.loop_wait_ms += report.wait_ms;
     if (!report.optimised) return;
     result->loop_closed = true;
     result->reason = report.description;
-    pose_ = loop_->corrected(pose_);
-    last_update_pose_ = loop_->corrected(last_update_pose_);
-    odom_anchor_pose_ = loop_->corrected(odom_anchor_pose_);
+    // Where the robot is now: the optimised graph moved its submap. An
+    // outcome acted on some map scans after its search is carried from the
+    // search's optimised pose by odometry instead: over those scans the
+    // local matcher may already have snapped partly onto the old map, and
+    // the correction would then be counted twice.
+    Pose2 move = loop_->corrected(pose_) * pose_.inverse();
+    if (report.late && odom) {
+      for (const auto& [index, at] : map_scan_odom_) {
+        if (index == report.searched_map_scan && at) move = (report.searched_pose * at->between(*odom)) * pose_.inverse();
+      }
+    }
+    pose_ = move * pose_;
+    last_update_pose_ = move * last_update_pose_;
+    odom_anchor_pose_ = move * odom_anchor_pose_;
     if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_) return;
     const double start = common::thread_cpu_ms();
     map_.clear();
@@ -346,6 +367,7 @@ class GridAgent : public Agent {
   Pose2 pose_;
   Pose2 last_update_pose_;
   std::optional<Pose2> last_odom_;  // the odometry when it last moved
+  std::deque<std::pair<int, std::optional<Pose2>>> map_scan_odom_;  // (map scan count, odometry) of the last few
   Pose2 odom_anchor_pose_;          // our pose at that scan
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;

@@ -127,7 +127,7 @@ SlamConfig load_slam_config(const std::string& path) {
                   "runner_up_rotation_rad", "sequential_sigma_m", "sequential_sigma_per_m", "sequential_sigma_rad",
                   "sequential_sigma_rad_per_m", "loop_sigma_m", "loop_sigma_rad", "spread_cells", "spread_share", "agree_chi2", "confirmations", "confirm_m", "confirm_rad",
                   "confirm_within_searches", "max_loop_chi2", "rerender_m",
-                  "cached_submap_grids", "submap_range_m"});
+                  "cached_submap_grids", "submap_range_m", "background", "apply_after_scans"});
     auto& l = c.loop_closure;
     r.get(n, "enabled", w, &l.enabled);
     const auto at_least_one = [&](const char* key, int* value) {
@@ -169,6 +169,8 @@ SlamConfig load_slam_config(const std::string& path) {
     l.agree_chi2 = r.non_negative(n, "agree_chi2", w, l.agree_chi2);
     l.rerender_m = r.non_negative(n, "rerender_m", w, l.rerender_m);
     l.submap_range_m = r.non_negative(n, "submap_range_m", w, l.submap_range_m);
+    r.get(n, "background", w, &l.background);
+    at_least_one("apply_after_scans", &l.apply_after_scans);
   }
   return c;
 }

@@ -1,7 +1,15 @@
 #include "flock_slam/slam/loop_closure.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <cstdio>
 #include <limits>
 #include <unordered_set>
@@ -218,7 +226,7 @@ matching::ScanPoints LoopClosure::make_query(const Pose2& pose) const {
   return query;
 }
 
-const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
+const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap, const std::vector<StoredScan>& scans) {
   for (auto it = grids_.begin(); it != grids_.end(); ++it) {
     if (it->submap == submap) {
       grids_.splice(grids_.begin(), grids_, it);
@@ -239,21 +247,116 @@ const LoopClosure::SubmapGrid& LoopClosure::grid_of(int submap) {
   if (config_.submap_range_m > 0.0 && (update.max_range_m <= 0.0 || update.max_range_m > config_.submap_range_m)) {
     update.max_range_m = config_.submap_range_m;
   }
-  for (const StoredScan& s : submaps_[static_cast<std::size_t>(submap)].scans) {
-    map::add_scan(&grid, s.scan.expand(), s.local, update);
-  }
+  for (const StoredScan& s : scans) map::add_scan(&grid, s.scan.expand(), s.local, update);
   constexpr int kLevels = 5;
   g.match = std::make_unique<matching::MatchGrid>(grid, kLevels, 1 << kLevels);
   grids_.push_front(std::move(g));
+  std::size_t bytes = 0;
+  for (const SubmapGrid& cached : grids_) bytes += cached.match->bytes();
+  grid_bytes_ = bytes;
   return grids_.front();
 }
 
+// The worker thread: one search at a time, handed over and taken back by
+// the scan path; it runs at a lower scheduling priority than the scan path.
+class LoopClosure::Worker {
+ public:
+  explicit Worker(LoopClosure* owner) : owner_(owner), thread_([this] { run(); }) {}
+  ~Worker() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
+  }
+  void submit(const SearchJob* job) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job_ = job;
+      done_ = false;
+    }
+    wake_.notify_all();
+  }
+  // The outcome of the job submitted last; blocks until it is there.
+  SearchOutcome wait(double* waited_ms) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const auto start = std::chrono::steady_clock::now();
+    wake_.wait(lock, [this] { return done_; });
+    *waited_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    return outcome_;
+  }
+
+ private:
+  void run() {
+    // Below the scan path: on a loaded machine the search waits, not the scan.
+    setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 10);
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      wake_.wait(lock, [this] { return stop_ || job_ != nullptr; });
+      if (stop_) return;
+      const SearchJob* job = job_;
+      job_ = nullptr;
+      lock.unlock();
+      SearchOutcome outcome = owner_->run_search(*job);
+      lock.lock();
+      outcome_ = outcome;
+      done_ = true;
+      wake_.notify_all();
+    }
+  }
+
+  LoopClosure* owner_;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  const SearchJob* job_ = nullptr;
+  SearchOutcome outcome_;
+  bool done_ = true;
+  bool stop_ = false;
+  std::thread thread_;  // last: started once the rest is ready
+};
+
+LoopClosure::~LoopClosure() { worker_.reset(); }
+
 LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
   LoopSearchReport report;
-  if (!config_.enabled || submaps_.size() < 2 || map_scans_ % std::max(1, config_.search_every_scans) != 0) return report;
-  report.searched = true;
-  ++searches_;
+  if (!config_.enabled) return report;
   const double start = common::thread_cpu_ms();
+  // The outcome of the search in flight, once it is due.
+  if (in_flight_ && map_scans_ >= in_flight_->apply_at) {
+    double waited = 0.0;
+    const SearchOutcome outcome = worker_->wait(&waited);
+    report.wait_ms = waited;
+    wait_ms_ += waited;
+    const SearchJob job = std::move(*in_flight_);
+    in_flight_.reset();
+    report.worker_cpu_ms = outcome.cpu_ms;
+    search_cpu_ms_ += outcome.cpu_ms;
+    apply(job, outcome, &report);
+  }
+  // A new search, when one is due and none is in flight; from where the
+  // robot is now if that outcome just moved the graph (the caller's pose is
+  // still in the frame before it).
+  if (!in_flight_ && submaps_.size() >= 2 && map_scans_ % std::max(1, config_.search_every_scans) == 0) {
+    report.searched = true;
+    std::optional<SearchJob> job = plan_search(report.optimised ? corrected(pose) : pose);
+    report.candidates = job ? static_cast<int>(job->candidates.size()) : 0;
+    if (job && config_.background) {
+      in_flight_ = std::move(job);
+      if (!worker_) worker_ = std::make_unique<Worker>(this);
+      worker_->submit(&*in_flight_);
+    } else if (job) {
+      const SearchOutcome outcome = run_search(*job);
+      search_cpu_ms_ += outcome.cpu_ms;
+      apply(*job, outcome, &report);
+    }
+  }
+  report.cpu_ms = common::thread_cpu_ms() - start;
+  return report;
+}
+
+std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose) {
+  ++searches_;
   // Older submaps the robot is back near, nearest first.
   std::vector<std::pair<double, int>> near;
   for (int i = 0; i + 1 < static_cast<int>(submaps_.size()); ++i) {
@@ -268,22 +371,27 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
   }
   std::sort(near.begin(), near.end());
   if (static_cast<int>(near.size()) > config_.max_candidates) near.resize(static_cast<std::size_t>(config_.max_candidates));
-  report.candidates = static_cast<int>(near.size());
-  if (near.empty()) {
-    report.cpu_ms = common::thread_cpu_ms() - start;
-    return report;
-  }
-  const matching::ScanPoints query = make_query(pose);
-  const int active = static_cast<int>(submaps_.size()) - 1;
-  const Pose2 local = graph_.pose(submaps_.back().node).between(pose);
-  int new_edge = -1;
+  if (near.empty()) return std::nullopt;
+  SearchJob job;
+  job.search = searches_;
+  job.pose = pose;
+  job.active = static_cast<int>(submaps_.size()) - 1;
+  job.local = graph_.pose(submaps_.back().node).between(pose);
+  job.travel_m = travel_m_;
+  job.query = make_query(pose);
+  job.map_scan = map_scans_;
+  job.apply_at = map_scans_ + std::max(1, config_.apply_after_scans);
   for (const auto& [distance, i] : near) {
     const Submap& s = submaps_[static_cast<std::size_t>(i)];
+    SearchJob::Candidate c;
+    c.submap = i;
+    c.scans = &s.scans;
+    c.prior = graph_.pose(s.node).between(pose);
     // The drift the local SLAM may have gathered: since the robot left the
     // submap, or since its pose was last tied to the graph by a loop edge,
     // whichever is shorter.
     const double since_m = std::min(travel_m_ - s.travel_end_m, travel_m_ - travel_at_last_loop_m_);
-    matching::BranchAndBoundConfig b;
+    matching::BranchAndBoundConfig& b = c.search;
     b.window_translation_m = std::min(config_.window_max_m, config_.window_m + config_.window_per_m * since_m);
     b.window_rotation_rad = std::min(config_.window_max_rad, config_.window_rad + config_.window_rad_per_m * since_m);
     b.runner_up_min_distance_m = config_.runner_up_distance_m;
@@ -291,28 +399,59 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
     b.exact_runner_up_share = config_.max_ambiguity;
     b.runner_up_candidates = 4;
     b.min_score = config_.min_score;
-    const SubmapGrid& g = grid_of(i);
+    job.candidates.push_back(c);
+  }
+  return job;
+}
+
+LoopClosure::SearchOutcome LoopClosure::run_search(const SearchJob& job) {
+  SearchOutcome out;
+  const double start = common::thread_cpu_ms();
+  for (std::size_t k = 0; k < job.candidates.size(); ++k) {
+    const SearchJob::Candidate& c = job.candidates[k];
+    const SubmapGrid& g = grid_of(c.submap, *c.scans);
+    matching::BranchAndBoundConfig b = c.search;
     b.levels = g.match->levels();
-    const Pose2 prior = graph_.pose(s.node).between(pose);
-    const matching::BranchAndBoundResult r = matching::branch_and_bound_match(*g.match, query, prior, b);
+    const matching::BranchAndBoundResult r = matching::branch_and_bound_match(*g.match, job.query, c.prior, b);
     if (!r.found || r.score < config_.min_score) continue;
     const bool ambiguous = static_cast<int>(r.candidates.size()) >= b.runner_up_candidates ||
                            r.ambiguity > config_.max_ambiguity;
     if (ambiguous) continue;
-    const Pose2 matched = r.pose;
     // How well the match is fixed, direction by direction: the spread of
     // the poses about as good as it (along a corridor, wide), with the
     // match's own noise as a floor.
-    const double step = angular_step(query, g.match->cell_size_m());
-    const MatchSpread spread = match_spread(*g.match, query, matched, config_.spread_cells, config_.spread_share, step);
+    const double step = angular_step(job.query, g.match->cell_size_m());
+    const MatchSpread spread =
+        match_spread(*g.match, job.query, r.pose, config_.spread_cells, config_.spread_share, step);
     const double floor_xy = config_.loop_sigma_m * config_.loop_sigma_m;
-    const double cov[3] = {spread.covariance_xy[0] + floor_xy, spread.covariance_xy[1],
-                           spread.covariance_xy[2] + floor_xy};
-    const double var_theta = spread.variance_theta + config_.loop_sigma_rad * config_.loop_sigma_rad;
+    out.covariance_xy[0] = spread.covariance_xy[0] + floor_xy;
+    out.covariance_xy[1] = spread.covariance_xy[1];
+    out.covariance_xy[2] = spread.covariance_xy[2] + floor_xy;
+    out.variance_theta = spread.variance_theta + config_.loop_sigma_rad * config_.loop_sigma_rad;
+    out.matched = true;
+    out.candidate = static_cast<int>(k);
+    out.result = r;
+    break;  // one match a search: the next search comes a few scans later
+  }
+  out.cpu_ms = common::thread_cpu_ms() - start;
+  return out;
+}
+
+void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, LoopSearchReport* report) {
+  int new_edge = -1;
+  if (outcome.matched) {
+    const SearchJob::Candidate& c = job.candidates[static_cast<std::size_t>(outcome.candidate)];
+    const int i = c.submap;
+    const Submap& s = submaps_[static_cast<std::size_t>(i)];
+    const matching::BranchAndBoundResult& r = outcome.result;
+    const Pose2 matched = r.pose;
+    const Pose2& prior = c.prior;
+    const double* cov = outcome.covariance_xy;
+    const double var_theta = outcome.variance_theta;
     PoseGraphEdge edge;
     edge.from = s.node;
-    edge.to = submaps_[static_cast<std::size_t>(active)].node;
-    edge.relative = matched * local.inverse();
+    edge.to = submaps_[static_cast<std::size_t>(job.active)].node;
+    edge.relative = matched * job.local.inverse();
     edge.sigma_xy_m = config_.loop_sigma_m;
     edge.sigma_theta_rad = std::sqrt(var_theta);
     for (int k = 0; k < 3; ++k) edge.covariance_xy[k] = cov[k];
@@ -324,55 +463,52 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
     const double offset_chi2 = mahalanobis_sq(cov, var_theta, off_in_submap);
     char text[320];
     std::snprintf(text, sizeof(text),
-                  "loop match in submap %d of %zu (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
+                  "loop match in submap %d of %d (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
                   "estimate = chi2 %.1f with sigmas %.2f x %.2f m / %.3f rad, window %.2f m / %.2f rad)",
-                  i, submaps_.size(), r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
-                  std::sqrt(cov[0]), std::sqrt(cov[2]), std::sqrt(var_theta), b.window_translation_m,
-                  b.window_rotation_rad);
-    linked_.insert({i, active});
+                  i, job.active + 1, r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
+                  std::sqrt(cov[0]), std::sqrt(cov[2]), std::sqrt(var_theta), c.search.window_translation_m,
+                  c.search.window_rotation_rad);
+    linked_.insert({i, job.active});
     if (offset_chi2 < config_.agree_chi2) {
       // The local SLAM closed this loop itself: an anchor for later
       // optimisations, nothing moves now; and it contradicts a pending
       // correction.
       graph_.add_edge(edge);
-      travel_at_last_loop_m_ = travel_m_;
+      travel_at_last_loop_m_ = job.travel_m;
       ++loop_closures_;
       ++anchors_;
       pending_.reset();
-      report.accepted = 1;
-      report.description = std::string(text) + ": agrees, kept as an anchor";
-      break;
-    }
-    // A correction: where this match puts the robot, as a move of the
-    // current pose in the map frame. One match alone is not trusted with
-    // it: a second one, from a later search, must put the robot at the same
-    // place (after the motion in between) before the graph moves.
-    const Pose2 corrected = graph_.pose(s.node) * matched;
-    if (pending_ && config_.confirmations > 1) {
-      const Pose2 predicted = pending_->correction * pose;
-      const Pose2 d = predicted.between(corrected);
+      report->accepted = 1;
+      report->description = std::string(text) + ": agrees, kept as an anchor";
+    } else {
+      // A correction: where this match puts the robot, as a move of the
+      // current pose in the map frame. One match alone is not trusted with
+      // it: a second one, from a later search, must put the robot at the
+      // same place (after the motion in between) before the graph moves.
+      const Pose2 corrected = graph_.pose(s.node) * matched;
+      if (pending_ && config_.confirmations > 1) {
+        const Pose2 predicted = pending_->correction * job.pose;
+        const Pose2 d = predicted.between(corrected);
         if (d.translation_norm() < config_.confirm_m && std::abs(d.theta()) < config_.confirm_rad) {
-        ++pending_->count;
-        pending_->edges.push_back(edge);
-      } else {
+          ++pending_->count;
+          pending_->edges.push_back(edge);
+        } else {
+          pending_.reset();
+        }
+      }
+      if (!pending_) pending_ = Pending{corrected * job.pose.inverse(), 1, {edge}, job.search};
+      report->description =
+          std::string(text) + (pending_->count >= config_.confirmations ? ": confirmed" : ": to be confirmed");
+      if (pending_->count >= config_.confirmations) {
+        for (const PoseGraphEdge& e : pending_->edges) new_edge = graph_.add_edge(e);
+        travel_at_last_loop_m_ = job.travel_m;
         pending_.reset();
       }
     }
-    if (!pending_) pending_ = Pending{corrected * pose.inverse(), 1, {edge}, searches_};
-    report.description = std::string(text) + (pending_->count >= config_.confirmations ? ": confirmed" : ": to be confirmed");
-    if (pending_->count >= config_.confirmations) {
-      for (const PoseGraphEdge& e : pending_->edges) new_edge = graph_.add_edge(e);
-      travel_at_last_loop_m_ = travel_m_;
-      pending_.reset();
-    }
-    break;  // one match a search: the next search comes a few scans later
   }
-  if (pending_ && searches_ - pending_->search > config_.confirm_within_searches) pending_.reset();
-  if (new_edge < 0) {
-    report.cpu_ms = common::thread_cpu_ms() - start;
-    return report;
-  }
-  report.optimised = true;
+  if (pending_ && job.search - pending_->search > config_.confirm_within_searches) pending_.reset();
+  if (new_edge < 0) return;
+  report->optimised = true;
 
   std::vector<Pose2> before(static_cast<std::size_t>(graph_.nodes()));
   for (int k = 0; k < graph_.nodes(); ++k) before[static_cast<std::size_t>(k)] = graph_.pose(k);
@@ -397,28 +533,31 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
     if (worst < 0 || round == kMaxDrops) break;
     graph_.set_active(worst, false);
     ++rejected_;
-    ++report.rejected_edges;
+    ++report->rejected_edges;
     for (int k = 0; k < graph_.nodes(); ++k) graph_.set_pose(k, before[static_cast<std::size_t>(k)]);
   }
   if (graph_.edges()[static_cast<std::size_t>(new_edge)].active) {
     ++loop_closures_;
     ++corrections_;
-    report.accepted = 1;
+    report->accepted = 1;
   } else {
-    report.description += ", dropped: the optimised graph disagrees";
+    report->description += ", dropped: the optimised graph disagrees";
   }
-  const int active_node = submaps_[static_cast<std::size_t>(active)].node;
-  last_correction_ = graph_.pose(active_node) * before[static_cast<std::size_t>(active_node)].inverse();
+  // The robot is in the newest submap (which may be newer than the search's
+  // when its outcome came some scans later).
+  const int newest = submaps_.back().node;
+  report->late = job.apply_at > job.map_scan && map_scans_ > job.map_scan;
+  report->searched_map_scan = job.map_scan;
+  report->searched_pose = graph_.pose(submaps_[static_cast<std::size_t>(job.active)].node) * job.local;
+  last_correction_ = graph_.pose(newest) * before[static_cast<std::size_t>(newest)].inverse();
   for (const Submap& s : submaps_) {
     const Pose2& b = before[static_cast<std::size_t>(s.node)];
     const Pose2& a = graph_.pose(s.node);
     const double reach = std::hypot(s.centre.x, s.centre.y) + s.radius_m;
     const double shift = std::hypot(a.x() - b.x(), a.y() - b.y()) +
                          std::abs(geometry::normalize_angle(a.theta() - b.theta())) * reach;
-    report.max_shift_m = std::max(report.max_shift_m, shift);
+    report->max_shift_m = std::max(report->max_shift_m, shift);
   }
-  report.cpu_ms = common::thread_cpu_ms() - start;
-  return report;
 }
 
 std::vector<TimedPose> LoopClosure::trajectory() const {
@@ -429,11 +568,10 @@ std::vector<TimedPose> LoopClosure::trajectory() const {
 }
 
 std::size_t LoopClosure::bytes() const {
-  std::size_t total = poses_.capacity() * sizeof(PoseRecord) + submaps_.capacity() * sizeof(Submap);
+  std::size_t total = poses_.capacity() * sizeof(PoseRecord) + submaps_.size() * sizeof(Submap) + grid_bytes_;
   for (const Submap& s : submaps_) {
     for (const StoredScan& stored : s.scans) total += stored.scan.bytes() + sizeof(Pose2);
   }
-  for (const SubmapGrid& g : grids_) total += g.match->bytes();
   for (const RecentScan& r : recent_) total += r.points.size() * (sizeof(geometry::Point2) + sizeof(float));
   return total;
 }

@@ -135,6 +135,7 @@ class LoopInOffice : public ::testing::Test {
   struct Run {
     double worst_m = 0.0;  // over the second lap, optimised trajectory against the truth
     GlobalStats stats;
+    std::vector<TimedPose> optimized;
   };
 
   // Twice round the ring, 0.1 m a scan, turning on the spot at the corners.
@@ -158,10 +159,11 @@ class LoopInOffice : public ::testing::Test {
     return truth;
   }
 
-  Run drive(bool loop_closure, double range_m, double odometry_scale) {
+  Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false) {
     lidar_.range_max_m = range_m;
     SlamConfig config;
     config.loop_closure.enabled = loop_closure;
+    config.loop_closure.background = background;
     std::unique_ptr<Agent> agent = make_agent(config);
     common::Random noise(3);
     random_ = common::Random(11);  // the same scans with and without the global layer
@@ -186,6 +188,7 @@ class LoopInOffice : public ::testing::Test {
     Run run;
     run.stats = agent->global_stats();
     const std::vector<TimedPose> optimized = agent->optimized_trajectory();
+    run.optimized = optimized;
     EXPECT_EQ(optimized.size(), loop_closure ? truth.size() : 0u);
     for (std::size_t i = truth.size() / 2; i < truth.size(); ++i) {
       if (!optimized.empty()) {
@@ -268,6 +271,30 @@ TEST_F(LoopInOffice, ClosesTheLoopThatTheLocalSlamLeavesOpen) {
   EXPECT_LT(closed.worst_m, 0.85 * open.worst_m);
   std::printf("second lap worst without loop closure %.3f m, with it %.3f m (%d loops, %d re-renders)\n",
               open.worst_m, closed.worst_m, closed.stats.loop_closures, closed.stats.rerenders);
+}
+
+// The searches on the worker thread close the same loop as on the scan
+// path, two map scans later, and the run does not depend on the thread's
+// timing: twice the same run, the same trajectory bit for bit.
+TEST_F(LoopInOffice, ABackgroundSearchClosesTheLoopAndIsReproducible) {
+  const Run inline_run = drive(true, 5.0, 1.03, false);
+  const Run first = drive(true, 5.0, 1.03, true);
+  const Run second = drive(true, 5.0, 1.03, true);
+  EXPECT_GE(first.stats.loop_closures, 1);
+  EXPECT_LT(first.worst_m, inline_run.worst_m + 0.05);
+  // On the worker: the scan path paid for planning and optimising only.
+  EXPECT_GT(first.stats.loop_cpu_ms, 2.0 * first.stats.loop_scan_path_cpu_ms);
+  EXPECT_DOUBLE_EQ(inline_run.stats.loop_cpu_ms, inline_run.stats.loop_scan_path_cpu_ms);
+  ASSERT_EQ(first.optimized.size(), second.optimized.size());
+  for (std::size_t i = 0; i < first.optimized.size(); ++i) {
+    ASSERT_EQ(first.optimized[i].pose.x(), second.optimized[i].pose.x()) << i;
+    ASSERT_EQ(first.optimized[i].pose.y(), second.optimized[i].pose.y()) << i;
+    ASSERT_EQ(first.optimized[i].pose.theta(), second.optimized[i].pose.theta()) << i;
+  }
+  EXPECT_EQ(first.stats.loop_closures, second.stats.loop_closures);
+  EXPECT_EQ(first.stats.loop_anchors, second.stats.loop_anchors);
+  std::printf("second lap worst: searches on the scan path %.3f m, on the worker %.3f m\n", inline_run.worst_m,
+              first.worst_m);
 }
 
 }  // namespace

@@ -65,7 +65,9 @@ struct GlobalStats {
   int loop_anchors = 0;            // matches that agreed with the local SLAM (kept as edges)
   int rejected_loop_closures = 0;  // loop edges the optimised graph disagreed with
   int rerenders = 0;
-  double loop_cpu_ms = 0.0;  // searches and optimisations
+  double loop_cpu_ms = 0.0;  // searches and optimisations, on every thread
+  double loop_scan_path_cpu_ms = 0.0;  // ... the part on the scan path (planning, optimising)
+  double loop_wait_ms = 0.0;  // wall time the scan path waited for the worker's search
   double rerender_cpu_ms = 0.0;
   std::size_t bytes = 0;     // stored scans, poses and cached submap grids
   int restarted_matches = 0; // local matches searched again for landing far from the prior

@@ -13,6 +13,7 @@
 // scan sequence. ROS-free; owned by the agent (slam/agent.h).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <deque>
 #include <list>
@@ -84,6 +85,14 @@ struct LoopClosureConfig {
   double rerender_m = 0.02;       // a scan moved more than this: the agent re-renders its grid
   int cached_submap_grids = 2;    // submap grids kept for searching (built again when evicted)
   double submap_range_m = 15.0;   // a submap's grid holds returns up to this range (bounds its size)
+  // true: searches run on a worker thread, one at a time, and their outcome
+  // is acted on apply_after_scans map scans after they started (waiting for
+  // it then if it is not done): off the scan path, and the same result on
+  // any machine's speed, offline and on the robot. false: on the scan path,
+  // acted on at once. Off by default: acting 1 or 2 map scans late broke
+  // 2 of 40 Freiburg runs that the scan path closes (docs/loop_closure.md).
+  bool background = false;
+  int apply_after_scans = 1;
 };
 
 // A scan as the global layer keeps it: two bytes a beam.
@@ -135,7 +144,17 @@ struct LoopSearchReport {
   bool optimised = false;  // the graph moved (a match disagreed with the local SLAM)
   int rejected_edges = 0;  // loop edges dropped after optimising
   double max_shift_m = 0.0;  // the largest move of a stored scan by the optimisation
-  double cpu_ms = 0.0;
+  double cpu_ms = 0.0;         // on the calling thread (planning, acting on an outcome, optimising; the search when not in background)
+  double worker_cpu_ms = 0.0;  // the search whose outcome was acted on, on the worker thread
+  double wait_ms = 0.0;        // wall time waited for the worker's outcome (the worker was too slow)
+  // When the graph moved on an outcome acted on after its search (in
+  // background): the map scan the search was made at (its count, as
+  // map_scans() gives it) and that scan's pose after the optimisation, for
+  // the caller to carry its pose from there by odometry (the local SLAM's
+  // own poses since may have snapped onto the old map).
+  bool late = false;
+  int searched_map_scan = -1;
+  geometry::Pose2 searched_pose;
   std::string description;   // what was closed, for the log
 };
 
@@ -143,14 +162,18 @@ class LoopClosure {
  public:
   LoopClosure(const LoopClosureConfig& config, double cell_size_m, const map::ScanUpdateConfig& update,
               const matching::ScanPointsConfig& points);
+  ~LoopClosure();  // stops the worker (a search in flight is finished, its outcome dropped)
+  LoopClosure(const LoopClosure&) = delete;
+  LoopClosure& operator=(const LoopClosure&) = delete;
 
   // Every scan the agent did not skip, at its pose (for the trajectory).
   void add_pose(geometry::StampNs stamp, const geometry::Pose2& pose);
   // A scan the agent added to its map at `pose` (after add_pose). May
   // start a new submap.
   void add_map_scan(const geometry::LaserScan& scan, const geometry::Pose2& pose);
-  // Called after add_map_scan: every search_every_scans map scans, searches
-  // for a loop from the current scan (at `pose`), optimises on a match.
+  // Called after add_map_scan: acts on a search's outcome that is due
+  // (optimises on a match), and every search_every_scans map scans starts a
+  // search for a loop from the current scan (at `pose`).
   LoopSearchReport maybe_close(const geometry::Pose2& pose);
 
   // Where a pose the agent holds (in the frame before the last
@@ -173,6 +196,9 @@ class LoopClosure {
   int rejected_loop_closures() const { return rejected_; }
   int submaps() const { return static_cast<int>(submaps_.size()); }
   int searches() const { return searches_; }
+  int map_scans() const { return map_scans_; }  // map scans added so far
+  double search_cpu_ms() const { return search_cpu_ms_; }  // the searches' CPU time, on whichever thread
+  double wait_ms() const { return wait_ms_; }              // wall time the scan path waited for the worker
   std::size_t bytes() const;
   const PoseGraph& graph() const { return graph_; }
 
@@ -211,10 +237,42 @@ class LoopClosure {
     int submap = 0;
     geometry::Pose2 local;
   };
+  // A search as the scan path prepares it: everything the worker needs,
+  // copied or pointing at finished submaps' scans (which never change).
+  struct SearchJob {
+    int search = 0;
+    geometry::Pose2 pose;   // the current scan, map frame
+    geometry::Pose2 local;  // ... in the active submap's frame
+    int active = 0;
+    double travel_m = 0.0;
+    matching::ScanPoints query;
+    struct Candidate {
+      int submap = 0;
+      const std::vector<StoredScan>* scans = nullptr;
+      geometry::Pose2 prior;  // the current scan in the candidate's frame
+      matching::BranchAndBoundConfig search;
+    };
+    std::vector<Candidate> candidates;
+    int map_scan = 0;  // map scans when it was made
+    int apply_at = 0;  // ... and when its outcome is acted on
+  };
+  // What the worker found: the first unambiguous match, if any.
+  struct SearchOutcome {
+    bool matched = false;
+    int candidate = 0;
+    matching::BranchAndBoundResult result;
+    double covariance_xy[3] = {0.0, 0.0, 0.0};
+    double variance_theta = 0.0;
+    double cpu_ms = 0.0;
+  };
+  class Worker;
 
   void start_submap(const geometry::Pose2& pose);
   void finish_extent(Submap* submap) const;
-  const SubmapGrid& grid_of(int submap);
+  std::optional<SearchJob> plan_search(const geometry::Pose2& pose);
+  SearchOutcome run_search(const SearchJob& job);  // on the worker: touches only the job and the grid cache
+  void apply(const SearchJob& job, const SearchOutcome& outcome, LoopSearchReport* report);
+  const SubmapGrid& grid_of(int submap, const std::vector<StoredScan>& scans);
   matching::ScanPoints make_query(const geometry::Pose2& pose) const;
   geometry::Pose2 global(int submap, const geometry::Pose2& local) const {
     return graph_.pose(submaps_[static_cast<std::size_t>(submap)].node) * local;
@@ -225,10 +283,15 @@ class LoopClosure {
   map::ScanUpdateConfig update_;
   matching::ScanPointsConfig points_config_;
   PoseGraph graph_;
-  std::vector<Submap> submaps_;
+  std::deque<Submap> submaps_;  // a deque: a submap's address stays while the worker reads it
   std::vector<PoseRecord> poses_;
   std::deque<RecentScan> recent_;
-  std::list<SubmapGrid> grids_;  // most recently used first
+  std::list<SubmapGrid> grids_;  // most recently used first; the worker's alone
+  std::atomic<std::size_t> grid_bytes_{0};
+  std::unique_ptr<Worker> worker_;      // with config.background, started with the first search
+  std::optional<SearchJob> in_flight_;  // the search the worker has (or had) and its outcome is not acted on yet
+  double search_cpu_ms_ = 0.0;
+  double wait_ms_ = 0.0;
   std::set<std::pair<int, int>> linked_;  // (older, newer) submaps a loop edge joins
   geometry::Pose2 last_correction_;
   geometry::Pose2 last_pose_;
