@@ -102,8 +102,8 @@ loop_closure:            # the global layer (docs/loop_closure.md): submaps, loo
   rerender_m: 0.02       # the grid is rendered again from the stored scans when one moved this far
   cached_submap_grids: 2 # submap grids kept for searching
   submap_range_m: 15.0   # a searched submap's grid holds returns up to this range
-  background: false      # true: searches run on a worker thread, off the scan path ...
-  apply_after_scans: 1   # ... and are acted on this many map scans after they start (waiting if not done): same result on any machine (docs/loop_closure.md: why false)
+  background: true       # searches run on a worker thread, off the scan path ...
+  apply_after_scans: 1   # ... and are acted on this many map scans after they start (waiting if not done): same result on any machine (docs/loop_closure.md: why 1)
 
 min_valid_points: 10     # fewer valid returns: the scan is ignored (with a warning)
 max_odom_jump_m: 2.0     # larger odometry steps between scans are ignored (warning)

@@ -24,8 +24,17 @@ using flock_slam::testing::exists;
 using flock_slam::testing::source_dir;
 using flock_slam::testing::temp_dir;
 
+// The message read both ways, decoded as T: equal.
+template <typename T>
+void expect_same_message(const rosbag::MessageInstance& theirs, BagFile* ours, const BagEntry& entry) {
+  const auto expected = theirs.instantiate<T>();
+  const auto got = ours->read<T>(entry);
+  ASSERT_TRUE(expected && got);
+  ASSERT_TRUE(*expected == *got);
+}
+
 // Every message of every topic, read both ways, compared (decoded where
-// the type is one the tools read, by record time and size otherwise).
+// the type is one the tools read, by record time otherwise).
 void expect_same_as_rosbag(const std::string& path) {
   SCOPED_TRACE(path);
   BagFile ours(path);
@@ -37,41 +46,29 @@ void expect_same_as_rosbag(const std::string& path) {
   }
   EXPECT_EQ(ours.topic_types(), types);
   const std::map<std::string, std::size_t> counts = ours.topic_counts();
+  std::size_t scans = 0;
   for (const auto& [topic, type] : types) {
     SCOPED_TRACE(topic);
     rosbag::View view(bag, rosbag::TopicQuery(topic));
     const std::vector<BagEntry> entries = ours.entries(topic);
     ASSERT_EQ(entries.size(), view.size());
     EXPECT_EQ(counts.at(topic), view.size());
-    std::size_t i = 0, decoded = 0;
+    std::size_t i = 0;
     for (const rosbag::MessageInstance& m : view) {
       const BagEntry& e = entries[i++];
       ASSERT_EQ(e.time_ns, m.getTime().toNSec());
       if (type == "sensor_msgs/LaserScan") {
-        const auto theirs = m.instantiate<sensor_msgs::LaserScan>();
-        const auto mine = ours.read<sensor_msgs::LaserScan>(e);
-        ASSERT_TRUE(theirs && mine);
-        ASSERT_TRUE(*theirs == *mine);
+        expect_same_message<sensor_msgs::LaserScan>(m, &ours, e);
         ASSERT_FALSE(ours.read<nav_msgs::Odometry>(e)) << "a scan read as odometry";
-        ++decoded;
+        ++scans;
       } else if (type == "tf2_msgs/TFMessage") {
-        const auto theirs = m.instantiate<tf2_msgs::TFMessage>();
-        const auto mine = ours.read<tf2_msgs::TFMessage>(e);
-        ASSERT_TRUE(theirs && mine);
-        ASSERT_TRUE(*theirs == *mine);
-        ++decoded;
+        expect_same_message<tf2_msgs::TFMessage>(m, &ours, e);
       } else if (type == "nav_msgs/Odometry") {
-        const auto theirs = m.instantiate<nav_msgs::Odometry>();
-        const auto mine = ours.read<nav_msgs::Odometry>(e);
-        ASSERT_TRUE(theirs && mine);
-        ASSERT_TRUE(*theirs == *mine);
-        ++decoded;
+        expect_same_message<nav_msgs::Odometry>(m, &ours, e);
       }
     }
-    if (type == "sensor_msgs/LaserScan") {
-      EXPECT_GT(decoded, 0u);
-    }
   }
+  EXPECT_GT(scans, 0u) << "no scan compared";
 }
 
 TEST(BagFile, ReadsTheShippedBagsAsRosbagDoes) {

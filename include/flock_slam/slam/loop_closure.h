@@ -89,9 +89,9 @@ struct LoopClosureConfig {
   // is acted on apply_after_scans map scans after they started (waiting for
   // it then if it is not done): off the scan path, and the same result on
   // any machine's speed, offline and on the robot. false: on the scan path,
-  // acted on at once. Off by default: acting 1 or 2 map scans late broke
-  // 2 of 40 Freiburg runs that the scan path closes (docs/loop_closure.md).
-  bool background = false;
+  // acted on at once. 1 map scan: at 2, intel seed 9 loses track
+  // (docs/loop_closure.md).
+  bool background = true;
   int apply_after_scans = 1;
 };
 
