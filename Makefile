@@ -69,7 +69,7 @@ bench-pi: build
 
 # The robustness benchmark (issue 15): the four Freiburg logs x seeds x
 # perturbations of the log as it is read, and the filter preset; mean, worst
-# seed and failure rate per cell (~1.5 h for seeds 1-10 on 2 cores).
+# seed and failure rate per cell; and the simulated worlds (~50 min for seeds 1-10 on 2 cores).
 bench-robust: build
 	@scripts/bench_robust --seeds "$(or $(BENCH_SEEDS),1 2 3 4 5 6 7 8 9 10)"
 

@@ -23,6 +23,7 @@ constexpr const char kMagic[] = "#ROSBAG V2.0\n";
 constexpr std::size_t kMagicSize = sizeof(kMagic) - 1;
 // A record's header holds a few short fields; anything far larger is damage.
 constexpr std::uint32_t kMaxHeaderBytes = 1u << 20;
+constexpr std::uint32_t kMaxChunkBytes = 256u << 20;
 
 std::uint32_t u32(const std::uint8_t* p) {
   return static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
@@ -71,11 +72,14 @@ BagFile::BagFile(const std::string& path) : path_(path) {
   file_.open(path, std::ios::binary);
   if (!file_) throw std::runtime_error("cannot open bag '" + path + "': " + std::strerror(errno));
   file_.seekg(0, std::ios::end);
-  file_size_ = static_cast<std::uint64_t>(file_.tellg());
+  const std::streamoff end = file_.tellg();
+  if (!file_ || end < 0) throw std::runtime_error("cannot read bag '" + path + "' (is it a regular file?)");
+  file_size_ = static_cast<std::uint64_t>(end);
   const std::string cut =
       " (the recording was cut short or the file is damaged: `rosbag reindex " + path + "` recovers what it can)";
   const auto read_at = [&](std::uint64_t position, std::size_t size, std::uint8_t* out) {
     if (position + size > file_size_) fail("ends at byte " + std::to_string(file_size_) + " inside a record" + cut);
+    file_.clear();
     file_.seekg(static_cast<std::streamoff>(position));
     file_.read(reinterpret_cast<char*>(out), static_cast<std::streamsize>(size));
     if (!file_) fail("read error at byte " + std::to_string(position));
@@ -115,6 +119,7 @@ BagFile::BagFile(const std::string& path) : path_(path) {
   if (file_size_ < kMagicSize) fail("is not a ROS bag (too short)");
   file_.seekg(0);
   file_.read(magic, kMagicSize);
+  if (!file_) fail("cannot be read");
   if (std::memcmp(magic, kMagic, kMagicSize) != 0) {
     if (std::memcmp(magic, "#ROSBAG V", 9) == 0) {
       fail("is a ROS bag of another format version (" + std::string(magic + 9, magic + kMagicSize - 1) +
@@ -136,7 +141,9 @@ BagFile::BagFile(const std::string& path) : path_(path) {
     if (op(r) != kOpConnection) fail("index: expected a connection record at byte " + std::to_string(at) + cut);
     BagConnection c;
     c.id = u32(field(r, "conn", 4));
-    c.topic = r.header.at("topic");
+    const auto topic = r.header.find("topic");
+    if (topic == r.header.end()) fail("a connection record has no topic" + cut);
+    c.topic = topic->second;
     Fields connection;
     if (!parse_fields(data.data(), data.size(), &connection)) fail("damaged connection header on " + c.topic + cut);
     c.type = connection["type"];
@@ -191,6 +198,7 @@ std::vector<BagEntry> BagFile::entries(const std::string& topic) {
   const auto read_at = [&](std::uint64_t position, std::size_t size) {
     if (position + size > file_size_) fail("an index record runs past the end of the file" + cut);
     buffer.resize(size);
+    file_.clear();
     file_.seekg(static_cast<std::streamoff>(position));
     file_.read(reinterpret_cast<char*>(buffer.data()), static_cast<std::streamsize>(size));
     if (!file_) fail("read error at byte " + std::to_string(position));
@@ -251,6 +259,7 @@ void BagFile::load_chunk(std::uint32_t index) {
   const std::uint64_t position = chunks_.at(index).position;
   const std::string damaged = "the chunk at byte " + std::to_string(position);
   std::uint8_t length[4];
+  file_.clear();
   file_.seekg(static_cast<std::streamoff>(position));
   file_.read(reinterpret_cast<char*>(length), 4);
   if (!file_) fail(damaged + " cannot be read");
@@ -265,7 +274,10 @@ void BagFile::load_chunk(std::uint32_t index) {
   if (position + 8 + header_size + data_size > file_size_) fail(damaged + " runs past the end of the file");
   const auto size_field = fields.find("size");
   if (size_field == fields.end() || size_field->second.size() != 4) fail(damaged + " has no size");
-  std::uint32_t size = u32(reinterpret_cast<const std::uint8_t*>(size_field->second.data()));
+  const std::uint32_t size = u32(reinterpret_cast<const std::uint8_t*>(size_field->second.data()));
+  // rosbag writes chunks of about 768 kB; a size far beyond is damage, not a
+  // reason to allocate gigabytes.
+  if (size > kMaxChunkBytes) fail(damaged + ": it claims " + std::to_string(size) + " bytes");
   const std::string compression = fields.count("compression") ? fields["compression"] : "none";
   if (compression == "none") {
     if (data_size != size) fail(damaged + ": its size disagrees with its data");

@@ -316,10 +316,18 @@ class GridAgent : public Agent {
     // search's optimised pose by odometry instead: over those scans the
     // local matcher may already have snapped partly onto the old map, and
     // the correction would then be counted twice.
+    // Only when the new edge stayed in the graph, and only over odometry the
+    // agent would itself accept as a step (no jump; not frozen, which would
+    // put the robot back at the search's scan).
     Pose2 move = loop_->corrected(pose_) * pose_.inverse();
-    if (report.late && odom) {
+    if (report.late && report.accepted && odom) {
       for (const auto& [index, at] : map_scan_odom_) {
-        if (index == report.searched_map_scan && at) move = (report.searched_pose * at->between(*odom)) * pose_.inverse();
+        if (index != report.searched_map_scan || !at) continue;
+        const Pose2 step = at->between(*odom);
+        if (step.translation_norm() <= config_.max_odom_jump_m && std::abs(step.theta()) <= config_.max_odom_jump_rad &&
+            !is_identity(step)) {
+          move = (report.searched_pose * step) * pose_.inverse();
+        }
       }
     }
     pose_ = move * pose_;

@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <exception>
 #include <mutex>
 #include <thread>
 #include <cstdio>
@@ -284,6 +285,7 @@ class LoopClosure::Worker {
     const auto start = std::chrono::steady_clock::now();
     wake_.wait(lock, [this] { return done_; });
     *waited_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));  // where a search on the scan path would have thrown
     return outcome_;
   }
 
@@ -298,9 +300,16 @@ class LoopClosure::Worker {
       const SearchJob* job = job_;
       job_ = nullptr;
       lock.unlock();
-      SearchOutcome outcome = owner_->run_search(*job);
+      SearchOutcome outcome;
+      std::exception_ptr error;
+      try {
+        outcome = owner_->run_search(*job);
+      } catch (...) {
+        error = std::current_exception();
+      }
       lock.lock();
       outcome_ = outcome;
+      error_ = error;
       done_ = true;
       wake_.notify_all();
     }
@@ -311,6 +320,7 @@ class LoopClosure::Worker {
   std::condition_variable wake_;
   const SearchJob* job_ = nullptr;
   SearchOutcome outcome_;
+  std::exception_ptr error_;
   bool done_ = true;
   bool stop_ = false;
   std::thread thread_;  // last: started once the rest is ready

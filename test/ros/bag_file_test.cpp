@@ -149,6 +149,7 @@ void expect_error(const std::string& path, const std::string& needle) {
 TEST(BagFile, NamesWhatIsWrongWithAFile) {
   const std::string dir = temp_dir();
   expect_error(dir + "/missing.bag", "cannot open bag");
+  expect_error(dir, "cannot");  // a directory
   std::ofstream(dir + "/text.bag") << "hello, this is not a bag at all\n";
   expect_error(dir + "/text.bag", "is not a ROS bag");
   std::ofstream(dir + "/old.bag") << "#ROSBAG V1.2\nsomething";

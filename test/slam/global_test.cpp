@@ -274,7 +274,7 @@ TEST_F(LoopInOffice, ClosesTheLoopThatTheLocalSlamLeavesOpen) {
 }
 
 // The searches on the worker thread close the same loop as on the scan
-// path, two map scans later, and the run does not depend on the thread's
+// path, a map scan later, and the run does not depend on the thread's
 // timing: twice the same run, the same trajectory bit for bit.
 TEST_F(LoopInOffice, ABackgroundSearchClosesTheLoopAndIsReproducible) {
   const Run inline_run = drive(true, 5.0, 1.03, false);
