@@ -65,6 +65,16 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   far_translation_m: 0.3
   far_rotation_rad: 0.15
 
+odometry_gate:           # a match further from odometry's prior than both allow is disputed: the next scan is also matched from odometry's pose for it
+  enabled: true
+  translation_per_m: 0.1     # odometry's translation error per metre of the step
+  translation_per_rad: 0.05  # ... per radian turned (m/rad)
+  rotation_per_rad: 0.3      # its heading error per radian turned
+  rotation_per_m: 0.05       # ... per metre driven (rad/m)
+  scan_sigma_m: 0.05         # the match's own uncertainty
+  scan_sigma_rad: 0.05       # ... (heading: odometry stamped a little off in a turn errs this much on the Freiburg logs)
+  sigmas: 3.0                # allowed: this many times both
+
 loop_closure:            # the global layer (docs/loop_closure.md): submaps, loop search, pose graph
   enabled: true
   submap_scans: 40       # map scans per submap, a node of the pose graph

@@ -177,14 +177,14 @@ int main(int argc, char** argv) {
                   "  \"peak_rss_mb\": %.1f,\n  \"map_bytes\": %zu,\n  \"cell_model\": \"%s\",\n  \"cell_size_m\": %.4f,\n"
                   "  \"loop_closure\": %s,\n  \"submaps\": %d,\n  \"loop_searches\": %d,\n"
                   "  \"loop_closures\": %d,\n  \"loop_anchors\": %d,\n  \"loop_closures_rejected\": %d,\n  \"map_rerenders\": %d,\n"
-                  "  \"restarted_matches\": %d,\n  \"loop_cpu_ms\": %.1f,\n  \"loop_scan_path_cpu_ms\": %.1f,\n  \"loop_wait_ms\": %.1f,\n"
+                  "  \"restarted_matches\": %d,\n  \"alternative_searches\": %d,\n  \"alternatives_taken\": %d,\n  \"loop_cpu_ms\": %.1f,\n  \"loop_scan_path_cpu_ms\": %.1f,\n  \"loop_wait_ms\": %.1f,\n"
                   "  \"loop_background\": %s,\n  \"rerender_cpu_ms\": %.1f,\n  \"global_layer_bytes\": %zu,\n"
                   "  \"perturb\": \"%s\",\n  \"seed\": %llu\n}\n",
                   bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, filtered, config.filter.c_str(),
                   percentile(filter_us, 0.5), total_cpu_ms, peak_rss_mb(),
                   agent->map_bytes(), config.cell_model.c_str(), config.cell_size_m,
                   global.enabled ? "true" : "false", global.submaps, global.searches, global.loop_closures,
-                  global.loop_anchors, global.rejected_loop_closures, global.rerenders, global.restarted_matches, global.loop_cpu_ms, global.loop_scan_path_cpu_ms,
+                  global.loop_anchors, global.rejected_loop_closures, global.rerenders, global.restarted_matches, global.alternative_searches, global.alternatives_taken, global.loop_cpu_ms, global.loop_scan_path_cpu_ms,
                   global.loop_wait_ms, config.loop_closure.background ? "true" : "false", global.rerender_cpu_ms,
                   global.bytes, perturb.c_str(), static_cast<unsigned long long>(config.seed));
     summary << text;

@@ -148,6 +148,35 @@ class GridAgent : public Agent {
       match.evaluations = evaluations;
       ++stats_.restarted_matches;
     }
+    // Frozen odometry (a stalled driver) says nothing about the motion: only
+    // a step that odometry measured is checked against the match.
+    const bool measured_step = odom && config_.odometry_gate.enabled && !is_identity(odom_step);
+    if (odometry_alternative_ && measured_step) {
+      // The last match disagreed with odometry beyond what either allows:
+      // that scan may have been stamped at the wrong time (intel has such
+      // scans), and continuing from it would start this search far from
+      // the truth. Search also from where odometry put it; keep the better.
+      // Its own random stream, drawn from the seed and the stamp: the main
+      // stream, and so every match where no dispute happened, stays as it
+      // would be without the check.
+      const Pose2 alternative = *odometry_alternative_ * odom_step;
+      common::Random alternative_random(config_.seed ^ (static_cast<std::uint64_t>(scan.stamp_ns) * 0x9E3779B97F4A7C15ULL));
+      const matching::MatchResult again =
+          matching::monte_carlo_match(map_, points, alternative, weights, &alternative_random);
+      ++stats_.alternative_searches;
+      if (again.objective > match.objective) {
+        match.pose = again.pose;
+        match.score = again.score;
+        match.objective = again.objective;
+        match.prior_score = again.prior_score;
+        prior = alternative;
+        ++stats_.alternatives_taken;
+        result.reason = "the previous match was disputed by odometry: continued from odometry's pose for it";
+      }
+      match.evaluations += again.evaluations;
+    }
+    odometry_alternative_.reset();
+    if (measured_step && disputes(prior, match.pose, odom_step)) odometry_alternative_ = prior;
     const double matched = common::thread_cpu_ms();
     result.match_ms = matched - start;
     result.status = StepStatus::kMatched;
@@ -196,6 +225,7 @@ class GridAgent : public Agent {
   void reset() override {
     map_.clear();
     pose_ = last_update_pose_ = odom_anchor_pose_ = Pose2();
+    odometry_alternative_.reset();
     last_odom_.reset();
     initialized_ = false;
     resuming_ = false;
@@ -355,6 +385,18 @@ class GridAgent : public Agent {
     return m;
   }
 
+  // The odometry gate (OdometryGateConfig): does a match land further from
+  // odometry's prior than this step's odometry error and the match's own allow?
+  bool disputes(const Pose2& prior, const Pose2& match, const Pose2& odom_step) const {
+    const OdometryGateConfig& g = config_.odometry_gate;
+    const double travel = odom_step.translation_norm(), turn = std::abs(odom_step.theta());
+    const double odom_t = g.translation_per_m * travel + g.translation_per_rad * turn;
+    const double odom_r = g.rotation_per_rad * turn + g.rotation_per_m * travel;
+    const Pose2 off = prior.between(match);
+    return off.translation_norm() > g.sigmas * std::sqrt(odom_t * odom_t + g.scan_sigma_m * g.scan_sigma_m) ||
+           std::abs(off.theta()) > g.sigmas * std::sqrt(odom_r * odom_r + g.scan_sigma_rad * g.scan_sigma_rad);
+  }
+
   static bool is_identity(const Pose2& step) {
     return step.translation_norm() < 1e-9 && std::abs(step.theta()) < 1e-9;
   }
@@ -377,6 +419,7 @@ class GridAgent : public Agent {
   std::optional<Pose2> last_odom_;  // the odometry when it last moved
   std::deque<std::pair<int, std::optional<Pose2>>> map_scan_odom_;  // (map scan count, odometry) of the last few
   Pose2 odom_anchor_pose_;          // our pose at that scan
+  std::optional<Pose2> odometry_alternative_;  // odometry's pose for the last scan, when it disputed the match
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;
   bool resuming_ = false;  // a saved map was loaded: the next scan starts from it

@@ -10,7 +10,7 @@ SlamConfig load_slam_config(const std::string& path) {
   SlamConfig c;
   if (root.IsNull()) return c;  // an empty file means the defaults
   r.check_keys(root, "slam",
-               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher", "loop_closure",
+               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher", "odometry_gate", "loop_closure",
                 "min_valid_points", "max_odom_jump_m", "max_odom_jump_rad", "min_update_travel_m",
                 "min_update_rotation_rad", "occupied_threshold", "free_threshold"});
   c.cell_model = r.choice(root, "cell_model", "slam", c.cell_model, {"tbm", "bayes"});
@@ -117,6 +117,20 @@ SlamConfig load_slam_config(const std::string& path) {
     if (m.far_restarts < 0) r.fail(w + ".far_restarts", "must be >= 0");
     m.far_translation_m = r.positive(n, "far_translation_m", w, m.far_translation_m);
     m.far_rotation_rad = r.positive(n, "far_rotation_rad", w, m.far_rotation_rad);
+  }
+  if (const YAML::Node n = root["odometry_gate"]) {
+    const std::string w = "odometry_gate";
+    r.check_keys(n, w, {"enabled", "translation_per_m", "translation_per_rad", "rotation_per_rad", "rotation_per_m",
+                        "scan_sigma_m", "scan_sigma_rad", "sigmas"});
+    auto& g = c.odometry_gate;
+    r.get(n, "enabled", w, &g.enabled);
+    g.translation_per_m = r.non_negative(n, "translation_per_m", w, g.translation_per_m);
+    g.translation_per_rad = r.non_negative(n, "translation_per_rad", w, g.translation_per_rad);
+    g.rotation_per_rad = r.non_negative(n, "rotation_per_rad", w, g.rotation_per_rad);
+    g.rotation_per_m = r.non_negative(n, "rotation_per_m", w, g.rotation_per_m);
+    g.scan_sigma_m = r.positive(n, "scan_sigma_m", w, g.scan_sigma_m);
+    g.scan_sigma_rad = r.positive(n, "scan_sigma_rad", w, g.scan_sigma_rad);
+    g.sigmas = r.positive(n, "sigmas", w, g.sigmas);
   }
   if (const YAML::Node n = root["loop_closure"]) {
     const std::string w = "loop_closure";

@@ -71,6 +71,46 @@ TEST_F(AgentInOffice, FrozenOdometryIsNotCountedTwice) {
   EXPECT_LT(std::abs(error.theta()), 0.02);
 }
 
+// A scan stamped out of order during a turn (intel has such scans): its
+// points were taken 0.45 rad away from where odometry says the robot was at
+// its stamp. The matcher fits it where it was taken; odometry disputes that,
+// so the next scan is also matched from odometry's pose for it, which wins:
+// that search starts at the truth. Without the check it starts 0.45 rad off
+// (in this room it still finds its way back; on intel it does not always).
+TEST_F(AgentInOffice, AScanStampedAtTheWrongTimeDoesNotTurnTheRobot) {
+  for (const bool gate : {true, false}) {
+    SlamConfig config;
+    config.odometry_gate.enabled = gate;
+    std::unique_ptr<Agent> agent = make_agent(config);
+    const Pose2 start(8.0, 5.0, 0.0);
+    Pose2 truth = start;
+    const Pose2 step(0.03, 0.0, 0.15);
+    StepResult after;
+    for (int i = 0; i <= 50; ++i) {
+      if (i > 0) truth = truth * step;
+      const Pose2 scanned = i == 30 ? truth * Pose2(0.0, 0.0, -0.45) : truth;
+      const StepResult result = agent->process(scan_at(scanned, 1000000000LL + i * 25000000LL), start.between(truth));
+      ASSERT_NE(result.status, StepStatus::kSkipped) << result.reason;
+      if (i == 30) {  // the scenario: the scan is matched where it was taken
+        EXPECT_LT(std::abs(start.between(scanned).between(result.pose).theta()), 0.02);
+      }
+      if (i == 31) after = result;
+    }
+    const Pose2 error = start.between(truth).between(agent->pose());
+    EXPECT_LT(error.translation_norm(), 0.05);
+    EXPECT_LT(std::abs(error.theta()), 0.02);
+    if (gate) {
+      EXPECT_GT(after.prior_score, 0.7) << after.reason;
+      EXPECT_NE(after.reason.find("disputed"), std::string::npos) << after.reason;
+      EXPECT_EQ(agent->global_stats().alternatives_taken, 1);
+      EXPECT_LE(agent->global_stats().alternative_searches, 3);  // only after a dispute
+    } else {
+      EXPECT_LT(after.prior_score, 0.5);
+      EXPECT_EQ(agent->global_stats().alternative_searches, 0);
+    }
+  }
+}
+
 TEST_F(AgentInOffice, BadInputGivesAReasonAndNoCrash) {
   std::unique_ptr<Agent> agent = make_agent(SlamConfig());
   const Pose2 truth(8.0, 5.0, 0.0);
@@ -155,6 +195,9 @@ TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
   expect_config_error("cell_model: dempster\n", "bayes, tbm");
   expect_config_error("matcher: {budget_evaluations: 0}\n", "budget_evaluations");
   expect_config_error("matcher: {prior_min_share: 1.5}\n", "prior_min_share");
+  expect_config_error("odometry_gate: {sigmas: 0}\n", "odometry_gate.sigmas");
+  expect_config_error("odometry_gate: {rotation_per_rad: -0.1}\n", "rotation_per_rad");
+  expect_config_error("odometry_gate: {sigma: 3}\n", "sigmas");
   expect_config_error("correlation_filter: {max_travel_m: -1}\n", "max_travel_m");
   expect_config_error("correlation_filter: {max_turn_rad: -0.5}\n", "max_turn_rad");
   SlamConfig bad;
@@ -227,6 +270,14 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.scan_points.weighted, code.scan_points.weighted);
   EXPECT_EQ(file.scan_points.min_spacing_m, code.scan_points.min_spacing_m);
   EXPECT_EQ(file.scan_points.max_range_m, code.scan_points.max_range_m);
+  EXPECT_EQ(file.odometry_gate.enabled, code.odometry_gate.enabled);
+  EXPECT_EQ(file.odometry_gate.translation_per_m, code.odometry_gate.translation_per_m);
+  EXPECT_EQ(file.odometry_gate.translation_per_rad, code.odometry_gate.translation_per_rad);
+  EXPECT_EQ(file.odometry_gate.rotation_per_rad, code.odometry_gate.rotation_per_rad);
+  EXPECT_EQ(file.odometry_gate.rotation_per_m, code.odometry_gate.rotation_per_m);
+  EXPECT_EQ(file.odometry_gate.scan_sigma_m, code.odometry_gate.scan_sigma_m);
+  EXPECT_EQ(file.odometry_gate.scan_sigma_rad, code.odometry_gate.scan_sigma_rad);
+  EXPECT_EQ(file.odometry_gate.sigmas, code.odometry_gate.sigmas);
   EXPECT_EQ(file.matcher.budget_evaluations, code.matcher.budget_evaluations);
   EXPECT_EQ(file.matcher.sigma_translation_m, code.matcher.sigma_translation_m);
   EXPECT_EQ(file.matcher.sigma_rotation_rad, code.matcher.sigma_rotation_rad);

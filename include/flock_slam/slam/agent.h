@@ -71,6 +71,8 @@ struct GlobalStats {
   double rerender_cpu_ms = 0.0;
   std::size_t bytes = 0;     // stored scans, poses and cached submap grids
   int restarted_matches = 0; // local matches searched again for landing far from the prior
+  int alternative_searches = 0;  // scans also matched from odometry's pose for a disputed previous match
+  int alternatives_taken = 0;    // ... where that won
 };
 
 class Agent {

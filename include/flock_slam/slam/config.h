@@ -26,6 +26,26 @@ struct InputConfig {
   std::string base_frame;
 };
 
+// When a local match disagrees with odometry (issue 15, item 1). Odometry
+// errs in proportion to the step it measured (per metre driven, per radian
+// turned); a match is good to about a cell and a few degrees. A match
+// further from odometry's prior than `sigmas` times both is disputed: either
+// odometry erred (fr079 reports forward motion while the robot backs up) or
+// the scan did (intel has scans stamped out of order, whose true pose is
+// not where odometry says). The next scan settles it: it is matched both
+// from the disputed match and from odometry's pose for that scan, and the
+// better objective wins. One extra search, only after a dispute.
+struct OdometryGateConfig {
+  bool enabled = true;
+  double translation_per_m = 0.1;     // odometry's translation error per metre driven
+  double translation_per_rad = 0.05;  // ... per radian turned (m/rad)
+  double rotation_per_rad = 0.3;      // its heading error per radian turned
+  double rotation_per_m = 0.05;       // ... per metre driven (rad/m)
+  double scan_sigma_m = 0.05;         // the match's own uncertainty
+  double scan_sigma_rad = 0.05;
+  double sigmas = 3.0;
+};
+
 struct SlamConfig {
   InputConfig input;
   std::string cell_model = "tbm";  // tbm | bayes
@@ -37,6 +57,7 @@ struct SlamConfig {
   map::ScanUpdateConfig map_update;
   matching::ScanPointsConfig scan_points;
   matching::MonteCarloConfig matcher;
+  OdometryGateConfig odometry_gate;
   LoopClosureConfig loop_closure;  // the global layer: submaps, loop search, pose graph
   int min_valid_points = 10;       // fewer valid returns: the scan is not used
   double max_odom_jump_m = 2.0;    // larger odometry steps between scans are ignored
