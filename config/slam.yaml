@@ -74,6 +74,7 @@ odometry_gate:           # a match further from odometry's prior than both allow
   scan_sigma_m: 0.05         # the match's own uncertainty
   scan_sigma_rad: 0.05       # ... (heading: odometry stamped a little off in a turn errs this much on the Freiburg logs)
   sigmas: 3.0                # allowed: this many times both
+  constant_velocity: true    # also search from the motion kept until now when odometry's step disputes it
 
 loop_closure:            # the global layer (docs/loop_closure.md): submaps, loop search, pose graph
   enabled: true

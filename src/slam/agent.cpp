@@ -75,8 +75,7 @@ class GridAgent : public Agent {
     }
     if (initialized_ && odom && last_odom_) {
       const Pose2 step = last_odom_->between(*odom);
-      if (step.translation_norm() > config_.max_odom_jump_m ||
-          std::abs(step.theta()) > config_.max_odom_jump_rad) {
+      if (jumped(step)) {
         result.reason = "odometry jumped " + std::to_string(step.translation_norm()) + " m / " +
                         std::to_string(step.theta()) + " rad between scans: step ignored";
       } else if (!is_identity(step)) {
@@ -151,29 +150,39 @@ class GridAgent : public Agent {
     // Frozen odometry (a stalled driver) says nothing about the motion: only
     // a step that odometry measured is checked against the match.
     const bool measured_step = odom && config_.odometry_gate.enabled && !is_identity(odom_step);
-    if (odometry_alternative_ && measured_step) {
-      // The last match disagreed with odometry beyond what either allows:
-      // that scan may have been stamped at the wrong time (intel has such
-      // scans), and continuing from it would start this search far from
-      // the truth. Search also from where odometry put it; keep the better.
-      // Its own random stream, drawn from the seed and the stamp: the main
-      // stream, and so every match where no dispute happened, stays as it
-      // would be without the check.
-      const Pose2 alternative = *odometry_alternative_ * odom_step;
-      common::Random alternative_random(config_.seed ^ (static_cast<std::uint64_t>(scan.stamp_ns) * 0x9E3779B97F4A7C15ULL));
-      const matching::MatchResult again =
-          matching::monte_carlo_match(map_, points, alternative, weights, &alternative_random);
-      ++stats_.alternative_searches;
-      if (again.objective > match.objective) {
-        match.pose = again.pose;
-        match.score = again.score;
-        match.objective = again.objective;
-        match.prior_score = again.prior_score;
-        prior = alternative;
-        ++stats_.alternatives_taken;
-        result.reason = "the previous match was disputed by odometry: continued from odometry's pose for it";
+    if (measured_step) {
+      // Where else the robot may be when odometry is in dispute. (1) The last
+      // match disagreed with odometry beyond what either allows: that scan
+      // may have been stamped at the wrong time (intel has such scans), and
+      // continuing from it would start this search far from the truth; so
+      // also from where odometry put it. (2) Odometry's step disagrees with
+      // the motion the robot kept until now (fr079's odometry reports
+      // forward motion while the robot backs up): also from that motion.
+      // Each on its own random stream, drawn from the seed and the stamp:
+      // the main stream, and so every match where no dispute happened, stays
+      // as it would be without the check. The better objective wins.
+      std::optional<Pose2> hypotheses[2];
+      if (odometry_alternative_) hypotheses[0] = *odometry_alternative_ * odom_step;
+      if (config_.odometry_gate.constant_velocity && last_motion_dt_ns_ > 0 && scan.stamp_ns > last_stamp_ns_) {
+        const double ratio = std::min(3.0, static_cast<double>(scan.stamp_ns - last_stamp_ns_) / last_motion_dt_ns_);
+        const Pose2 kept = pose_ * Pose2(last_motion_.x() * ratio, last_motion_.y() * ratio, last_motion_.theta() * ratio);
+        if (disputes(prior, kept, odom_step)) hypotheses[1] = kept;
       }
-      match.evaluations += again.evaluations;
+      for (int h = 0; h < 2; ++h) {
+        if (!hypotheses[h]) continue;
+        common::Random own(config_.seed ^ (static_cast<std::uint64_t>(scan.stamp_ns) * 0x9E3779B97F4A7C15ULL + h));
+        const matching::MatchResult again = matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own);
+        ++stats_.alternative_searches;
+        match.evaluations += again.evaluations;
+        if (again.objective <= match.objective) continue;
+        const int evaluations = match.evaluations;
+        match = again;
+        match.evaluations = evaluations;
+        prior = *hypotheses[h];
+        ++stats_.alternatives_taken;
+        result.reason = h == 0 ? "the previous match was disputed by odometry: continued from odometry's pose for it"
+                               : "odometry's step disputed the motion kept until now: continued that motion";
+      }
     }
     odometry_alternative_.reset();
     if (measured_step && disputes(prior, match.pose, odom_step)) odometry_alternative_ = prior;
@@ -226,6 +235,8 @@ class GridAgent : public Agent {
     map_.clear();
     pose_ = last_update_pose_ = odom_anchor_pose_ = Pose2();
     odometry_alternative_.reset();
+    last_motion_ = Pose2();
+    last_motion_dt_ns_ = 0.0;
     last_odom_.reset();
     initialized_ = false;
     resuming_ = false;
@@ -354,8 +365,7 @@ class GridAgent : public Agent {
       for (const auto& [index, at] : map_scan_odom_) {
         if (index != report.searched_map_scan || !at) continue;
         const Pose2 step = at->between(*odom);
-        if (step.translation_norm() <= config_.max_odom_jump_m && std::abs(step.theta()) <= config_.max_odom_jump_rad &&
-            !is_identity(step)) {
+        if (!jumped(step) && !is_identity(step)) {
           move = (report.searched_pose * step) * pose_.inverse();
         }
       }
@@ -397,11 +407,20 @@ class GridAgent : public Agent {
            std::abs(off.theta()) > g.sigmas * std::sqrt(odom_r * odom_r + g.scan_sigma_rad * g.scan_sigma_rad);
   }
 
+  // An odometry step too large to be motion between two scans (max_odom_jump_*).
+  bool jumped(const Pose2& step) const {
+    return step.translation_norm() > config_.max_odom_jump_m || std::abs(step.theta()) > config_.max_odom_jump_rad;
+  }
+
   static bool is_identity(const Pose2& step) {
     return step.translation_norm() < 1e-9 && std::abs(step.theta()) < 1e-9;
   }
 
   void advance(geometry::StampNs stamp, const Pose2& pose, const std::optional<Pose2>& odom) {
+    if (initialized_ && last_stamp_ns_ > 0 && stamp > last_stamp_ns_) {
+      last_motion_ = pose_.between(pose);
+      last_motion_dt_ns_ = static_cast<double>(stamp - last_stamp_ns_);
+    }
     pose_ = pose;
     last_stamp_ns_ = stamp;
     if (!odom) return;
@@ -420,6 +439,8 @@ class GridAgent : public Agent {
   std::deque<std::pair<int, std::optional<Pose2>>> map_scan_odom_;  // (map scan count, odometry) of the last few
   Pose2 odom_anchor_pose_;          // our pose at that scan
   std::optional<Pose2> odometry_alternative_;  // odometry's pose for the last scan, when it disputed the match
+  Pose2 last_motion_;               // the robot's motion between the last two scans ...
+  double last_motion_dt_ns_ = 0.0;  // ... over this time (0: none yet)
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;
   bool resuming_ = false;  // a saved map was loaded: the next scan starts from it

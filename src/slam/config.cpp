@@ -121,7 +121,7 @@ SlamConfig load_slam_config(const std::string& path) {
   if (const YAML::Node n = root["odometry_gate"]) {
     const std::string w = "odometry_gate";
     r.check_keys(n, w, {"enabled", "translation_per_m", "translation_per_rad", "rotation_per_rad", "rotation_per_m",
-                        "scan_sigma_m", "scan_sigma_rad", "sigmas"});
+                        "scan_sigma_m", "scan_sigma_rad", "sigmas", "constant_velocity"});
     auto& g = c.odometry_gate;
     r.get(n, "enabled", w, &g.enabled);
     g.translation_per_m = r.non_negative(n, "translation_per_m", w, g.translation_per_m);
@@ -131,6 +131,7 @@ SlamConfig load_slam_config(const std::string& path) {
     g.scan_sigma_m = r.positive(n, "scan_sigma_m", w, g.scan_sigma_m);
     g.scan_sigma_rad = r.positive(n, "scan_sigma_rad", w, g.scan_sigma_rad);
     g.sigmas = r.positive(n, "sigmas", w, g.sigmas);
+    r.get(n, "constant_velocity", w, &g.constant_velocity);
   }
   if (const YAML::Node n = root["loop_closure"]) {
     const std::string w = "loop_closure";

@@ -111,6 +111,32 @@ TEST_F(AgentInOffice, AScanStampedAtTheWrongTimeDoesNotTurnTheRobot) {
   }
 }
 
+// Odometry that counts backing up as driving forward (fr079's does, in
+// places): from scan 20 the robot reverses at 10 cm a scan while odometry
+// reports 10 cm forward. Its step disputes the motion the robot kept, so
+// each scan is also matched from that motion, which wins.
+TEST_F(AgentInOffice, OdometryCountingReverseAsForwardIsOverruledByTheKeptMotion) {
+  std::unique_ptr<Agent> agent = make_agent(SlamConfig());
+  const Pose2 start(2.0, 2.0, 0.0);
+  Pose2 truth = start, odom;
+  int kept = 0;
+  for (int i = 0; i <= 40; ++i) {
+    const Pose2 step(i <= 20 ? 0.1 : -0.1, 0.0, 0.0);
+    if (i > 0) {
+      truth = truth * step;
+      odom = odom * Pose2(0.1, 0.0, 0.0);
+    }
+    const StepResult result = agent->process(scan_at(truth, 1000000000LL + i * 100000000LL), odom);
+    ASSERT_NE(result.status, StepStatus::kSkipped) << "scan " << i << ": " << result.reason;
+    if (result.reason.find("continued that motion") != std::string::npos) ++kept;
+  }
+  const Pose2 error = start.between(truth).between(agent->pose());
+  EXPECT_LT(error.translation_norm(), 0.05);
+  EXPECT_LT(std::abs(error.theta()), 0.02);
+  EXPECT_GE(kept, 10) << "of 20 reversing scans";
+  EXPECT_GE(agent->global_stats().alternatives_taken, kept);
+}
+
 TEST_F(AgentInOffice, BadInputGivesAReasonAndNoCrash) {
   std::unique_ptr<Agent> agent = make_agent(SlamConfig());
   const Pose2 truth(8.0, 5.0, 0.0);
@@ -278,6 +304,7 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.odometry_gate.scan_sigma_m, code.odometry_gate.scan_sigma_m);
   EXPECT_EQ(file.odometry_gate.scan_sigma_rad, code.odometry_gate.scan_sigma_rad);
   EXPECT_EQ(file.odometry_gate.sigmas, code.odometry_gate.sigmas);
+  EXPECT_EQ(file.odometry_gate.constant_velocity, code.odometry_gate.constant_velocity);
   EXPECT_EQ(file.matcher.budget_evaluations, code.matcher.budget_evaluations);
   EXPECT_EQ(file.matcher.sigma_translation_m, code.matcher.sigma_translation_m);
   EXPECT_EQ(file.matcher.sigma_rotation_rad, code.matcher.sigma_rotation_rad);

@@ -44,6 +44,9 @@ struct OdometryGateConfig {
   double scan_sigma_m = 0.05;         // the match's own uncertainty
   double scan_sigma_rad = 0.05;
   double sigmas = 3.0;
+  // Also search from the motion kept until now when odometry's step
+  // disputes it.
+  bool constant_velocity = true;
 };
 
 struct SlamConfig {
