@@ -61,6 +61,9 @@ class GridAgent : public Agent {
       return result;
     }
     const std::optional<Pose2> odom = config_.use_odometry ? odom_pose : std::nullopt;
+    // Odometry's pose for the last scan when it disputed that scan's match:
+    // good for this scan only, and only if this one is matched too.
+    const std::optional<Pose2> disputed = std::exchange(odometry_alternative_, std::nullopt);
     Pose2 prior = pose_;
     Pose2 odom_step;
     if (resuming_) {
@@ -162,7 +165,7 @@ class GridAgent : public Agent {
       // the main stream, and so every match where no dispute happened, stays
       // as it would be without the check. The better objective wins.
       std::optional<Pose2> hypotheses[2];
-      if (odometry_alternative_) hypotheses[0] = *odometry_alternative_ * odom_step;
+      if (disputed) hypotheses[0] = *disputed * odom_step;
       if (config_.odometry_gate.constant_velocity && last_motion_dt_ns_ > 0 && scan.stamp_ns > last_stamp_ns_) {
         const double ratio = std::min(3.0, static_cast<double>(scan.stamp_ns - last_stamp_ns_) / last_motion_dt_ns_);
         const Pose2 kept = pose_ * Pose2(last_motion_.x() * ratio, last_motion_.y() * ratio, last_motion_.theta() * ratio);
@@ -184,7 +187,6 @@ class GridAgent : public Agent {
                                : "odometry's step disputed the motion kept until now: continued that motion";
       }
     }
-    odometry_alternative_.reset();
     if (measured_step && disputes(prior, match.pose, odom_step)) odometry_alternative_ = prior;
     const double matched = common::thread_cpu_ms();
     result.match_ms = matched - start;
@@ -373,6 +375,7 @@ class GridAgent : public Agent {
     pose_ = move * pose_;
     last_update_pose_ = move * last_update_pose_;
     odom_anchor_pose_ = move * odom_anchor_pose_;
+    if (odometry_alternative_) odometry_alternative_ = move * *odometry_alternative_;
     if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_) return;
     const double start = common::thread_cpu_ms();
     map_.clear();
