@@ -174,14 +174,20 @@ class GridAgent : public Agent {
       for (int h = 0; h < 2; ++h) {
         if (!hypotheses[h]) continue;
         common::Random own(config_.seed ^ (static_cast<std::uint64_t>(scan.stamp_ns) * 0x9E3779B97F4A7C15ULL + h));
-        const matching::MatchResult again = matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own);
+        // The kept motion starts a search, but pays for leaving odometry like
+        // the main one: it wins only where the scan clearly prefers it (an
+        // out-of-order scan's motion must not be extrapolated). Odometry's
+        // pose for a disputed scan is odometry's own hypothesis: its prior.
+        const matching::MatchResult again =
+            h == 0 ? matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own)
+                   : matching::monte_carlo_match(map_, points, prior, weights, &own, &*hypotheses[h]);
         ++stats_.alternative_searches;
         match.evaluations += again.evaluations;
         if (again.objective <= match.objective) continue;
         const int evaluations = match.evaluations;
         match = again;
         match.evaluations = evaluations;
-        prior = *hypotheses[h];
+        if (h == 0) prior = *hypotheses[h];
         ++stats_.alternatives_taken;
         result.reason = h == 0 ? "the previous match was disputed by odometry: continued from odometry's pose for it"
                                : "odometry's step disputed the motion kept until now: continued that motion";

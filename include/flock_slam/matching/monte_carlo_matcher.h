@@ -69,11 +69,16 @@ struct MatchResult {
   int improvements = 0;
 };
 
+// `start`, when given, is where the search begins instead of the prior (a
+// second hypothesis of where the robot is); the cost is still that of
+// leaving the prior.
 template <typename Cell>
 MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
-                              const MonteCarloConfig& config, common::Random* random) {
+                              const MonteCarloConfig& config, common::Random* random,
+                              const geometry::Pose2* start = nullptr) {
   MatchResult result;
-  result.pose = prior;
+  const geometry::Pose2& origin = start ? *start : prior;
+  result.pose = origin;
   const auto objective = [&](const geometry::Pose2& pose, double* raw) {
     *raw = score(map, points, pose, config.bilinear);
     const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
@@ -81,8 +86,8 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
     return *raw - config.prior_translation_weight * (dx * dx + dy * dy) -
            config.prior_rotation_weight * dtheta * dtheta;
   };
-  result.objective = objective(prior, &result.score);
-  result.prior_score = result.score;
+  result.objective = objective(origin, &result.score);
+  result.prior_score = start ? score(map, points, prior, config.bilinear) : result.score;
   result.evaluations = 1;
   double sigma_t = config.sigma_translation_m;
   double sigma_r = config.sigma_rotation_rad;
@@ -92,10 +97,10 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
     const double dx = random->gaussian(sigma_t);
     const double dy = random->gaussian(sigma_t);
     const double dtheta = random->gaussian(sigma_r);
-    // The widest level explores around the prior, so that an early lucky
+    // The widest level explores around the start, so that an early lucky
     // sample cannot drag the search into a local maximum; finer levels
     // refine around the best pose.
-    const geometry::Pose2& centre = level == 0 ? prior : result.pose;
+    const geometry::Pose2& centre = level == 0 ? origin : result.pose;
     const geometry::Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dtheta);
     double raw = 0.0;
     const double value = objective(candidate, &raw);
