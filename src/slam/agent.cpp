@@ -134,6 +134,15 @@ class GridAgent : public Agent {
     }
     const matching::MonteCarloConfig weights = prior_weights(odom, odom_step);
     matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, weights, &random_);
+    // Another search's result replaces the match when its objective is
+    // higher; the evaluations of every search count.
+    const auto keep_better = [&match](const matching::MatchResult& again) {
+      const int evaluations = match.evaluations + again.evaluations;
+      const bool better = again.objective > match.objective;
+      if (better) match = again;
+      match.evaluations = evaluations;
+      return better;
+    };
     // A match far from the prior is where a stochastic search can sit in the
     // wrong one of two basins (an odometry jump after a stall: mit-csail
     // scan 803, intel scan 11552): search again from the prior with fresh
@@ -141,13 +150,9 @@ class GridAgent : public Agent {
     const Pose2 off = prior.between(match.pose);
     if (config_.matcher.far_restarts > 0 &&
         (off.translation_norm() > config_.matcher.far_translation_m || std::abs(off.theta()) > config_.matcher.far_rotation_rad)) {
-      int evaluations = match.evaluations;
       for (int k = 0; k < config_.matcher.far_restarts; ++k) {
-        const matching::MatchResult again = matching::monte_carlo_match(map_, points, prior, weights, &random_);
-        evaluations += again.evaluations;
-        if (again.objective > match.objective) match = again;
+        keep_better(matching::monte_carlo_match(map_, points, prior, weights, &random_));
       }
-      match.evaluations = evaluations;
       ++stats_.restarted_matches;
     }
     // Frozen odometry (a stalled driver) says nothing about the motion: only
@@ -178,15 +183,11 @@ class GridAgent : public Agent {
         // the main one: it wins only where the scan clearly prefers it (an
         // out-of-order scan's motion must not be extrapolated). Odometry's
         // pose for a disputed scan is odometry's own hypothesis: its prior.
-        const matching::MatchResult again =
-            h == 0 ? matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own)
-                   : matching::monte_carlo_match(map_, points, prior, weights, &own, &*hypotheses[h]);
         ++stats_.alternative_searches;
-        match.evaluations += again.evaluations;
-        if (again.objective <= match.objective) continue;
-        const int evaluations = match.evaluations;
-        match = again;
-        match.evaluations = evaluations;
+        if (!keep_better(h == 0 ? matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own)
+                                : matching::monte_carlo_match(map_, points, prior, weights, &own, &*hypotheses[h]))) {
+          continue;
+        }
         if (h == 0) prior = *hypotheses[h];
         ++stats_.alternatives_taken;
         result.reason = h == 0 ? "the previous match was disputed by odometry: continued from odometry's pose for it"
