@@ -136,7 +136,10 @@ int main(int argc, char** argv) {
                     geometry::format_stamp(record->scan.stamp_ns).c_str(), slam::to_string(step.status), cpu,
                     step.match_ms, step.update_ms, step.filter_us, wall_ms, step.points, step.evaluations, step.score,
                     step.prior_score, step.loop_ms);
-      std::string reason = step.reason;
+      // Every loop match's verdict too: timings.csv is the loop layer's log.
+      std::string reason = step.loop_match.empty() || step.loop_closed
+                               ? step.reason
+                               : (step.reason.empty() ? step.loop_match : step.reason + "; " + step.loop_match);
       std::replace(reason.begin(), reason.end(), '"', '\'');
       timings << line << '"' << reason << "\"\n";
       ++index;

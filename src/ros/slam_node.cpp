@@ -229,6 +229,9 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   } else if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered) {
     ROS_WARN_THROTTLE(1.0, "flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
   }
+  if (!step.loop_closed && !step.loop_match.empty()) {
+    ROS_DEBUG("flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.loop_match.c_str());
+  }
   if (step.status == slam::StepStatus::kSkipped) return;
   ++processed_;
   const geometry_msgs::TransformStamped t =

@@ -358,6 +358,7 @@ class GridAgent : public Agent {
     stats_.loop_cpu_ms += report.cpu_ms + report.worker_cpu_ms;
     stats_.loop_scan_path_cpu_ms += report.cpu_ms;
     stats_.loop_wait_ms += report.wait_ms;
+    result->loop_match = report.description;
     if (!report.optimised) return;
     result->loop_closed = true;
     result->reason = report.description;

@@ -10,6 +10,7 @@
 #include <condition_variable>
 #include <exception>
 #include <mutex>
+#include <queue>
 #include <thread>
 #include <cstdio>
 #include <limits>
@@ -367,21 +368,41 @@ LoopSearchReport LoopClosure::maybe_close(const Pose2& pose) {
 
 std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose) {
   ++searches_;
-  // Older submaps the robot is back near, nearest first.
-  std::vector<std::pair<double, int>> near;
-  for (int i = 0; i + 1 < static_cast<int>(submaps_.size()); ++i) {
-    const Submap& s = submaps_[static_cast<std::size_t>(i)];
-    if (s.scans.empty() || travel_m_ - s.travel_end_m < config_.min_travel_m) continue;
-    // One loop edge a pair of submaps: more matches of the same two maps
-    // are not independent evidence (they share the maps' errors).
-    if (linked_.count({i, static_cast<int>(submaps_.size()) - 1})) continue;
-    const geometry::Point2 c = graph_.pose(s.node) * s.centre;
-    const double d = std::hypot(pose.x() - c.x, pose.y() - c.y);
-    if (d <= s.radius_m + config_.near_m) near.emplace_back(d, i);
+  // Older submaps near a place, nearest first.
+  const auto near_to = [this](const Pose2& at) {
+    std::vector<std::pair<double, int>> near;
+    for (int i = 0; i + 1 < static_cast<int>(submaps_.size()); ++i) {
+      const Submap& s = submaps_[static_cast<std::size_t>(i)];
+      if (s.scans.empty() || travel_m_ - s.travel_end_m < config_.min_travel_m) continue;
+      // One loop edge a pair of submaps: more matches of the same two maps
+      // are not independent evidence (they share the maps' errors).
+      if (linked_.count({i, static_cast<int>(submaps_.size()) - 1})) continue;
+      const geometry::Point2 c = graph_.pose(s.node) * s.centre;
+      const double d = std::hypot(at.x() - c.x, at.y() - c.y);
+      if (d <= s.radius_m + config_.near_m) near.emplace_back(d, i);
+    }
+    std::sort(near.begin(), near.end());
+    return near;
+  };
+  // A match waiting for its confirmation says where the robot is: the
+  // submap nearest that place is searched first, in the base window
+  // around it (a test of that one hypothesis: the robot may be metres from
+  // where the local SLAM has it, so the submaps near the local estimate
+  // need not hold the place at all); then the usual ones.
+  std::vector<std::pair<int, Pose2>> chosen;  // submap, the pose to search around
+  std::vector<bool> around_hypothesis;
+  if (pending_ && config_.confirmations > 1) {
+    const Pose2 hypothesis = pending_->correction * pose;
+    const auto near = near_to(hypothesis);
+    if (!near.empty()) chosen.emplace_back(near.front().second, hypothesis), around_hypothesis.push_back(true);
   }
-  std::sort(near.begin(), near.end());
-  if (static_cast<int>(near.size()) > config_.max_candidates) near.resize(static_cast<std::size_t>(config_.max_candidates));
-  if (near.empty()) return std::nullopt;
+  for (const auto& [distance, i] : near_to(pose)) {
+    if (static_cast<int>(chosen.size()) >= config_.max_candidates) break;
+    if (!chosen.empty() && chosen.front().first == i) continue;
+    chosen.emplace_back(i, pose), around_hypothesis.push_back(false);
+  }
+  if (chosen.empty()) return std::nullopt;
+  const std::vector<double> since = driven_since();
   SearchJob job;
   job.search = searches_;
   job.pose = pose;
@@ -391,16 +412,18 @@ std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose
   job.query = make_query(pose);
   job.map_scan = map_scans_;
   job.apply_at = map_scans_ + std::max(1, config_.apply_after_scans);
-  for (const auto& [distance, i] : near) {
+  for (std::size_t k = 0; k < chosen.size(); ++k) {
+    const int i = chosen[k].first;
     const Submap& s = submaps_[static_cast<std::size_t>(i)];
     SearchJob::Candidate c;
     c.submap = i;
     c.scans = &s.scans;
-    c.prior = graph_.pose(s.node).between(pose);
-    // The drift the local SLAM may have gathered: since the robot left the
-    // submap, or since its pose was last tied to the graph by a loop edge,
-    // whichever is shorter.
-    const double since_m = std::min(travel_m_ - s.travel_end_m, travel_m_ - travel_at_last_loop_m_);
+    c.prior = graph_.pose(s.node).between(chosen[k].second);
+    c.around_hypothesis = around_hypothesis[k];
+    c.estimate = graph_.pose(s.node).between(pose);
+    // The drift the local SLAM may have gathered between that submap and
+    // the robot: along the shortest chain of evidence joining them.
+    const double since_m = c.around_hypothesis ? 0.0 : since[static_cast<std::size_t>(i)];
     matching::BranchAndBoundConfig& b = c.search;
     b.window_translation_m = std::min(config_.window_max_m, config_.window_m + config_.window_per_m * since_m);
     b.window_rotation_rad = std::min(config_.window_max_rad, config_.window_rad + config_.window_rad_per_m * since_m);
@@ -414,6 +437,47 @@ std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose
   return job;
 }
 
+std::vector<double> LoopClosure::driven_since() const {
+  // Dijkstra over the submaps: a sequential edge counts the metres driven
+  // between its two submaps, a loop edge (anchor or correction) none: it
+  // ties them. A loop edge to a submap does not shorten the chain to one
+  // visited between it and now (the drift gathered since that one is still
+  // all there); a loop edge from near it does.
+  const std::size_t n = submaps_.size();
+  std::vector<int> submap_of(static_cast<std::size_t>(graph_.nodes()), -1);
+  for (std::size_t k = 0; k < n; ++k) submap_of[static_cast<std::size_t>(submaps_[k].node)] = static_cast<int>(k);
+  std::vector<std::vector<int>> ties(n);
+  for (const PoseGraphEdge& e : graph_.edges()) {
+    if (e.kind != EdgeKind::kLoop || !e.active) continue;
+    const int a = submap_of[static_cast<std::size_t>(e.from)], b = submap_of[static_cast<std::size_t>(e.to)];
+    if (a < 0 || b < 0) continue;
+    ties[static_cast<std::size_t>(a)].push_back(b);
+    ties[static_cast<std::size_t>(b)].push_back(a);
+  }
+  std::vector<double> chain(n, std::numeric_limits<double>::infinity());
+  using Entry = std::pair<double, std::size_t>;
+  std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
+  chain[n - 1] = travel_m_ - submaps_[n - 1].travel_start_m;
+  open.emplace(chain[n - 1], n - 1);
+  const auto relax = [&](std::size_t k, double d) {
+    if (d < chain[k]) chain[k] = d, open.emplace(d, k);
+  };
+  while (!open.empty()) {
+    const auto [d, k] = open.top();
+    open.pop();
+    if (d > chain[k]) continue;
+    if (k > 0) relax(k - 1, d + submaps_[k].travel_start_m - submaps_[k - 1].travel_start_m);
+    if (k + 1 < n) relax(k + 1, d + submaps_[k + 1].travel_start_m - submaps_[k].travel_start_m);
+    for (int t : ties[k]) relax(static_cast<std::size_t>(t), d);
+  }
+  // To the submap's last scan rather than its first: without loop edges,
+  // the metres driven since the robot left it.
+  for (std::size_t k = 0; k < n; ++k) {
+    chain[k] = std::max(0.0, chain[k] - (submaps_[k].travel_end_m - submaps_[k].travel_start_m));
+  }
+  return chain;
+}
+
 LoopClosure::SearchOutcome LoopClosure::run_search(const SearchJob& job) {
   SearchOutcome out;
   const double start = common::thread_cpu_ms();
@@ -423,10 +487,22 @@ LoopClosure::SearchOutcome LoopClosure::run_search(const SearchJob& job) {
     matching::BranchAndBoundConfig b = c.search;
     b.levels = g.match->levels();
     const matching::BranchAndBoundResult r = matching::branch_and_bound_match(*g.match, job.query, c.prior, b);
-    if (!r.found || r.score < config_.min_score) continue;
+    char miss[160];
+    if (!r.found || r.score < config_.min_score) {
+      std::snprintf(miss, sizeof(miss), "%ssubmap %d: nothing scores %.2f (window %.2f m / %.2f rad)",
+                    out.misses.empty() ? "" : "; ", c.submap, config_.min_score, b.window_translation_m,
+                    b.window_rotation_rad);
+      out.misses += miss;
+      continue;
+    }
     const bool ambiguous = static_cast<int>(r.candidates.size()) >= b.runner_up_candidates ||
                            r.ambiguity > config_.max_ambiguity;
-    if (ambiguous) continue;
+    if (ambiguous) {
+      std::snprintf(miss, sizeof(miss), "%ssubmap %d: ambiguous (score %.3f, %zu peaks, ambiguity %.3f)",
+                    out.misses.empty() ? "" : "; ", c.submap, r.score, r.candidates.size(), r.ambiguity);
+      out.misses += miss;
+      continue;
+    }
     // How well the match is fixed, direction by direction: the spread of
     // the poses about as good as it (along a corridor, wide), with the
     // match's own noise as a floor.
@@ -449,13 +525,14 @@ LoopClosure::SearchOutcome LoopClosure::run_search(const SearchJob& job) {
 
 void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, LoopSearchReport* report) {
   int new_edge = -1;
+  if (!outcome.matched && !outcome.misses.empty()) report->description = "loop search: no match (" + outcome.misses + ")";
   if (outcome.matched) {
     const SearchJob::Candidate& c = job.candidates[static_cast<std::size_t>(outcome.candidate)];
     const int i = c.submap;
     const Submap& s = submaps_[static_cast<std::size_t>(i)];
     const matching::BranchAndBoundResult& r = outcome.result;
     const Pose2 matched = r.pose;
-    const Pose2& prior = c.prior;
+    const Pose2& prior = c.estimate;  // the offset is from the local SLAM's estimate, wherever the search was
     const double* cov = outcome.covariance_xy;
     const double var_theta = outcome.variance_theta;
     PoseGraphEdge edge;
@@ -473,9 +550,9 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
     const double offset_chi2 = mahalanobis_sq(cov, var_theta, off_in_submap);
     char text[320];
     std::snprintf(text, sizeof(text),
-                  "loop match in submap %d of %d (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
+                  "loop match in submap %d of %d%s (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
                   "estimate = chi2 %.1f with sigmas %.2f x %.2f m / %.3f rad, window %.2f m / %.2f rad)",
-                  i, job.active + 1, r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
+                  i, job.active + 1, c.around_hypothesis ? ", around the match to be confirmed" : "", r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
                   std::sqrt(cov[0]), std::sqrt(cov[2]), std::sqrt(var_theta), c.search.window_translation_m,
                   c.search.window_rotation_rad);
     linked_.insert({i, job.active});
@@ -484,8 +561,7 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
       // optimisations, nothing moves now; and it contradicts a pending
       // correction.
       graph_.add_edge(edge);
-      travel_at_last_loop_m_ = job.travel_m;
-      ++loop_closures_;
+            ++loop_closures_;
       ++anchors_;
       pending_.reset();
       report->accepted = 1;
@@ -511,8 +587,7 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
           std::string(text) + (pending_->count >= config_.confirmations ? ": confirmed" : ": to be confirmed");
       if (pending_->count >= config_.confirmations) {
         for (const PoseGraphEdge& e : pending_->edges) new_edge = graph_.add_edge(e);
-        travel_at_last_loop_m_ = job.travel_m;
-        pending_.reset();
+                pending_.reset();
       }
     }
   }

@@ -54,6 +54,7 @@ struct StepResult {
   double loop_ms = 0.0;    // thread CPU time of the loop search, optimisation and re-render
   bool loop_closed = false;     // a loop edge was added: the pose graph moved
   bool map_rerendered = false;  // ... and the grid was rendered again from the stored scans
+  std::string loop_match;       // a loop match's verdict (anchor, to be confirmed, confirmed, dropped); "" without one
 };
 
 // What the global layer did so far.

@@ -250,6 +250,8 @@ class LoopClosure {
       int submap = 0;
       const std::vector<StoredScan>* scans = nullptr;
       geometry::Pose2 prior;  // the current scan in the candidate's frame
+      bool around_hypothesis = false;  // searched around where a match to be confirmed puts the robot ...
+      geometry::Pose2 estimate;        // ... rather than around the local SLAM's estimate (as prior, then)
       matching::BranchAndBoundConfig search;
     };
     std::vector<Candidate> candidates;
@@ -264,6 +266,7 @@ class LoopClosure {
     double covariance_xy[3] = {0.0, 0.0, 0.0};
     double variance_theta = 0.0;
     double cpu_ms = 0.0;
+    std::string misses;  // the candidates that gave no match, and why (for the log)
   };
   class Worker;
 
@@ -274,6 +277,9 @@ class LoopClosure {
   void apply(const SearchJob& job, const SearchOutcome& outcome, LoopSearchReport* report);
   const SubmapGrid& grid_of(int submap, const std::vector<StoredScan>& scans);
   matching::ScanPoints make_query(const geometry::Pose2& pose) const;
+  // Per submap, the metres the local SLAM drove between it and the robot
+  // along the shortest chain of evidence in the graph (docs/loop_closure.md).
+  std::vector<double> driven_since() const;
   geometry::Pose2 global(int submap, const geometry::Pose2& local) const {
     return graph_.pose(submaps_[static_cast<std::size_t>(submap)].node) * local;
   }
@@ -297,7 +303,6 @@ class LoopClosure {
   geometry::Pose2 last_pose_;
   bool have_last_pose_ = false;
   double travel_m_ = 0.0;
-  double travel_at_last_loop_m_ = 0.0;  // when a loop edge last tied the robot to the graph
   int map_scans_ = 0;
   std::optional<Pending> pending_;
   int loop_closures_ = 0;
