@@ -61,7 +61,7 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   prior_translation_scale_m: 0.0  # odometry step at which that weight halves (0: constant)
   prior_rotation_scale_rad: 0.1   # ... turn at which the rotation weight halves
   prior_min_share: 0.1            # the scaled weights never drop below this share
-  far_restarts: 0                 # > 0: a match this far from the prior is searched again this many times (best kept)
+  far_restarts: 3                 # > 0: a match this far from the prior is searched again this many times (best kept)
   far_translation_m: 0.3
   far_rotation_rad: 0.15
 
@@ -87,7 +87,7 @@ loop_closure:            # the global layer (docs/loop_closure.md): submaps, loo
   near_m: 3.0            # ... and is this close to the circle holding its poses
   max_candidates: 2      # submaps searched per search, nearest first
   window_m: 0.3          # search window +- around the local estimate: this ...
-  window_per_m: 0.02     # ... plus this per metre driven since the submap or the last loop edge (the local SLAM's drift) ...
+  window_per_m: 0.02     # ... plus this per metre driven between the submap and the robot, along the graph (the local SLAM's drift) ...
   window_max_m: 2.5      # ... at most this
   window_rad: 0.05       # the same for the heading
   window_rad_per_m: 0.001

@@ -40,7 +40,7 @@ struct MonteCarloConfig {
   double prior_min_share = 0.1;
   // The agent searches again this many times when a match lands further
   // than these from the prior, and keeps the best (0: never).
-  int far_restarts = 0;
+  int far_restarts = 3;
   double far_translation_m = 0.3;
   double far_rotation_rad = 0.15;
 };
