@@ -389,17 +389,21 @@ std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose
   // around it (a test of that one hypothesis: the robot may be metres from
   // where the local SLAM has it, so the submaps near the local estimate
   // need not hold the place at all); then the usual ones.
-  std::vector<std::pair<int, Pose2>> chosen;  // submap, the pose to search around
-  std::vector<bool> around_hypothesis;
+  struct Pick {
+    int submap;
+    Pose2 around;  // the pose searched around
+    bool hypothesis;
+  };
+  std::vector<Pick> chosen;
   if (pending_ && config_.confirmations > 1) {
     const Pose2 hypothesis = pending_->correction * pose;
     const auto near = near_to(hypothesis);
-    if (!near.empty()) chosen.emplace_back(near.front().second, hypothesis), around_hypothesis.push_back(true);
+    if (!near.empty()) chosen.push_back({near.front().second, hypothesis, true});
   }
   for (const auto& [distance, i] : near_to(pose)) {
     if (static_cast<int>(chosen.size()) >= config_.max_candidates) break;
-    if (!chosen.empty() && chosen.front().first == i) continue;
-    chosen.emplace_back(i, pose), around_hypothesis.push_back(false);
+    if (!chosen.empty() && chosen.front().submap == i) continue;
+    chosen.push_back({i, pose, false});
   }
   if (chosen.empty()) return std::nullopt;
   const std::vector<double> since = driven_since();
@@ -408,22 +412,21 @@ std::optional<LoopClosure::SearchJob> LoopClosure::plan_search(const Pose2& pose
   job.pose = pose;
   job.active = static_cast<int>(submaps_.size()) - 1;
   job.local = graph_.pose(submaps_.back().node).between(pose);
-  job.travel_m = travel_m_;
   job.query = make_query(pose);
   job.map_scan = map_scans_;
   job.apply_at = map_scans_ + std::max(1, config_.apply_after_scans);
-  for (std::size_t k = 0; k < chosen.size(); ++k) {
-    const int i = chosen[k].first;
-    const Submap& s = submaps_[static_cast<std::size_t>(i)];
+  for (const Pick& pick : chosen) {
+    const Submap& s = submaps_[static_cast<std::size_t>(pick.submap)];
     SearchJob::Candidate c;
-    c.submap = i;
+    c.submap = pick.submap;
     c.scans = &s.scans;
-    c.prior = graph_.pose(s.node).between(chosen[k].second);
-    c.around_hypothesis = around_hypothesis[k];
+    c.prior = graph_.pose(s.node).between(pick.around);
+    c.around_hypothesis = pick.hypothesis;
     c.estimate = graph_.pose(s.node).between(pose);
     // The drift the local SLAM may have gathered between that submap and
-    // the robot: along the shortest chain of evidence joining them.
-    const double since_m = c.around_hypothesis ? 0.0 : since[static_cast<std::size_t>(i)];
+    // the robot: along the shortest chain of evidence joining them (none
+    // around a hypothesis: it is tested, not searched for).
+    const double since_m = pick.hypothesis ? 0.0 : since[static_cast<std::size_t>(pick.submap)];
     matching::BranchAndBoundConfig& b = c.search;
     b.window_translation_m = std::min(config_.window_max_m, config_.window_m + config_.window_per_m * since_m);
     b.window_rotation_rad = std::min(config_.window_max_rad, config_.window_rad + config_.window_rad_per_m * since_m);
@@ -552,7 +555,8 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
     std::snprintf(text, sizeof(text),
                   "loop match in submap %d of %d%s (score %.3f, ambiguity %.3f, %.2f m / %.3f rad from the local "
                   "estimate = chi2 %.1f with sigmas %.2f x %.2f m / %.3f rad, window %.2f m / %.2f rad)",
-                  i, job.active + 1, c.around_hypothesis ? ", around the match to be confirmed" : "", r.score, r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
+                  i, job.active + 1, c.around_hypothesis ? ", around the match to be confirmed" : "", r.score,
+                  r.ambiguity, off.translation_norm(), off.theta(), offset_chi2,
                   std::sqrt(cov[0]), std::sqrt(cov[2]), std::sqrt(var_theta), c.search.window_translation_m,
                   c.search.window_rotation_rad);
     linked_.insert({i, job.active});
@@ -561,7 +565,7 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
       // optimisations, nothing moves now; and it contradicts a pending
       // correction.
       graph_.add_edge(edge);
-            ++loop_closures_;
+      ++loop_closures_;
       ++anchors_;
       pending_.reset();
       report->accepted = 1;
@@ -587,7 +591,7 @@ void LoopClosure::apply(const SearchJob& job, const SearchOutcome& outcome, Loop
           std::string(text) + (pending_->count >= config_.confirmations ? ": confirmed" : ": to be confirmed");
       if (pending_->count >= config_.confirmations) {
         for (const PoseGraphEdge& e : pending_->edges) new_edge = graph_.add_edge(e);
-                pending_.reset();
+        pending_.reset();
       }
     }
   }

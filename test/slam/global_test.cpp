@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <tuple>
 
 #include "../sim_scan.h"
 #include "../test_util.h"
@@ -255,49 +254,46 @@ TEST_F(LoopInOffice, LoopEdgesAgreeWithTheTruth) {
 // place, so the search around the first match's place is not what this
 // test needs: aces seed 2 is where that matters, docs/loop_closure.md.)
 TEST_F(LoopInOffice, ClosesALoopLeftMetresOpen) {
-  const auto run = [this](double bias_rad_per_m) {
-    LoopClosureConfig config;
-    config.background = false;
-    config.window_per_m = 0.06;  // the drift below: metres in a lap
-    config.window_max_m = 5.0;
-    config.window_rad_per_m = 0.006;
-    config.window_max_rad = 0.45;
-    const SlamConfig slam;
-    LoopClosure loop(config, slam.cell_size_m, slam.map_update, slam.scan_points);
-    random_ = common::Random(11);
-    const std::vector<Pose2> truth = route();
-    Pose2 pose, drifted;  // the local SLAM's estimate, and the same never corrected
-    std::vector<Pose2> open;
-    for (std::size_t i = 0; i < truth.size(); ++i) {
-      if (i > 0) {
-        const Pose2 t = truth[i - 1].between(truth[i]);
-        const Pose2 step(t.x(), t.y(), t.theta() + bias_rad_per_m * t.translation_norm());
-        pose = pose * step;
-        drifted = drifted * step;
-      }
-      const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;
-      loop.add_pose(stamp, pose);
-      loop.add_map_scan(flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp), pose);
-      open.push_back(drifted);
-      // As the agent does: after a correction the robot goes on from where the graph put it.
-      if (loop.maybe_close(pose).optimised) pose = loop.corrected(pose);
+  constexpr double kBiasRadPerM = 0.005;
+  LoopClosureConfig config;
+  config.background = false;
+  config.window_per_m = 0.06;  // the drift below: metres in a lap
+  config.window_max_m = 5.0;
+  config.window_rad_per_m = 0.006;
+  config.window_max_rad = 0.45;
+  const SlamConfig slam;
+  LoopClosure loop(config, slam.cell_size_m, slam.map_update, slam.scan_points);
+  const std::vector<Pose2> truth = route();
+  Pose2 pose, drifted;  // the local SLAM's estimate, and the same never corrected
+  std::vector<Pose2> open;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    if (i > 0) {
+      const Pose2 t = truth[i - 1].between(truth[i]);
+      const Pose2 step(t.x(), t.y(), t.theta() + kBiasRadPerM * t.translation_norm());
+      pose = pose * step;
+      drifted = drifted * step;
     }
-    // Across the loop: each second-lap pose relative to the first lap's
-    // pose at the same place (the route's first lap has as many poses).
-    const std::vector<TimedPose> optimized = loop.trajectory();
-    const std::size_t lap = truth.size() / 2;
-    double worst_open = 0.0, worst = 0.0;
-    for (std::size_t i = lap + 100; i + 1 < truth.size(); i += 10) {
-      const Pose2 expected = truth[i - lap].between(truth[i]);
-      worst_open = std::max(worst_open, expected.between(open[i - lap].between(open[i])).translation_norm());
-      worst = std::max(worst, expected.between(optimized[i - lap].pose.between(optimized[i].pose)).translation_norm());
-    }
-    return std::make_tuple(worst_open, worst, loop.corrections());
-  };
-  const auto [worst_open, worst, corrections] = run(0.005);
-  std::printf("across the loop: left open %.2f m, optimised %.3f m (%d corrections)\n", worst_open, worst, corrections);
+    const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;
+    loop.add_pose(stamp, pose);
+    loop.add_map_scan(flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp), pose);
+    open.push_back(drifted);
+    // As the agent does: after a correction the robot goes on from where the graph put it.
+    if (loop.maybe_close(pose).optimised) pose = loop.corrected(pose);
+  }
+  // Across the loop: second-lap poses relative to first-lap poses half the
+  // route earlier (near the same place).
+  const std::vector<TimedPose> optimized = loop.trajectory();
+  const std::size_t lap = truth.size() / 2;
+  double worst_open = 0.0, worst = 0.0;
+  for (std::size_t i = lap + 100; i + 1 < truth.size(); i += 10) {
+    const Pose2 expected = truth[i - lap].between(truth[i]);
+    worst_open = std::max(worst_open, expected.between(open[i - lap].between(open[i])).translation_norm());
+    worst = std::max(worst, expected.between(optimized[i - lap].pose.between(optimized[i].pose)).translation_norm());
+  }
+  std::printf("across the loop: left open %.2f m, optimised %.3f m (%d corrections)\n", worst_open, worst,
+              loop.corrections());
   EXPECT_GT(worst_open, 1.5);
-  EXPECT_GE(corrections, 1);
+  EXPECT_GE(loop.corrections(), 1);
   EXPECT_LT(worst, 0.15);
 }
 

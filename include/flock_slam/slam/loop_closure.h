@@ -244,7 +244,6 @@ class LoopClosure {
     geometry::Pose2 pose;   // the current scan, map frame
     geometry::Pose2 local;  // ... in the active submap's frame
     int active = 0;
-    double travel_m = 0.0;
     matching::ScanPoints query;
     struct Candidate {
       int submap = 0;
