@@ -19,7 +19,7 @@ find_package(Eigen3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 
 add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg FlockExchange.msg Proximity.msg
-  MapSaved.msg Presence.msg LinkStats.msg)
+  MapSaved.msg Presence.msg LinkStats.msg NodeStatistics.msg)
 add_service_files(FILES SaveMap.srv Meet.srv)
 generate_messages(DEPENDENCIES std_msgs sensor_msgs geometry_msgs)
 
@@ -53,6 +53,7 @@ target_link_libraries(flock_slam_bag PUBLIC flock_slam_core roscpp_serialization
 # --- ROS adapters ------------------------------------------------------------
 add_library(flock_slam_ros
   src/ros/map_msg.cpp
+  src/ros/node_main.cpp
   src/ros/sim_bag_writer.cpp
   src/ros/multi_agent_handler.cpp
   src/ros/slam_node.cpp
@@ -152,7 +153,7 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(tools_test test/ros/tools_test.cpp flock_slam_ros)
   flock_gtest(map_msg_test test/ros/map_msg_test.cpp flock_slam_ros)
   flock_gtest(flock_runner_test test/ros/flock_runner_test.cpp flock_slam_ros)
-  add_dependencies(tools_test flock_sim flock_odom)
+  add_dependencies(tools_test flock_sim flock_odom flock_offline)
   add_rostest_gtest(playback_test test/ros/playback.test test/ros/playback_test.cpp)
   target_link_libraries(playback_test ${catkin_LIBRARIES})
   flock_rostest(slam_node flock_slam_ros flock_slam_node)
@@ -161,6 +162,10 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(fuzz_corpus_test test/ros/fuzz_corpus_test.cpp flock_slam_dds)
   flock_rostest(mit_stata flock_slam_ros flock_slam_node)
   flock_rostest(dds_link flock_slam_dds flock_dds_link)
+  flock_rostest(live_replay flock_slam_ros flock_slam_node)
+  add_dependencies(live_replay_test flock_offline)
+  target_compile_definitions(live_replay_test PRIVATE ${FLOCK_TEST_DEFINITIONS} FLOCK_OFFLINE_EXE="$<TARGET_FILE:flock_offline>")
   target_compile_definitions(tools_test PRIVATE
-    FLOCK_SIM_EXE="$<TARGET_FILE:flock_sim>" FLOCK_ODOM_EXE="$<TARGET_FILE:flock_odom>")
+    FLOCK_SIM_EXE="$<TARGET_FILE:flock_sim>" FLOCK_ODOM_EXE="$<TARGET_FILE:flock_odom>"
+    FLOCK_OFFLINE_EXE="$<TARGET_FILE:flock_offline>")
 endif()

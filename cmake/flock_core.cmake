@@ -10,6 +10,7 @@ set(FLOCK_CORE_SOURCES
   src/io/cli.cpp
   src/io/config_reader.cpp
   src/io/map_image.cpp
+  src/io/staged_folder.cpp
   src/io/tum.cpp
   src/map/cell.cpp
   src/map/map_file.cpp

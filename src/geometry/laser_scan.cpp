@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 namespace flock_slam::geometry {
@@ -17,6 +18,85 @@ BeamStatus classify_range(float range_m, double range_min_m, double range_max_m)
   if (range_m >= range_max_m) return BeamStatus::kNoReturn;
   if (range_m < range_min_m) return BeamStatus::kTooClose;
   return BeamStatus::kValid;
+}
+
+const char* to_string(ScanDefect defect) {
+  switch (defect) {
+    case ScanDefect::kNone: return "none";
+    case ScanDefect::kNoBeams: return "no_beams";
+    case ScanDefect::kNoFrame: return "no_frame";
+    case ScanDefect::kAngleIncrement: return "angle_increment";
+    case ScanDefect::kAngles: return "angles";
+    case ScanDefect::kBeamCount: return "beam_count";
+    case ScanDefect::kRangeLimits: return "range_limits";
+    case ScanDefect::kUnknownFrame: return "unknown_frame";
+  }
+  return "unknown";
+}
+
+ScanDefect check_scan_layout(const ScanLayout& layout, std::string* why) {
+  char text[320];
+  const auto defect = [&](ScanDefect kind) {
+    if (why) *why = text;
+    return kind;
+  };
+  const char* frame = layout.frame_id.c_str();
+  if (layout.frame_id.empty()) {
+    std::snprintf(text, sizeof(text), "the scan's frame_id is empty: where the laser sits cannot be known");
+    return defect(ScanDefect::kNoFrame);
+  }
+  if (layout.beams == 0) {
+    std::snprintf(text, sizeof(text), "scan in '%s' has no ranges", frame);
+    return defect(ScanDefect::kNoBeams);
+  }
+  if (!std::isfinite(layout.range_min_m) || !std::isfinite(layout.range_max_m) || layout.range_min_m < 0.0 ||
+      layout.range_max_m <= layout.range_min_m) {
+    std::snprintf(text, sizeof(text),
+                  "scan in '%s': range limits [%g, %g] m are not an interval with 0 <= range_min < range_max", frame,
+                  layout.range_min_m, layout.range_max_m);
+    return defect(ScanDefect::kRangeLimits);
+  }
+  if (!std::isfinite(layout.angle_min_rad) || !std::isfinite(layout.angle_max_rad)) {
+    std::snprintf(text, sizeof(text), "scan in '%s': angle_min %g, angle_max %g rad are not finite", frame,
+                  layout.angle_min_rad, layout.angle_max_rad);
+    return defect(ScanDefect::kAngles);
+  }
+  if (layout.beams == 1) return ScanDefect::kNone;
+  if (!std::isfinite(layout.angle_increment_rad) || !(layout.angle_increment_rad > 0.0)) {
+    std::snprintf(text, sizeof(text), "scan in '%s': %zu beams with angle_increment %g rad (it must be finite and positive)",
+                  frame, layout.beams, layout.angle_increment_rad);
+    return defect(ScanDefect::kAngleIncrement);
+  }
+  const double span = layout.angle_max_rad - layout.angle_min_rad;
+  if (span < 0.0 || span > 2.0 * M_PI + layout.angle_increment_rad) {
+    std::snprintf(text, sizeof(text), "scan in '%s': angles %g .. %g rad are not a span between 0 and a full turn",
+                  frame, layout.angle_min_rad, layout.angle_max_rad);
+    return defect(ScanDefect::kAngles);
+  }
+  const double expected = span / layout.angle_increment_rad + 1.0;
+  if (std::abs(static_cast<double>(layout.beams) - expected) > 1.0 + 1e-6 * expected) {
+    std::snprintf(text, sizeof(text),
+                  "scan in '%s' has %zu ranges, but its angles %g .. %g rad by %g rad give %.0f beams", frame,
+                  layout.beams, layout.angle_min_rad, layout.angle_max_rad, layout.angle_increment_rad,
+                  std::floor(expected + 0.5));
+    return defect(ScanDefect::kBeamCount);
+  }
+  return ScanDefect::kNone;
+}
+
+void ScanDefectLog::add(ScanDefect defect, const std::string& why) {
+  const std::string kind = to_string(defect);
+  if (counts_[kind]++ == 0) first_[kind] = why;
+  ++total_;
+}
+
+std::string ScanDefectLog::summary() const {
+  std::string text;
+  for (const auto& [kind, count] : counts_) {
+    if (!text.empty()) text += "; ";
+    text += std::to_string(count) + " " + kind + " (first: " + first_.at(kind) + ")";
+  }
+  return text;
 }
 
 LaserScan make_scan(StampNs stamp_ns, const std::string& frame_id, double angle_min_rad,

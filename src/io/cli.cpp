@@ -1,6 +1,8 @@
 #include "flock_slam/io/cli.h"
 
 #include <iostream>
+#include <limits>
+#include <type_traits>
 
 namespace flock_slam::io {
 
@@ -68,6 +70,40 @@ long long CommandLine::get_int(const std::string& name, long long fallback) cons
   } catch (const std::exception&) {
     throw UsageError("option --" + name + " expects an integer, got '" + get(name, "") + "'");
   }
+}
+
+namespace {
+
+template <typename T>
+std::string range_text(T lo, T hi) {
+  const auto text = [](T v) {
+    std::string s = std::to_string(v);
+    if constexpr (std::is_floating_point_v<T>) {
+      s.erase(s.find_last_not_of('0') + 1);
+      if (!s.empty() && s.back() == '.') s.pop_back();
+    }
+    return s;
+  };
+  if (hi == std::numeric_limits<T>::max()) return "at least " + text(lo);
+  return "between " + text(lo) + " and " + text(hi);
+}
+
+}  // namespace
+
+double CommandLine::get_double(const std::string& name, double fallback, double lo, double hi) const {
+  const double value = get_double(name, fallback);
+  if (has(name) && !(value >= lo && value <= hi)) {
+    throw UsageError("option --" + name + " expects a number " + range_text(lo, hi) + ", got '" + get(name, "") + "'");
+  }
+  return value;
+}
+
+long long CommandLine::get_int(const std::string& name, long long fallback, long long lo, long long hi) const {
+  const long long value = get_int(name, fallback);
+  if (has(name) && (value < lo || value > hi)) {
+    throw UsageError("option --" + name + " expects an integer " + range_text(lo, hi) + ", got '" + get(name, "") + "'");
+  }
+  return value;
 }
 
 int run_tool(const std::string& name, const std::string& usage, const std::function<int()>& body) {

@@ -1,6 +1,8 @@
 #include "flock_slam/io/config_reader.h"
 
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 
 namespace flock_slam::io {
 namespace {
@@ -13,7 +15,24 @@ std::string join(const std::set<std::string>& names) {
 
 }  // namespace
 
+std::string format_number(double value) {
+  char text[32];
+  std::snprintf(text, sizeof(text), "%g", value);
+  return text;
+}
+
+std::string ConfigReader::describe(const YAML::Node& value) {
+  if (value.IsScalar()) return "'" + value.Scalar() + "'";
+  if (value.IsSequence()) return "a list";
+  if (value.IsMap()) return "a mapping";
+  return "empty";
+}
+
 YAML::Node ConfigReader::load(const std::string& kind) const {
+  std::error_code error;
+  if (std::filesystem::is_directory(path_, error)) {
+    throw std::runtime_error("'" + path_ + "' is a folder, not a " + kind + " file");
+  }
   try {
     return YAML::LoadFile(path_);
   } catch (const YAML::BadFile&) {
@@ -34,14 +53,14 @@ void ConfigReader::check_keys(const YAML::Node& node, const std::string& where,
 
 double ConfigReader::positive(const YAML::Node& node, const char* key, const std::string& where, double value) const {
   get(node, key, where, &value);
-  if (!(value > 0.0) || !std::isfinite(value)) fail(where + "." + key, "must be positive");
+  if (!(value > 0.0) || !std::isfinite(value)) fail(where + "." + key, "is " + format_number(value) + ", must be positive");
   return value;
 }
 
 double ConfigReader::non_negative(const YAML::Node& node, const char* key, const std::string& where,
                                   double value) const {
   get(node, key, where, &value);
-  if (!(value >= 0.0) || !std::isfinite(value)) fail(where + "." + key, "must be >= 0");
+  if (!(value >= 0.0) || !std::isfinite(value)) fail(where + "." + key, "is " + format_number(value) + ", must be >= 0");
   return value;
 }
 
@@ -49,7 +68,7 @@ double ConfigReader::in_range(const YAML::Node& node, const char* key, const std
                               double lo, double hi) const {
   get(node, key, where, &value);
   if (!(value >= lo && value <= hi)) {
-    fail(where + "." + key, "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    fail(where + "." + key, "is " + format_number(value) + ", must be in [" + format_number(lo) + ", " + format_number(hi) + "]");
   }
   return value;
 }

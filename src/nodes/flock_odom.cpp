@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
     options.odom_topic = cli.get("odom-topic", "");
     options.odom_frame = cli.get("odom-frame", "");
     options.base_frame = cli.get("base-frame", "");
-    options.max_extrapolation_s = cli.get_double("max-extrapolation", options.max_extrapolation_s);
+    options.max_extrapolation_s = cli.get_double("max-extrapolation", options.max_extrapolation_s, 0.0, 3600.0);
     const std::string out = cli.required("out");
     ros_bridge::BagReader reader(cli.required("bag"), options);
     std::fprintf(stderr, "flock_odom: %s (%zu scans), laser '%s' on '%s', odometry '%s' from %s\n",

@@ -10,12 +10,14 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <numeric>
 #include <vector>
 
 #include "flock_slam/io/cli.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/paths.h"
+#include "flock_slam/io/staged_folder.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/bag_reader.h"
 #include "flock_slam/ros/flock_runner.h"
@@ -35,6 +37,8 @@ constexpr const char* kUsage =
     "       flock offline --scenario SCENARIO.yaml --out DIR [--seed N]\n"
     "  a flock: N agents from bags or parts of them, with a rendezvous schedule; writes\n"
     "  DIR/<agent>/{trajectory.tum,map.*}, DIR/merged/{map.*,trajectory.tum}, DIR/merge_reports.json\n";
+
+constexpr long long kMaxInt = std::numeric_limits<long long>::max();
 
 double percentile(std::vector<double> values, double q) {
   if (values.empty()) return 0.0;
@@ -65,18 +69,20 @@ int main(int argc, char** argv) {
     }
     if (cli.has("scenario")) {
       const ros_bridge::FlockScenario scenario = ros_bridge::load_flock_scenario(cli.required("scenario"));
-      const std::string out = cli.required("out");
-      const ros_bridge::FlockRunSummary summary =
-          ros_bridge::run_flock_scenario(scenario, out, cli.has("seed") ? cli.get_int("seed", 1) : -1);
+      const long long seed = cli.has("seed") ? cli.get_int("seed", 1, 0, kMaxInt) : -1;
+      io::StagedFolder staged(cli.required("out"));
+      const ros_bridge::FlockRunSummary summary = ros_bridge::run_flock_scenario(scenario, staged.path(), seed);
+      staged.commit();
+      const std::string& out = staged.final_path();
       std::printf("%zu agents, %d merges accepted, %d rejected -> %s/\n", scenario.agents.size(),
                   summary.merges_accepted, summary.merges_rejected, out.c_str());
       return 0;
     }
     const std::string bag_path = cli.required("bag");
-    const std::string out = cli.required("out");
+    const std::string final_out = cli.required("out");
     slam::SlamConfig config = cli.has("config") ? slam::load_slam_config(cli.required("config")) : slam::SlamConfig();
-    if (cli.has("seed")) config.seed = static_cast<std::uint64_t>(cli.get_int("seed", 1));
-    const long long max_scans = cli.get_int("max-scans", -1);
+    if (cli.has("seed")) config.seed = static_cast<std::uint64_t>(cli.get_int("seed", 1, 0, kMaxInt));
+    const long long max_scans = cli.get_int("max-scans", -1, 1, kMaxInt);
     // The command line first, then the config's input: block, then the bag itself.
     ros_bridge::BagReaderOptions options = ros_bridge::bag_options(config);
     options.scan_topic = cli.get("scan-topic", options.scan_topic);
@@ -87,7 +93,10 @@ int main(int argc, char** argv) {
     ros_bridge::BagReader reader(bag_path, options);
     const std::string perturb = cli.get("perturb", "as_recorded");
     sim::Perturbation perturbation(sim::parse_perturbations(perturb, config.seed), reader.scan_messages());
-    io::make_dirs(out);
+    // Written beside DIR and moved into place only when the run succeeds:
+    // a failed run leaves an earlier result untouched and nothing half-written.
+    io::StagedFolder staged(final_out);
+    const std::string& out = staged.path();
     std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
     std::fprintf(stderr, "flock_offline: %s: %zu scans on %s, %s cells of %.3f m, seed %llu\n", bag_path.c_str(),
                  reader.scan_messages(), reader.scan_topic().c_str(), config.cell_model.c_str(), config.cell_size_m,
@@ -136,10 +145,12 @@ int main(int argc, char** argv) {
                     geometry::format_stamp(record->scan.stamp_ns).c_str(), slam::to_string(step.status), cpu,
                     step.match_ms, step.update_ms, step.filter_us, wall_ms, step.points, step.evaluations, step.score,
                     step.prior_score, step.loop_ms);
-      // Every loop match's verdict too: timings.csv is the loop layer's log.
-      std::string reason = step.loop_match.empty() || step.loop_closed
-                               ? step.reason
-                               : (step.reason.empty() ? step.loop_match : step.reason + "; " + step.loop_match);
+      // The matcher's notes and every loop match's verdict too: timings.csv
+      // is the run's log.
+      std::string reason = step.reason;
+      for (const std::string* more : {&step.note, step.loop_closed ? nullptr : &step.loop_match}) {
+        if (more && !more->empty()) reason += (reason.empty() ? "" : "; ") + *more;
+      }
       std::replace(reason.begin(), reason.end(), '"', '\'');
       timings << line << '"' << reason << "\"\n";
       ++index;
@@ -153,7 +164,16 @@ int main(int argc, char** argv) {
       }
     }
     if (tty) std::fprintf(stderr, "\n");
-    if (trajectory.empty()) throw std::runtime_error("no scan of the bag could be used");
+    const ros_bridge::BagReaderStats& read_stats = reader.stats();
+    std::string refused = read_stats.refused.summary();
+    if (read_stats.scans_without_odom > 0) {
+      refused += (refused.empty() ? "" : "; ") + std::to_string(read_stats.scans_without_odom) +
+                 " outside the odometry's time span";
+    }
+    if (trajectory.empty()) {
+      throw std::runtime_error("no scan of the bag could be used" + (refused.empty() ? std::string() : ": " + refused));
+    }
+    if (!refused.empty()) std::fprintf(stderr, "flock_offline: scans skipped as read: %s\n", refused.c_str());
 
     // With the global layer, every pose as the last optimisation left it.
     const std::vector<slam::TimedPose> optimized = agent->optimized_trajectory();
@@ -169,8 +189,12 @@ int main(int argc, char** argv) {
     total_cpu_ms += global.loop_cpu_ms - global.loop_scan_path_cpu_ms;
     const double median = percentile(cpu_ms, 0.5), p99 = percentile(cpu_ms, 0.99);
     const double mean = cpu_ms.empty() ? 0.0 : std::accumulate(cpu_ms.begin(), cpu_ms.end(), 0.0) / cpu_ms.size();
+    std::string refused_json;
+    for (const auto& [kind, count] : read_stats.refused.counts()) {
+      refused_json += (refused_json.empty() ? "" : ", ") + ("\"" + kind + "\": " + std::to_string(count));
+    }
     std::ofstream summary(out + "/summary.json");
-    char text[2048];
+    char text[4096];
     std::snprintf(text, sizeof(text),
                   "{\n  \"bag\": \"%s\",\n  \"scans\": %zu,\n  \"scans_processed\": %zu,\n  \"scans_skipped\": %zu,\n"
                   "  \"per_scan_ms_median\": %.4f,\n  \"per_scan_ms_p99\": %.4f,\n  \"per_scan_ms_mean\": %.4f,\n"
@@ -182,6 +206,7 @@ int main(int argc, char** argv) {
                   "  \"loop_closures\": %d,\n  \"loop_anchors\": %d,\n  \"loop_closures_rejected\": %d,\n  \"map_rerenders\": %d,\n"
                   "  \"restarted_matches\": %d,\n  \"alternative_searches\": %d,\n  \"alternatives_taken\": %d,\n  \"loop_cpu_ms\": %.1f,\n  \"loop_scan_path_cpu_ms\": %.1f,\n  \"loop_wait_ms\": %.1f,\n"
                   "  \"loop_background\": %s,\n  \"rerender_cpu_ms\": %.1f,\n  \"global_layer_bytes\": %zu,\n"
+                  "  \"scans_refused\": {%s},\n  \"scans_without_odometry\": %zu,\n"
                   "  \"perturb\": \"%s\",\n  \"seed\": %llu\n}\n",
                   bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, filtered, config.filter.c_str(),
                   percentile(filter_us, 0.5), total_cpu_ms, peak_rss_mb(),
@@ -189,8 +214,13 @@ int main(int argc, char** argv) {
                   global.enabled ? "true" : "false", global.submaps, global.searches, global.loop_closures,
                   global.loop_anchors, global.rejected_loop_closures, global.rerenders, global.restarted_matches, global.alternative_searches, global.alternatives_taken, global.loop_cpu_ms, global.loop_scan_path_cpu_ms,
                   global.loop_wait_ms, config.loop_closure.background ? "true" : "false", global.rerender_cpu_ms,
-                  global.bytes, perturb.c_str(), static_cast<unsigned long long>(config.seed));
+                  global.bytes, refused_json.c_str(), read_stats.scans_without_odom, perturb.c_str(),
+                  static_cast<unsigned long long>(config.seed));
     summary << text;
+    summary.close();
+    timings.close();
+    if (!summary || !timings) throw std::runtime_error("cannot write the results in '" + out + "'");
+    staged.commit();
     if (config.filter != "none") std::printf("filter: %zu of %zu scans dropped\n", filtered, index);
     if (global.enabled) {
       std::printf("loop closure: %d submaps, %d loops closed (%d anchors, %d dropped), %d re-renders, %.0f ms "
@@ -199,7 +229,7 @@ int main(int argc, char** argv) {
                   global.loop_cpu_ms, global.rerender_cpu_ms);
     }
     std::printf("%zu scans (%zu skipped), median %.3f ms/scan (p99 %.3f), peak RSS %.1f MB -> %s/\n", index, skipped,
-                median, p99, peak_rss_mb(), out.c_str());
+                median, p99, peak_rss_mb(), final_out.c_str());
     return 0;
   });
 }

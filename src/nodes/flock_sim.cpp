@@ -2,6 +2,7 @@
 // map and writes a bag, ground-truth TUM files and a rendezvous file.
 #include <cstdio>
 #include <iostream>
+#include <limits>
 
 #include <unistd.h>
 
@@ -67,9 +68,9 @@ int main(int argc, char** argv) {
     }
     sim::Scenario scenario = sim::load_scenario(cli.required("scenario"));
     const std::string prefix = cli.required("out");
-    if (cli.has("seed")) scenario.seed = static_cast<std::uint64_t>(cli.get_int("seed", 1));
+    if (cli.has("seed")) scenario.seed = static_cast<std::uint64_t>(cli.get_int("seed", 1, 0, std::numeric_limits<long long>::max()));
     if (cli.has("duration")) {
-      scenario.duration_s = cli.get_double("duration", scenario.duration_s);
+      scenario.duration_s = cli.get_double("duration", scenario.duration_s, 1e-3, 1e7);
       if (!(scenario.duration_s > 0.0)) throw io::UsageError("--duration must be positive");
     }
     const sim::World world = sim::World::load(scenario.world_yaml);

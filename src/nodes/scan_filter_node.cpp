@@ -12,6 +12,7 @@
 
 #include "flock_slam/filter/correlation_filter.h"
 #include "flock_slam/ros/conversions.h"
+#include "flock_slam/ros/node_main.h"
 #include "flock_slam/slam/config.h"
 
 namespace {
@@ -40,14 +41,19 @@ class ScanFilterNode {
 
  private:
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
-    flock_slam::geometry::LaserScan scan;
-    try {
-      scan = flock_slam::ros_bridge::from_msg(*msg, Pose2());
-    } catch (const std::invalid_argument& error) {
-      ROS_WARN_THROTTLE(2.0, "scan_filter: malformed scan passed through: %s", error.what());
+    // The same layout check as the SLAM node's and the bag reader's: a scan
+    // it refuses is passed through untouched (the filter is no judge of what
+    // the SLAM downstream accepts) and counted.
+    std::string why;
+    const flock_slam::geometry::ScanDefect defect = flock_slam::ros_bridge::check_scan(*msg, &why);
+    if (defect != flock_slam::geometry::ScanDefect::kNone) {
+      refused_.add(defect, why);
+      ROS_WARN_THROTTLE(2.0, "scan_filter: scan passed through unfiltered (%s): %s", flock_slam::geometry::to_string(defect),
+                        why.c_str());
       out_.publish(msg);
       return;
     }
+    const flock_slam::geometry::LaserScan scan = flock_slam::ros_bridge::from_msg(*msg, Pose2());
     double travel = -1.0;
     double turn = 0.0;
     // Never wait for tf: under sim time a wait with a timeout lasts until the
@@ -83,6 +89,7 @@ class ScanFilterNode {
       std_msgs::String stats;
       std::snprintf(text, sizeof(text), "seen %zu, dropped %zu (%.1f %%)", seen_, dropped_, 100.0 * dropped_ / seen_);
       stats.data = text;
+      if (refused_.total() > 0) stats.data += "; passed through unchecked: " + refused_.summary();
       stats_.publish(stats);
     }
   }
@@ -96,18 +103,14 @@ class ScanFilterNode {
   Pose2 last_odom_;
   bool have_odom_ = false;
   std::size_t seen_ = 0, dropped_ = 0;
+  flock_slam::geometry::ScanDefectLog refused_;
 };
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "scan_filter");
-  try {
+  return flock_slam::ros_bridge::run_node(argc, argv, "scan_filter", "scan_filter_node", [] {
     ScanFilterNode node{ros::NodeHandle(), ros::NodeHandle("~")};
     ros::spin();
-  } catch (const std::exception& error) {
-    ROS_FATAL("scan_filter: %s", error.what());
-    return 1;
-  }
-  return 0;
+  });
 }

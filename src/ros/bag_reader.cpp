@@ -39,11 +39,6 @@ std::string only_topic_of_type(const std::map<std::string, std::string>& types, 
                            list_of(types, type) + "): choose one with " + option);
 }
 
-struct StaticTransform {
-  std::string parent;
-  geometry::Pose2 pose;
-};
-
 }  // namespace
 
 BagReader::BagReader(const std::string& path, const BagReaderOptions& options)
@@ -90,12 +85,22 @@ std::string BagReader::frame_id(const std::string& name) {
 
 void BagReader::resolve_frames(const BagReaderOptions& options) {
   {
+    // The laser's frame: the first scan that names one (an empty frame_id is
+    // refused scan by scan, in next()).
     const std::vector<BagEntry> scans = bag_->entries(scan_topic_);
-    const auto scan = scans.empty() ? std::nullopt : bag_->read<sensor_msgs::LaserScan>(scans.front());
-    if (!scan) throw std::runtime_error("bag '" + path_ + "': cannot decode " + scan_topic_);
-    laser_frame_ = frame_id(scan->header.frame_id);
+    bool decoded = false;
+    for (std::size_t i = 0; i < scans.size() && i < 100 && laser_frame_.empty(); ++i) {
+      const auto scan = bag_->read<sensor_msgs::LaserScan>(scans[i]);
+      decoded = decoded || scan.has_value();
+      if (scan) laser_frame_ = frame_id(scan->header.frame_id);
+    }
+    if (!decoded) throw std::runtime_error("bag '" + path_ + "': cannot decode " + scan_topic_);
+    if (laser_frame_.empty()) {
+      throw std::runtime_error("bag '" + path_ + "': the first scans on " + scan_topic_ +
+                               " have an empty frame_id: where the laser sits cannot be known");
+    }
   }
-  std::map<std::string, StaticTransform> statics;
+  std::map<std::string, StaticLink>& statics = statics_;
   for (const BagEntry& m : bag_->entries(tf_static_topic_)) {
     const auto msg = bag_->read<tf2_msgs::TFMessage>(m);
     if (!msg) continue;
@@ -108,7 +113,7 @@ void BagReader::resolve_frames(const BagReaderOptions& options) {
   // transform that never changes over the bag's first 30 s counts as static.
   if (!statics.count(laser_frame_) && topic_types_.count(tf_topic_)) {
     struct Seen {
-      StaticTransform first;
+      StaticLink first;
       bool constant = true;
     };
     std::map<std::string, Seen> seen;
@@ -119,7 +124,7 @@ void BagReader::resolve_frames(const BagReaderOptions& options) {
       const auto msg = bag_->read<tf2_msgs::TFMessage>(m);
       if (!msg) continue;
       for (const auto& t : msg->transforms) {
-        const StaticTransform now{frame_id(t.header.frame_id), to_pose2(t.transform)};
+        const StaticLink now{frame_id(t.header.frame_id), to_pose2(t.transform)};
         const auto [it, added] = seen.emplace(frame_id(t.child_frame_id), Seen{now, true});
         if (!added && (it->second.first.parent != now.parent ||
                        it->second.first.pose.between(now.pose).translation_norm() > 1e-6 ||
@@ -137,21 +142,33 @@ void BagReader::resolve_frames(const BagReaderOptions& options) {
     const auto it = statics.find(laser_frame_);
     base_frame_ = it == statics.end() ? laser_frame_ : it->second.parent;
   }
-  // base → laser through the static tree (several hops allowed).
-  geometry::Pose2 laser_in_base;
-  std::string frame = laser_frame_;
+  const std::optional<geometry::Pose2> mount = mount_of(laser_frame_);
+  if (!mount) {
+    throw std::runtime_error("bag '" + path_ + "': no static transform chain from base frame '" + base_frame_ +
+                             "' to laser frame '" + laser_frame_ + "' in " + tf_static_topic_ + " (or fixed in " +
+                             tf_topic_ + ")");
+  }
+  mount_ = *mount;
+}
+
+// base → laser through the static tree (several hops allowed).
+std::optional<geometry::Pose2> BagReader::mount_of(const std::string& laser_frame) {
+  const auto cached = mounts_.find(laser_frame);
+  if (cached != mounts_.end()) return cached->second;
+  std::optional<geometry::Pose2> laser_in_base = geometry::Pose2();
+  std::string frame = laser_frame;
   std::set<std::string> visited;
   while (frame != base_frame_) {
-    const auto it = statics.find(frame);
-    if (it == statics.end() || !visited.insert(frame).second) {
-      throw std::runtime_error("bag '" + path_ + "': no static transform chain from base frame '" +
-                               base_frame_ + "' to laser frame '" + laser_frame_ + "' in " +
-                               tf_static_topic_ + " (or fixed in " + tf_topic_ + ")");
+    const auto it = statics_.find(frame);
+    if (it == statics_.end() || !visited.insert(frame).second) {
+      laser_in_base.reset();
+      break;
     }
-    laser_in_base = it->second.pose * laser_in_base;
+    laser_in_base = it->second.pose * *laser_in_base;
     frame = it->second.parent;
   }
-  mount_ = laser_in_base;
+  mounts_[laser_frame] = laser_in_base;
+  return laser_in_base;
 }
 
 void BagReader::load_odometry(const BagReaderOptions& options) {
@@ -222,11 +239,31 @@ std::optional<ScanRecord> BagReader::next() {
     ++next_scan_;
     if (!msg) continue;
     ++stats_.scans_read;
+    // One layout check for every entry point; a scan in another frame than
+    // the first is placed by that frame's own mount.
+    std::string why;
+    geometry::ScanDefect defect = check_scan(*msg, &why);
+    std::optional<geometry::Pose2> mount;
+    if (defect == geometry::ScanDefect::kNone) {
+      const std::string frame = frame_id(msg->header.frame_id);
+      mount = frame == laser_frame_ ? std::optional<geometry::Pose2>(mount_) : mount_of(frame);
+      if (!mount) {
+        defect = geometry::ScanDefect::kUnknownFrame;
+        why = "scan in '" + frame + "': no static transform chain from base frame '" + base_frame_ + "' to it";
+      }
+    }
     ScanRecord record;
-    try {
-      record.scan = from_msg(*msg, mount_);
-    } catch (const std::invalid_argument&) {
+    if (defect == geometry::ScanDefect::kNone) {
+      try {
+        record.scan = from_msg(*msg, *mount);
+      } catch (const std::invalid_argument& error) {
+        defect = geometry::ScanDefect::kRangeLimits;
+        why = error.what();
+      }
+    }
+    if (defect != geometry::ScanDefect::kNone) {
       ++stats_.scans_malformed;
+      stats_.refused.add(defect, why);
       continue;
     }
     if (odom_source_ != "none") {

@@ -42,6 +42,18 @@ geometry_msgs::Pose to_pose_msg(const geometry::Pose2& pose) {
   return msg;
 }
 
+geometry::ScanDefect check_scan(const sensor_msgs::LaserScan& msg, std::string* why) {
+  geometry::ScanLayout layout;
+  layout.frame_id = msg.header.frame_id;
+  layout.angle_min_rad = msg.angle_min;
+  layout.angle_max_rad = msg.angle_max;
+  layout.angle_increment_rad = msg.angle_increment;
+  layout.range_min_m = msg.range_min;
+  layout.range_max_m = msg.range_max;
+  layout.beams = msg.ranges.size();
+  return geometry::check_scan_layout(layout, why);
+}
+
 geometry::LaserScan from_msg(const sensor_msgs::LaserScan& msg, const geometry::Pose2& mount) {
   return geometry::make_scan(to_stamp(msg.header.stamp), msg.header.frame_id, msg.angle_min,
                              msg.angle_increment, msg.range_min, msg.range_max, msg.ranges, mount);

@@ -11,13 +11,17 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <limits>
+#include <vector>
 #include <stdexcept>
 
 #include "flock_slam/MapSaved.h"
+#include "flock_slam/NodeStatistics.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/ros/conversions.h"
+#include "flock_slam/ros/node_main.h"
 #include "flock_slam/slam/config.h"
 
 namespace flock_slam::ros_bridge {
@@ -35,29 +39,98 @@ geometry_msgs::TransformStamped stamped(const geometry::Pose2& pose, const std::
 
 }  // namespace
 
+namespace {
+
+// ~parameters read strictly: a value of the wrong type is an error naming
+// the key, the value and the type expected (ros::NodeHandle::param would
+// quietly use the default), and so is a key under ~ that no one reads.
+class ParamReader {
+ public:
+  explicit ParamReader(const ros::NodeHandle& pnh) : pnh_(pnh) {}
+
+  template <typename T>
+  void param(const std::string& key, T* value) {
+    known_.insert(key);
+    if (!pnh_.hasParam(key)) return;
+    if (pnh_.getParam(key, *value)) return;
+    XmlRpc::XmlRpcValue raw;
+    pnh_.getParam(key, raw);
+    std::string text = raw.getType() == XmlRpc::XmlRpcValue::TypeString ? "'" + static_cast<std::string>(raw) + "'"
+                                                                         : raw.toXml();
+    if (raw.getType() == XmlRpc::XmlRpcValue::TypeInt) text = std::to_string(static_cast<int>(raw));
+    if (raw.getType() == XmlRpc::XmlRpcValue::TypeDouble) text = std::to_string(static_cast<double>(raw));
+    if (raw.getType() == XmlRpc::XmlRpcValue::TypeBoolean) text = static_cast<bool>(raw) ? "true" : "false";
+    throw std::runtime_error("~" + key + " is " + text + ", expected " + type_name(value));
+  }
+  // Keys read elsewhere (the flock's), first path component only.
+  void also(const std::set<std::string>& keys) { known_.insert(keys.begin(), keys.end()); }
+  void refuse_unknown() const {
+    std::vector<std::string> names;
+    if (!ros::param::getParamNames(names)) return;
+    const std::string ns = pnh_.getNamespace() + "/";
+    std::set<std::string> unknown;
+    for (const std::string& name : names) {
+      if (name.compare(0, ns.size(), ns) != 0) continue;
+      const std::string key = name.substr(ns.size(), name.find('/', ns.size()) - ns.size());
+      if (!known_.count(key)) unknown.insert(key);
+    }
+    if (unknown.empty()) return;
+    std::string list, valid;
+    for (const std::string& k : unknown) list += (list.empty() ? "~" : ", ~") + k;
+    for (const std::string& k : known_) valid += (valid.empty() ? "" : ", ") + k;
+    throw std::runtime_error("unknown parameter " + list + " (valid: " + valid + ")");
+  }
+
+ private:
+  static const char* type_name(const std::string*) { return "a string"; }
+  static const char* type_name(const double*) { return "a number"; }
+  static const char* type_name(const int*) { return "a whole number"; }
+  static const char* type_name(const bool*) { return "true or false"; }
+
+  const ros::NodeHandle& pnh_;
+  std::set<std::string> known_;
+};
+
+}  // namespace
+
 SlamNodeParams read_params(const ros::NodeHandle& pnh) {
   SlamNodeParams p;
-  pnh.param("config_file", p.config_file, p.config_file);
-  pnh.param("scan_topic", p.scan_topic, p.scan_topic);
-  pnh.param("map_frame", p.map_frame, p.map_frame);
-  pnh.param("odom_frame", p.odom_frame, p.odom_frame);
-  pnh.param("base_frame", p.base_frame, p.base_frame);
-  pnh.param("map_publish_period_s", p.map_publish_period_s, p.map_publish_period_s);
-  pnh.param("transform_timeout_s", p.transform_timeout_s, p.transform_timeout_s);
-  pnh.param("tf_publish_period_s", p.tf_publish_period_s, p.tf_publish_period_s);
-  pnh.param("queue_size", p.queue_size, p.queue_size);
-  pnh.param("save_prefix_on_shutdown", p.save_prefix_on_shutdown, p.save_prefix_on_shutdown);
-  pnh.param("autosave_prefix", p.autosave_prefix, p.autosave_prefix);
-  pnh.param("autosave_period_s", p.autosave_period_s, p.autosave_period_s);
-  pnh.param("resume", p.resume, p.resume);
-  pnh.param("load_map", p.load_map, p.load_map);
-  if (!(p.autosave_period_s > 0.0)) throw std::runtime_error("~autosave_period_s must be positive");
+  ParamReader r(pnh);
+  r.param("config_file", &p.config_file);
+  r.param("scan_topic", &p.scan_topic);
+  r.param("map_frame", &p.map_frame);
+  r.param("odom_frame", &p.odom_frame);
+  r.param("base_frame", &p.base_frame);
+  r.param("map_publish_period_s", &p.map_publish_period_s);
+  r.param("odometry_wait_s", &p.odometry_wait_s);
+  r.param("transform_timeout_s", &p.transform_timeout_s);
+  r.param("tf_publish_period_s", &p.tf_publish_period_s);
+  r.param("queue_size", &p.queue_size);
+  r.param("save_prefix_on_shutdown", &p.save_prefix_on_shutdown);
+  r.param("autosave_prefix", &p.autosave_prefix);
+  r.param("autosave_period_s", &p.autosave_period_s);
+  r.param("resume", &p.resume);
+  r.param("load_map", &p.load_map);
+  r.param("seed", &p.seed);
+  r.also({"agent_id", "flock_config", "flock"});  // read_flock_params
+  r.refuse_unknown();
+  const auto positive = [](double value, const char* key) {
+    if (!(value > 0.0) || !std::isfinite(value)) {
+      throw std::runtime_error(std::string("~") + key + " is " + std::to_string(value) + ", must be positive");
+    }
+  };
+  positive(p.autosave_period_s, "autosave_period_s");
+  positive(p.map_publish_period_s, "map_publish_period_s");
+  positive(p.tf_publish_period_s, "tf_publish_period_s");
   if (p.resume && p.autosave_prefix.empty()) throw std::runtime_error("~resume needs ~autosave_prefix");
   if (p.resume && !p.load_map.empty()) throw std::runtime_error("~resume and ~load_map are exclusive: give one");
-  if (!(p.map_publish_period_s > 0.0)) throw std::runtime_error("~map_publish_period_s must be positive");
-  if (!(p.transform_timeout_s >= 0.0)) throw std::runtime_error("~transform_timeout_s must be >= 0");
-  if (!(p.tf_publish_period_s > 0.0)) throw std::runtime_error("~tf_publish_period_s must be positive");
-  if (p.queue_size < 1) throw std::runtime_error("~queue_size must be >= 1");
+  if (!(p.odometry_wait_s >= 0.0)) {
+    throw std::runtime_error("~odometry_wait_s is " + std::to_string(p.odometry_wait_s) + ", must be >= 0");
+  }
+  if (!(p.transform_timeout_s >= 0.0)) {
+    throw std::runtime_error("~transform_timeout_s is " + std::to_string(p.transform_timeout_s) + ", must be >= 0");
+  }
+  if (p.queue_size < 1) throw std::runtime_error("~queue_size is " + std::to_string(p.queue_size) + ", must be >= 1");
   if (p.map_frame.empty() || p.odom_frame.empty() || p.base_frame.empty()) {
     throw std::runtime_error("~map_frame, ~odom_frame and ~base_frame must not be empty");
   }
@@ -80,9 +153,7 @@ void make_parent_directory(const std::string& prefix, const std::string& what) {
 SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     : nh_(nh), private_nh_(private_nh), params_(read_params(private_nh)), tf_listener_(tf_buffer_) {
   slam::SlamConfig config = params_.config_file.empty() ? slam::SlamConfig() : slam::load_slam_config(params_.config_file);
-  int seed = -1;
-  private_nh_.param("seed", seed, seed);
-  if (seed >= 0) config.seed = static_cast<std::uint64_t>(seed);
+  if (params_.seed >= 0) config.seed = static_cast<std::uint64_t>(params_.seed);
   agent_ = slam::make_agent(config);
   if (!params_.load_map.empty()) load(params_.load_map, true);
   if (params_.resume) load(params_.autosave_prefix, false);
@@ -96,11 +167,13 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   metadata_pub_ = nh_.advertise<nav_msgs::MapMetaData>("map_metadata", 1, true);
   pose_pub_ = private_nh_.advertise<geometry_msgs::PoseStamped>("pose", 10);
   path_pub_ = private_nh_.advertise<nav_msgs::Path>("path", 1, true);
+  statistics_pub_ = private_nh_.advertise<flock_slam::NodeStatistics>("statistics", 1, true);
   save_srv_ = private_nh_.advertiseService("save_map", &SlamNode::save_map, this);
   reset_srv_ = private_nh_.advertiseService("reset", &SlamNode::reset, this);
   path_.header.frame_id = params_.map_frame;
   worker_ = std::thread(&SlamNode::work, this);
-  scan_sub_ = nh_.subscribe(params_.scan_topic, 100, &SlamNode::on_scan, this);
+  // roscpp's own queue never drops: the node's queue decides what goes.
+  scan_sub_ = nh_.subscribe(params_.scan_topic, 0, &SlamNode::on_scan, this);
   map_timer_ = nh_.createTimer(ros::Duration(params_.map_publish_period_s), &SlamNode::publish_map, this);
   tf_timer_ = nh_.createTimer(ros::Duration(params_.tf_publish_period_s), &SlamNode::publish_tf, this);
   if (!params_.autosave_prefix.empty()) {
@@ -133,14 +206,70 @@ SlamNode::~SlamNode() {
       ROS_ERROR("flock_slam: could not save the map on shutdown: %s", error.what());
     }
   }
-  ROS_INFO("flock_slam: %zu scans processed, %zu dropped because processing fell behind", processed_, dropped_);
+  publish_statistics();
+  say_at_exit("flock_slam_node", summary_line());
+}
+
+std::string SlamNode::summary_line() {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  std::string text = std::to_string(received_) + " scans received: " + std::to_string(processed_) + " processed";
+  if (without_odometry_ > 0) text += " (" + std::to_string(without_odometry_) + " without odometry)";
+  text += ", " + std::to_string(dropped_) + " dropped because processing fell behind";
+  std::size_t skipped = 0;
+  std::string reasons;
+  for (const auto& [reason, count] : skipped_) {
+    skipped += count;
+    reasons += (reasons.empty() ? "" : ", ") + std::to_string(count) + " " + reason;
+  }
+  text += ", " + std::to_string(skipped) + " skipped" + (reasons.empty() ? "" : " (" + reasons + ")");
+  if (!queue_.empty()) text += ", " + std::to_string(queue_.size()) + " still queued at exit";
+  return text;
+}
+
+void SlamNode::skip(const std::string& reason) {
+  std::lock_guard<std::mutex> lock(queue_mutex_);
+  ++skipped_[reason];
+  statistics_dirty_ = true;
+}
+
+void SlamNode::publish_statistics() {
+  flock_slam::NodeStatistics msg;
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    if (!statistics_dirty_) return;
+    statistics_dirty_ = false;
+    msg.received = received_;
+    msg.processed = processed_;
+    msg.processed_without_odometry = without_odometry_;
+    msg.dropped_behind = dropped_;
+    for (const auto& [reason, count] : skipped_) {
+      msg.skipped_reasons.push_back(reason);
+      msg.skipped_counts.push_back(count);
+    }
+  }
+  msg.header.stamp = ros::Time::now();
+  statistics_pub_.publish(msg);
 }
 
 void SlamNode::on_scan(const sensor_msgs::LaserScan::ConstPtr& msg) {
   std::lock_guard<std::mutex> lock(queue_mutex_);
+  ++received_;
+  statistics_dirty_ = true;
   queue_.push_back(msg);
   if (static_cast<int>(queue_.size()) > params_.queue_size) {
-    queue_.pop_front();
+    // Behind: drop the scan whose neighbours lie closest in time, so what is
+    // lost is a scan the next one nearly repeats (the correlation filter's
+    // and the matcher's easy case) - never the newest, and never a scan at
+    // the end of a pause (an odometry or sensor gap), which re-anchors.
+    std::size_t drop = 0;
+    double best_gap = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i + 1 < queue_.size(); ++i) {
+      const ros::Time before = i == 0 ? last_taken_stamp_ : queue_[i - 1]->header.stamp;
+      if (before.isZero()) continue;
+      const double gap = (queue_[i + 1]->header.stamp - before).toSec();
+      if (gap < best_gap) best_gap = gap, drop = i;
+    }
+    queue_.erase(queue_.begin() + static_cast<std::ptrdiff_t>(drop));
     ++dropped_;
     ROS_WARN_THROTTLE(5.0, "flock_slam: processing fell behind the scans: %zu dropped so far (queue of %d)", dropped_,
                       params_.queue_size);
@@ -157,62 +286,148 @@ void SlamNode::work() {
       if (stopping_) return;
       msg = queue_.front();
       queue_.pop_front();
+      last_taken_stamp_ = msg->header.stamp;
     }
     try {
       process(msg);
     } catch (const std::exception& error) {
+      skip("error");
       ROS_ERROR_THROTTLE(1.0, "flock_slam: scan at %.3f not processed: %s", msg->header.stamp.toSec(), error.what());
+    }
+    // ~statistics from here too, in wall time: when a bag ends its clock
+    // stops, and with it the map timer; the last count must still go out.
+    bool idle = false;
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      idle = queue_.empty();
+    }
+    if (idle || ros::WallTime::now() > statistics_due_) {
+      statistics_due_ = ros::WallTime::now() + ros::WallDuration(1.0);
+      publish_statistics();
     }
   }
 }
 
-// Waits in wall time: tf2's own timeout counts ROS time, which under
-// use_sim_time stops with the bag, and the last scan would wait for ever.
-bool SlamNode::wait_for_transform(const std::string& target, const std::string& source, const ros::Time& stamp,
-                                  std::string* error) {
-  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.transform_timeout_s);
-  while (!tf_buffer_.canTransform(target, source, stamp, error)) {
-    if (!ros::ok() || ros::WallTime::now() >= deadline) return false;
-    // Newer data is in and still cannot serve the stamp: it is older than the
-    // buffer keeps (a node far behind its scans). Waiting cannot help, and
-    // waiting on every such scan would only put the node further behind.
-    if (!stamp.isZero()) {
-      try {
-        if (tf_buffer_.lookupTransform(target, source, ros::Time(0)).header.stamp > stamp) return false;
-      } catch (const tf2::TransformException&) {
-      }
+// Waits until tf can interpolate odometry at the stamp - the offline
+// reader's interpolation between the odometry that brackets the scan. The
+// wait is bounded in ROS time (bag time under use_sim_time: a gap of 3 s in
+// the log is 3 s of the bag's clock at any replay rate) by odometry_wait_s,
+// and in wall time by transform_timeout_s while the clock stands still (a
+// bag paused or ended: the last scans would otherwise wait for ever).
+SlamNode::OdometryWait SlamNode::wait_for_odometry(const ros::Time& stamp, std::string* error) {
+  const std::string& odom = params_.odom_frame;
+  const std::string& base = params_.base_frame;
+  const auto newest = [&]() -> ros::Time {
+    try {
+      return tf_buffer_.lookupTransform(odom, base, ros::Time(0)).header.stamp;
+    } catch (const tf2::TransformException&) {
+      return ros::Time();
     }
+  };
+  if (odometry_lost_at_) {
+    // Odometry stopped past the horizon: no scan waits until newer odometry is in.
+    if (tf_buffer_.canTransform(odom, base, stamp, error)) return OdometryWait::kReady;
+    if (newest() <= *odometry_lost_at_) return OdometryWait::kGap;
+    odometry_lost_at_.reset();
+  }
+  ros::Time clock = ros::Time::now();
+  ros::WallTime clock_moved = ros::WallTime::now();
+  const ros::Duration horizon(params_.odometry_wait_s);
+  while (!tf_buffer_.canTransform(odom, base, stamp, error)) {
+    {
+      std::lock_guard<std::mutex> lock(queue_mutex_);
+      if (stopping_) return OdometryWait::kStopped;
+    }
+    if (!ros::ok()) return OdometryWait::kStopped;
+    // Odometry newer than the stamp is in and still cannot serve it: the
+    // stamp is older than tf keeps (checked again: the newer data may have
+    // come in between the two calls).
+    const ros::Time latest = newest();
+    if (!latest.isZero() && latest > stamp && !tf_buffer_.canTransform(odom, base, stamp, error)) {
+      return OdometryWait::kTooOld;
+    }
+    const ros::Time now = ros::Time::now();
+    if (now != clock) clock = now, clock_moved = ros::WallTime::now();
+    if (now > stamp + horizon || (ros::WallTime::now() - clock_moved).toSec() > params_.transform_timeout_s) {
+      odometry_lost_at_ = latest;
+      return OdometryWait::kGap;
+    }
+    ros::WallDuration(0.002).sleep();
+  }
+  return OdometryWait::kReady;
+}
+
+const geometry::Pose2* SlamNode::mount_for(const std::string& frame, std::string* error) {
+  const auto known = mounts_.find(frame);
+  if (known != mounts_.end() && known->second) return &*known->second;
+  // A frame seen for the first time: looked up (tf's static data is in at
+  // once, or within a moment after start-up).
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(params_.transform_timeout_s);
+  while (!tf_buffer_.canTransform(params_.base_frame, frame, ros::Time(0), error)) {
+    if (!ros::ok() || ros::WallTime::now() >= deadline) return nullptr;
     ros::WallDuration(0.005).sleep();
   }
-  return true;
+  const geometry::Pose2 mount =
+      to_pose2(tf_buffer_.lookupTransform(params_.base_frame, frame, ros::Time(0)).transform);
+  if (!mounts_.empty()) ROS_INFO("flock_slam: scans now in frame '%s' (its mount is looked up)", frame.c_str());
+  return &*(mounts_[frame] = mount);
 }
 
 void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   const sensor_msgs::LaserScan& msg = *scan_msg;
-  if (!mount_) {
-    std::string error;
-    if (!wait_for_transform(params_.base_frame, msg.header.frame_id, ros::Time(0), &error)) {
-      ROS_WARN_THROTTLE(2.0, "flock_slam: no transform from '%s' to the scan's frame '%s' (%s): scan skipped",
-                        params_.base_frame.c_str(), msg.header.frame_id.c_str(), error.c_str());
-      return;
-    }
-    mount_ = std::make_unique<geometry::Pose2>(
-        to_pose2(tf_buffer_.lookupTransform(params_.base_frame, msg.header.frame_id, ros::Time(0)).transform));
+  // The one layout check every entry point makes (the bag reader's too).
+  std::string why;
+  const geometry::ScanDefect defect = check_scan(msg, &why);
+  if (defect != geometry::ScanDefect::kNone) {
+    skip(geometry::to_string(defect));
+    ROS_WARN_THROTTLE(2.0, "flock_slam: scan at %.3f skipped (%s): %s", msg.header.stamp.toSec(),
+                      geometry::to_string(defect), why.c_str());
+    return;
+  }
+  const geometry::Pose2* mount = mount_for(msg.header.frame_id, &why);
+  if (!mount) {
+    skip(geometry::to_string(geometry::ScanDefect::kUnknownFrame));
+    ROS_WARN_THROTTLE(2.0, "flock_slam: no transform from '%s' to the scan's frame '%s' (%s): scan skipped",
+                      params_.base_frame.c_str(), msg.header.frame_id.c_str(), why.c_str());
+    return;
   }
   std::optional<geometry::Pose2> odom;
   if (agent_->config().use_odometry) {
     std::string error;
-    if (!wait_for_transform(params_.odom_frame, params_.base_frame, msg.header.stamp, &error)) {
-      ROS_WARN_THROTTLE(2.0, "flock_slam: no odometry %s -> %s at the scan's stamp %.3f (%s): scan skipped",
-                        params_.odom_frame.c_str(), params_.base_frame.c_str(), msg.header.stamp.toSec(), error.c_str());
-      return;
+    switch (wait_for_odometry(msg.header.stamp, &error)) {
+      case OdometryWait::kReady:
+        odom = to_pose2(tf_buffer_.lookupTransform(params_.odom_frame, params_.base_frame, msg.header.stamp).transform);
+        break;
+      case OdometryWait::kStopped:
+        skip("node_stopping");
+        return;
+      case OdometryWait::kTooOld:
+        skip("odometry_too_old");
+        ROS_WARN_THROTTLE(2.0, "flock_slam: the scan at %.3f is older than the odometry tf keeps (%s): scan skipped",
+                          msg.header.stamp.toSec(), error.c_str());
+        return;
+      case OdometryWait::kGap: {
+        std::lock_guard<std::mutex> lock(queue_mutex_);
+        if (without_odometry_++ == 0 || !odometry_gap_said_) {
+          ROS_WARN("flock_slam: no odometry %s -> %s at the scan's stamp %.3f within odometry_wait_s (%.1f s) (%s): "
+                   "going on from the scans alone until odometry is back",
+                   params_.odom_frame.c_str(), params_.base_frame.c_str(), msg.header.stamp.toSec(),
+                   params_.odometry_wait_s, error.c_str());
+        }
+        odometry_gap_said_ = true;
+        break;
+      }
     }
-    odom = to_pose2(tf_buffer_.lookupTransform(params_.odom_frame, params_.base_frame, msg.header.stamp).transform);
+    if (odom && odometry_gap_said_) {
+      odometry_gap_said_ = false;
+      ROS_INFO("flock_slam: odometry is back at %.3f", msg.header.stamp.toSec());
+    }
   }
   geometry::LaserScan scan;
   try {
-    scan = from_msg(msg, *mount_);
+    scan = from_msg(msg, *mount);
   } catch (const std::invalid_argument& error) {
+    skip(geometry::to_string(geometry::ScanDefect::kRangeLimits));
     ROS_WARN_THROTTLE(2.0, "flock_slam: malformed scan skipped: %s", error.what());
     return;
   }
@@ -229,11 +444,19 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   } else if (!step.reason.empty() && step.status != slam::StepStatus::kFiltered) {
     ROS_WARN_THROTTLE(1.0, "flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
   }
+  if (!step.note.empty()) ROS_DEBUG("flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.note.c_str());
   if (!step.loop_closed && !step.loop_match.empty()) {
     ROS_DEBUG("flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.loop_match.c_str());
   }
-  if (step.status == slam::StepStatus::kSkipped) return;
-  ++processed_;
+  if (step.status == slam::StepStatus::kSkipped) {
+    skip("slam_skipped");
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    ++processed_;
+    statistics_dirty_ = true;
+  }
   const geometry_msgs::TransformStamped t =
       stamped(map_to_odom, params_.map_frame, params_.odom_frame, msg.header.stamp);
   geometry_msgs::PoseStamped pose;
@@ -246,6 +469,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     have_map_to_odom_ = true;
     last_scan_ = scan_msg;  // shared, not copied: the flock's offers read it
     last_pose_ = step.pose;
+    last_mount_ = *mount;
     path_.header.stamp = msg.header.stamp;
     if (step.loop_closed) {
       // The loop closure moved every pose so far: ~path (and the saved .tum) follow.
@@ -262,17 +486,35 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     }
     path_dirty_ = true;
   }
-  tf_broadcaster_.sendTransform(t);
+  send_map_to_odom(t, true);
   pose_pub_.publish(pose);
+}
+
+// tf2 (and rviz) warn of TF_REPEATED_DATA when one stamp comes twice: the
+// timer re-sends at "now", which under a bag's clock can equal a scan's
+// stamp. A stamp already sent is not sent again: the timer skips it, a
+// scan's correction goes out a nanosecond later.
+void SlamNode::send_map_to_odom(geometry_msgs::TransformStamped t, bool from_scan) {
+  std::lock_guard<std::mutex> lock(tf_mutex_);
+  while (sent_stamps_.count(t.header.stamp)) {
+    if (!from_scan) return;
+    t.header.stamp += ros::Duration(0, 1);
+  }
+  sent_stamps_.insert(t.header.stamp);
+  // The last 30 s are enough: older stamps are behind tf's own buffer.
+  while (!sent_stamps_.empty() && *sent_stamps_.begin() + ros::Duration(30.0) < *sent_stamps_.rbegin()) {
+    sent_stamps_.erase(sent_stamps_.begin());
+  }
+  tf_broadcaster_.sendTransform(t);
 }
 
 bool SlamNode::snapshot(Snapshot* out) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
-  if (!last_scan_ || !mount_ || !map || map->bounds().empty()) return false;
+  if (!last_scan_ || !map || map->bounds().empty()) return false;
   out->map.emplace(flock::copy_map(*map));
   out->scan_msg = *last_scan_;
-  out->mount = *mount_;
+  out->mount = last_mount_;
   out->pose = last_pose_;
   out->map_version = map_version_;
   return true;
@@ -309,11 +551,12 @@ void SlamNode::publish_tf(const ros::TimerEvent&) {
   const ros::Time now = ros::Time::now();
   if (now > t.header.stamp) {
     t.header.stamp = now;
-    tf_broadcaster_.sendTransform(t);
+    send_map_to_odom(t, false);
   }
 }
 
 void SlamNode::publish_map(const ros::TimerEvent&) {
+  publish_statistics();
   nav_msgs::OccupancyGrid grid;
   {
     std::lock_guard<std::mutex> lock(agent_mutex_);

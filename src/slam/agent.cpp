@@ -190,8 +190,8 @@ class GridAgent : public Agent {
         }
         if (h == 0) prior = *hypotheses[h];
         ++stats_.alternatives_taken;
-        result.reason = h == 0 ? "the previous match was disputed by odometry: continued from odometry's pose for it"
-                               : "odometry's step disputed the motion kept until now: continued that motion";
+        result.note = h == 0 ? "the previous match was disputed by odometry: continued from odometry's pose for it"
+                             : "odometry's step disputed the motion kept until now: continued that motion";
       }
     }
     if (measured_step && disputes(prior, match.pose, odom_step)) odometry_alternative_ = prior;

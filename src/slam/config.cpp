@@ -18,7 +18,7 @@ SlamConfig load_slam_config(const std::string& path) {
   r.get(root, "use_odometry", "slam", &c.use_odometry);
   r.get(root, "seed", "slam", &c.seed);
   r.get(root, "min_valid_points", "slam", &c.min_valid_points);
-  if (c.min_valid_points < 1) r.fail("slam.min_valid_points", "must be >= 1");
+  if (c.min_valid_points < 1) r.fail("slam.min_valid_points", "is " + std::to_string(c.min_valid_points) + ", must be >= 1");
   c.max_odom_jump_m = r.positive(root, "max_odom_jump_m", "slam", c.max_odom_jump_m);
   c.max_odom_jump_rad = r.positive(root, "max_odom_jump_rad", "slam", c.max_odom_jump_rad);
   c.min_update_travel_m = r.non_negative(root, "min_update_travel_m", "slam", c.min_update_travel_m);
@@ -48,15 +48,15 @@ SlamConfig load_slam_config(const std::string& path) {
                                       {"range_count", "range_median", "angle_mean", "angle_variance"});
     f.kind = filter::histogram_kind_from_string(kind);
     r.get(n, "bins", w, &f.bins);
-    if (f.bins < 2) r.fail(w + ".bins", "must be >= 2");
+    if (f.bins < 2) r.fail(w + ".bins", "is " + std::to_string(f.bins) + ", must be >= 2");
     r.get(n, "window", w, &f.window);
-    if (f.window < 0) r.fail(w + ".window", "must be >= 0 (0 = automatic)");
+    if (f.window < 0) r.fail(w + ".window", "is " + std::to_string(f.window) + ", must be >= 0 (0 = automatic)");
     r.get(n, "max_window", w, &f.max_window);
-    if (f.max_window < 1) r.fail(w + ".max_window", "must be >= 1");
+    if (f.max_window < 1) r.fail(w + ".max_window", "is " + std::to_string(f.max_window) + ", must be >= 1");
     f.p_pair = r.in_range(n, "p_pair", w, f.p_pair, -1.0, 1.0);
     f.p_common = r.in_range(n, "p_common", w, f.p_common, -1.0, 1.0);
     r.get(n, "max_consecutive_drops", w, &f.max_consecutive_drops);
-    if (f.max_consecutive_drops < 0) r.fail(w + ".max_consecutive_drops", "must be >= 0");
+    if (f.max_consecutive_drops < 0) r.fail(w + ".max_consecutive_drops", "is " + std::to_string(f.max_consecutive_drops) + ", must be >= 0");
     f.max_travel_m = r.non_negative(n, "max_travel_m", w, f.max_travel_m);
     f.max_turn_rad = r.non_negative(n, "max_turn_rad", w, f.max_turn_rad);
     f.max_range_m = r.non_negative(n, "max_range_m", w, f.max_range_m);
@@ -99,22 +99,22 @@ SlamConfig load_slam_config(const std::string& path) {
                   "far_rotation_rad"});
     auto& m = c.matcher;
     r.get(n, "budget_evaluations", w, &m.budget_evaluations);
-    if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "must be >= 1");
+    if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "is " + std::to_string(m.budget_evaluations) + ", must be >= 1");
     m.sigma_translation_m = r.positive(n, "sigma_translation_m", w, m.sigma_translation_m);
     m.sigma_rotation_rad = r.positive(n, "sigma_rotation_rad", w, m.sigma_rotation_rad);
     r.get(n, "failures_per_level", w, &m.failures_per_level);
-    if (m.failures_per_level < 1) r.fail(w + ".failures_per_level", "must be >= 1");
+    if (m.failures_per_level < 1) r.fail(w + ".failures_per_level", "is " + std::to_string(m.failures_per_level) + ", must be >= 1");
     r.get(n, "levels", w, &m.levels);
-    if (m.levels < 0) r.fail(w + ".levels", "must be >= 0");
+    if (m.levels < 0) r.fail(w + ".levels", "is " + std::to_string(m.levels) + ", must be >= 0");
     r.get(n, "bilinear", w, &m.bilinear);
     m.prior_translation_weight = r.non_negative(n, "prior_translation_weight", w, m.prior_translation_weight);
     m.prior_rotation_weight = r.non_negative(n, "prior_rotation_weight", w, m.prior_rotation_weight);
     m.prior_translation_scale_m = r.non_negative(n, "prior_translation_scale_m", w, m.prior_translation_scale_m);
     m.prior_rotation_scale_rad = r.non_negative(n, "prior_rotation_scale_rad", w, m.prior_rotation_scale_rad);
     m.prior_min_share = r.non_negative(n, "prior_min_share", w, m.prior_min_share);
-    if (m.prior_min_share > 1.0) r.fail(w + ".prior_min_share", "must be <= 1");
+    if (m.prior_min_share > 1.0) r.fail(w + ".prior_min_share", "is " + io::format_number(m.prior_min_share) + ", must be <= 1");
     r.get(n, "far_restarts", w, &m.far_restarts);
-    if (m.far_restarts < 0) r.fail(w + ".far_restarts", "must be >= 0");
+    if (m.far_restarts < 0) r.fail(w + ".far_restarts", "is " + std::to_string(m.far_restarts) + ", must be >= 0");
     m.far_translation_m = r.positive(n, "far_translation_m", w, m.far_translation_m);
     m.far_rotation_rad = r.positive(n, "far_rotation_rad", w, m.far_rotation_rad);
   }
@@ -147,7 +147,7 @@ SlamConfig load_slam_config(const std::string& path) {
     r.get(n, "enabled", w, &l.enabled);
     const auto at_least_one = [&](const char* key, int* value) {
       r.get(n, key, w, value);
-      if (*value < 1) r.fail(w + "." + key, "must be >= 1");
+      if (*value < 1) r.fail(w + "." + key, "is " + std::to_string(*value) + ", must be >= 1");
     };
     at_least_one("submap_scans", &l.submap_scans);
     at_least_one("search_every_scans", &l.search_every_scans);

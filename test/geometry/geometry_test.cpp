@@ -124,6 +124,58 @@ TEST(LaserScan, EmptyScanIsAllowed) {
   EXPECT_TRUE(scan.beams.empty());
 }
 
+TEST(LaserScan, LayoutCheckNamesEachDefect) {
+  ScanLayout intel;  // the Freiburg logs' SICK: 180 beams over 180 degrees
+  intel.frame_id = "laser";
+  intel.angle_min_rad = -1.5707963705062866;
+  intel.angle_max_rad = 1.5707966089248657;
+  intel.angle_increment_rad = 0.017550798133015633;
+  intel.range_min_m = 0.1;
+  intel.range_max_m = 80.0;
+  intel.beams = 180;
+  std::string why;
+  EXPECT_EQ(check_scan_layout(intel, &why), ScanDefect::kNone) << why;
+  const auto with = [&](auto change) {
+    ScanLayout layout = intel;
+    change(&layout);
+    why.clear();
+    return check_scan_layout(layout, &why);
+  };
+  // One beam off the angles' count: drivers differ on angle_max; accepted.
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 181; }), ScanDefect::kNone);
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 179; }), ScanDefect::kNone);
+  // The increment ten times too large: 19 beams' worth of angles for 180 ranges.
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad *= 10; }), ScanDefect::kBeamCount);
+  EXPECT_NE(why.find("180 ranges"), std::string::npos) << why;
+  EXPECT_NE(why.find("give 19 beams"), std::string::npos) << why;
+  EXPECT_NE(why.find("'laser'"), std::string::npos) << why;
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 170; }), ScanDefect::kBeamCount);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = 0.0; }), ScanDefect::kAngleIncrement);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = std::nan(""); }), ScanDefect::kAngleIncrement);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = -0.0175; }), ScanDefect::kAngleIncrement);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_max_rad = INFINITY; }), ScanDefect::kAngles);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_max_rad = -2.0; }), ScanDefect::kAngles);
+  EXPECT_EQ(with([](ScanLayout* l) { l->range_max_m = 0.0; }), ScanDefect::kRangeLimits);
+  EXPECT_NE(why.find("range limits"), std::string::npos) << why;
+  EXPECT_EQ(with([](ScanLayout* l) { l->range_min_m = -1.0; }), ScanDefect::kRangeLimits);
+  EXPECT_EQ(with([](ScanLayout* l) { l->frame_id.clear(); }), ScanDefect::kNoFrame);
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 0; }), ScanDefect::kNoBeams);
+  // A single beam has no increment to check.
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 1, l->angle_increment_rad = 0.0, l->angle_max_rad = l->angle_min_rad; }),
+            ScanDefect::kNone);
+}
+
+TEST(LaserScan, DefectLogCountsPerKindWithTheFirstReason) {
+  ScanDefectLog log;
+  EXPECT_EQ(log.summary(), "");
+  log.add(ScanDefect::kBeamCount, "first");
+  log.add(ScanDefect::kBeamCount, "second");
+  log.add(ScanDefect::kNoFrame, "empty");
+  EXPECT_EQ(log.total(), 3u);
+  EXPECT_EQ(log.counts().at("beam_count"), 2u);
+  EXPECT_EQ(log.summary(), "2 beam_count (first: first); 1 no_frame (first: empty)");
+}
+
 TEST(LaserScan, InconsistentLimitsAreRejected) {
   const std::vector<float> ranges(10, 1.0f);
   EXPECT_THROW(make_scan(1, "laser", 0.0, 0.01, 5.0, 1.0, ranges, Pose2()), std::invalid_argument);

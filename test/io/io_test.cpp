@@ -1,11 +1,17 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "../test_util.h"
+#include <filesystem>
+
 #include "flock_slam/io/cli.h"
+#include "flock_slam/io/config_reader.h"
 #include "flock_slam/io/map_image.h"
+#include "flock_slam/io/staged_folder.h"
 #include "flock_slam/io/tum.h"
+#include "flock_slam/slam/config.h"
 
 namespace flock_slam::io {
 namespace {
@@ -132,6 +138,87 @@ TEST(CommandLine, ParsesAndRejects) {
   const char* notnum[] = {"tool", "--seed", "4x"};
   const CommandLine bad(3, const_cast<char**>(notnum), {"seed"});
   EXPECT_THROW(bad.get_int("seed", 0), UsageError);
+}
+
+// The message a call throws ("" when it does not).
+template <typename F>
+std::string error_of(F&& call) {
+  try {
+    call();
+  } catch (const std::exception& error) {
+    return error.what();
+  }
+  return "";
+}
+
+TEST(CommandLine, RangeCheckedValuesNameOptionValueAndRange) {
+  const char* argv[] = {"tool", "--max-scans", "-5", "--seed", "3", "--rate", "0"};
+  const CommandLine cli(7, const_cast<char**>(argv), {"max-scans", "seed", "rate"});
+  EXPECT_EQ(cli.get_int("seed", 1, 0, 100), 3);
+  EXPECT_EQ(cli.get_int("absent", 7, 0, 100), 7);  // a default is not checked
+  const std::string scans = error_of([&] { cli.get_int("max-scans", -1, 1, std::numeric_limits<long long>::max()); });
+  EXPECT_NE(scans.find("--max-scans"), std::string::npos) << scans;
+  EXPECT_NE(scans.find("at least 1"), std::string::npos) << scans;
+  EXPECT_NE(scans.find("'-5'"), std::string::npos) << scans;
+  EXPECT_THROW(cli.get_double("rate", 1.0, 0.01, 100.0), UsageError);
+  EXPECT_NE(error_of([&] { cli.get_double("rate", 1.0, 0.01, 100.0); }).find("between 0.01 and 100"), std::string::npos);
+}
+
+TEST(ConfigReader, ErrorsNameTheFileKeyValueAndTypeExpected) {
+  const std::string dir = temp_dir();
+  const std::string path = dir + "/slam.yaml";
+  write_file(path, "seed: -3\n");
+  std::string error = error_of([&] { slam::load_slam_config(path); });
+  EXPECT_NE(error.find(path), std::string::npos) << error;
+  EXPECT_NE(error.find("slam.seed"), std::string::npos) << error;
+  EXPECT_NE(error.find("'-3'"), std::string::npos) << error;
+  EXPECT_NE(error.find("a whole number >= 0"), std::string::npos) << error;
+  write_file(path, "matcher:\n  budget_evaluations: 0\n");
+  error = error_of([&] { slam::load_slam_config(path); });
+  EXPECT_NE(error.find("budget_evaluations"), std::string::npos) << error;
+  EXPECT_NE(error.find("is 0, must be >= 1"), std::string::npos) << error;
+  write_file(path, "cell_size_m: [1, 2]\n");
+  error = error_of([&] { slam::load_slam_config(path); });
+  EXPECT_NE(error.find("is a list, expected a number"), std::string::npos) << error;
+  error = error_of([&] { slam::load_slam_config(dir); });
+  EXPECT_NE(error.find("is a folder, not a"), std::string::npos) << error;
+}
+
+TEST(StagedFolder, ReplacesTheFolderOnlyOnCommit) {
+  namespace fs = std::filesystem;
+  const std::string parent = temp_dir() + "/staged";
+  const std::string out = parent + "/run";
+  const auto siblings = [&] {
+    int n = 0;
+    for (const auto& entry : fs::directory_iterator(parent)) n += entry.path().filename() != "run";
+    return n;
+  };
+  {
+    StagedFolder staged(out);  // the parent is made
+    write_file(staged.path() + "/a.txt", "first");
+    EXPECT_FALSE(fs::exists(out));
+    staged.commit();
+  }
+  EXPECT_EQ(read_file(out + "/a.txt"), "first");
+  EXPECT_EQ(siblings(), 0);
+  {
+    // A run that fails: the earlier result stays as it was, nothing else is left.
+    StagedFolder staged(out);
+    write_file(staged.path() + "/b.txt", "half-written");
+  }
+  EXPECT_EQ(read_file(out + "/a.txt"), "first");
+  EXPECT_FALSE(fs::exists(out + "/b.txt"));
+  EXPECT_EQ(siblings(), 0);
+  {
+    StagedFolder staged(out + "/");
+    write_file(staged.path() + "/b.txt", "second");
+    staged.commit();
+  }
+  EXPECT_FALSE(fs::exists(out + "/a.txt"));  // one run's files, not a mix
+  EXPECT_EQ(read_file(out + "/b.txt"), "second");
+  EXPECT_EQ(siblings(), 0);
+  write_file(parent + "/file", "x");
+  EXPECT_THROW(StagedFolder(parent + "/file"), std::runtime_error);
 }
 
 }  // namespace

@@ -279,5 +279,78 @@ TEST(BagReader, FixedJointsOnTfAndLeadingSlashesAsInOldBags) {
   EXPECT_NEAR(last_x, 0.39, 1e-6);
 }
 
+TEST(BagReader, EveryScanIsCheckedAndPlacedByItsOwnFrame) {
+  const std::string dir = temp_dir();
+  {
+    rosbag::Bag bag;
+    bag.open(dir + "/frames.bag", rosbag::bagmode::Write);
+    const ros::Time t0(1000, 0);
+    tf2_msgs::TFMessage statics;
+    for (const auto& [frame, x] : {std::pair<const char*, double>{"laser_front", 0.2}, {"laser_back", -0.3}}) {
+      geometry_msgs::TransformStamped mount;
+      mount.header.stamp = t0;
+      mount.header.frame_id = "base_link";
+      mount.child_frame_id = frame;
+      mount.transform.translation.x = x;
+      mount.transform.rotation.w = 1.0;
+      statics.transforms.push_back(mount);
+    }
+    bag.write("/tf_static", t0, statics);
+    for (int i = 0; i < 60; ++i) {
+      const ros::Time stamp = t0 + ros::Duration(0.1 * i);
+      tf2_msgs::TFMessage tf;
+      geometry_msgs::TransformStamped odom;
+      odom.header.stamp = stamp;
+      odom.header.frame_id = "odom";
+      odom.child_frame_id = "base_link";
+      odom.transform.translation.x = 0.01 * i;
+      odom.transform.rotation.w = 1.0;
+      tf.transforms = {odom};
+      bag.write("/tf", stamp, tf);
+      if (i == 0 || i == 59) continue;  // scans inside the odometry's span
+      sensor_msgs::LaserScan scan;
+      scan.header.stamp = stamp;
+      scan.header.frame_id = i < 30 ? "laser_front" : "laser_back";
+      scan.angle_min = -1.0f;
+      scan.angle_max = 1.0f;
+      scan.angle_increment = 0.1f;  // 21 beams
+      scan.range_min = 0.1f;
+      scan.range_max = 30.0f;
+      scan.ranges.assign(21, 2.0f);
+      if (i % 10 == 5) scan.angle_increment *= 10;  // 3 beams' worth of angles
+      if (i % 10 == 7) scan.header.frame_id.clear();
+      if (i == 40) scan.header.frame_id = "laser_unknown";
+      if (i == 41) scan.range_max = 0.0f;
+      bag.write("/scan", stamp, scan);
+    }
+    bag.close();
+  }
+  BagReader reader(dir + "/frames.bag", BagReaderOptions());
+  EXPECT_EQ(reader.laser_frame(), "laser_front");
+  int front = 0, back = 0;
+  while (const auto record = reader.next()) {
+    ASSERT_EQ(record->scan.beams.size(), 21u);
+    if (record->scan.frame_id == "laser_front") {
+      EXPECT_NEAR(record->scan.mount.x(), 0.2, 1e-6);
+      ++front;
+    } else {
+      EXPECT_EQ(record->scan.frame_id, "laser_back");
+      EXPECT_NEAR(record->scan.mount.x(), -0.3, 1e-6);  // its own mount, not the first scan's
+      ++back;
+    }
+  }
+  const BagReaderStats& stats = reader.stats();
+  EXPECT_EQ(stats.scans_read, 58u);
+  EXPECT_EQ(stats.refused.counts().at("beam_count"), 6u);  // i = 5, 15, ..., 55
+  EXPECT_EQ(stats.refused.counts().at("no_frame"), 6u);    // i = 7, 17, ..., 57
+  EXPECT_EQ(stats.refused.counts().at("unknown_frame"), 1u);
+  EXPECT_EQ(stats.refused.counts().at("range_limits"), 1u);
+  EXPECT_EQ(stats.scans_malformed, 14u);
+  EXPECT_EQ(front + back, 58 - 14);
+  EXPECT_GT(front, 0);
+  EXPECT_GT(back, 0);
+  EXPECT_NE(stats.refused.summary().find("has 21 ranges, but its angles"), std::string::npos) << stats.refused.summary();
+}
+
 }  // namespace
 }  // namespace flock_slam::ros_bridge

@@ -8,6 +8,10 @@
 #include <cstdio>
 #include <dirent.h>
 
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+#include <sensor_msgs/LaserScan.h>
+
 #include "../test_util.h"
 #include "flock_slam/io/tum.h"
 
@@ -38,6 +42,7 @@ RunResult run(const std::string& command) {
 
 const std::string kSim = FLOCK_SIM_EXE;
 const std::string kOdom = FLOCK_ODOM_EXE;
+const std::string kOffline = FLOCK_OFFLINE_EXE;
 
 std::string short_scenario(const std::string& dir, int seed) {
   const std::string path = dir + "/short" + std::to_string(seed) + ".yaml";
@@ -123,6 +128,57 @@ TEST(Tools, BadInputFailsClearly) {
     EXPECT_NE(r.output.find(c.message), std::string::npos) << c.command << "\n" << r.output;
   }
   EXPECT_FALSE(exists(dir + "/s.bag"));  // nothing half-written on failure
+}
+
+// The layout check names what is wrong, and a failed run leaves an earlier
+// result in the same folder as it was, byte for byte.
+TEST(FlockOffline, AnUnusableBagLeavesAnEarlierResultUntouched) {
+  const std::string dir = temp_dir();
+  const std::string out = dir + "/result";
+  const RunResult good = run(kOffline + " --bag " + source_dir() + "/bags/sim_single.bag --max-scans 40 --out " + out);
+  ASSERT_EQ(good.exit_code, 0) << good.output;
+  const std::vector<std::string> files = {"trajectory.tum", "map.yaml", "map.pgm", "map.tbm", "timings.csv",
+                                          "summary.json"};
+  std::vector<std::string> before;
+  for (const std::string& f : files) before.push_back(read_file(out + "/" + f));
+  {
+    // The shipped bag's first scans with angle_increment ten times too large.
+    rosbag::Bag in(source_dir() + "/bags/sim_single.bag");
+    rosbag::Bag bad;
+    bad.open(dir + "/bad.bag", rosbag::bagmode::Write);
+    int scans = 0;
+    for (const rosbag::MessageInstance& m : rosbag::View(in)) {
+      if (const auto scan = m.instantiate<sensor_msgs::LaserScan>()) {
+        if (++scans > 60) break;
+        sensor_msgs::LaserScan wrong = *scan;
+        wrong.angle_increment *= 10;
+        bad.write(m.getTopic(), m.getTime(), wrong);
+      } else {
+        bad.write(m.getTopic(), m.getTime(), m);
+      }
+    }
+    bad.close();
+  }
+  const RunResult failed = run(kOffline + " --bag " + dir + "/bad.bag --out " + out);
+  EXPECT_EQ(failed.exit_code, 1) << failed.output;
+  EXPECT_NE(failed.output.find("60 beam_count"), std::string::npos) << failed.output;
+  EXPECT_NE(failed.output.find("has 1040 ranges, but its angles"), std::string::npos) << failed.output;
+  for (std::size_t k = 0; k < files.size(); ++k) {
+    EXPECT_EQ(read_file(out + "/" + files[k]), before[k]) << files[k] << " changed";
+  }
+  int entries = 0;
+  for (DIR* d = opendir(dir.c_str()); d;) {
+    const dirent* e = readdir(d);
+    if (!e) {
+      closedir(d);
+      break;
+    }
+    entries += std::string(e->d_name) != "." && std::string(e->d_name) != "..";
+  }
+  EXPECT_EQ(entries, 2) << "result/ and bad.bag only: nothing half-written beside them";
+  const RunResult range = run(kOffline + " --bag " + dir + "/bad.bag --out " + out + " --max-scans -5");
+  EXPECT_EQ(range.exit_code, 2);
+  EXPECT_NE(range.output.find("--max-scans expects an integer at least 1, got '-5'"), std::string::npos) << range.output;
 }
 
 }  // namespace

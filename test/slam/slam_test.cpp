@@ -100,8 +100,8 @@ TEST_F(AgentInOffice, AScanStampedAtTheWrongTimeDoesNotTurnTheRobot) {
     EXPECT_LT(error.translation_norm(), 0.05);
     EXPECT_LT(std::abs(error.theta()), 0.02);
     if (gate) {
-      EXPECT_GT(after.prior_score, 0.7) << after.reason;
-      EXPECT_NE(after.reason.find("disputed"), std::string::npos) << after.reason;
+      EXPECT_GT(after.prior_score, 0.7) << after.note;
+      EXPECT_NE(after.note.find("disputed"), std::string::npos) << after.note;
       EXPECT_EQ(agent->global_stats().alternatives_taken, 1);
       EXPECT_LE(agent->global_stats().alternative_searches, 3);  // only after a dispute
     } else {
@@ -128,7 +128,7 @@ TEST_F(AgentInOffice, OdometryCountingReverseAsForwardIsOverruledByTheKeptMotion
     }
     const StepResult result = agent->process(scan_at(truth, 1000000000LL + i * 100000000LL), odom);
     ASSERT_NE(result.status, StepStatus::kSkipped) << "scan " << i << ": " << result.reason;
-    if (result.reason.find("continued that motion") != std::string::npos) ++kept;
+    if (result.note.find("continued that motion") != std::string::npos) ++kept;
   }
   const Pose2 error = start.between(truth).between(agent->pose());
   EXPECT_LT(error.translation_norm(), 0.05);

@@ -32,6 +32,10 @@ class CommandLine {
   std::string required(const std::string& name) const;
   double get_double(const std::string& name, double fallback) const;
   long long get_int(const std::string& name, long long fallback) const;
+  // The same, and a UsageError naming the option, the value and the range
+  // when the value lies outside [lo, hi].
+  double get_double(const std::string& name, double fallback, double lo, double hi) const;
+  long long get_int(const std::string& name, long long fallback, long long lo, long long hi) const;
 
  private:
   std::map<std::string, std::string> values_;

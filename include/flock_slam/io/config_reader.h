@@ -9,8 +9,12 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace flock_slam::io {
+
+// %g of a number, for error messages.
+std::string format_number(double value);
 
 class ConfigReader {
  public:
@@ -26,13 +30,15 @@ class ConfigReader {
 
   void check_keys(const YAML::Node& node, const std::string& where, const std::set<std::string>& allowed) const;
 
+  // Reads node[key] into *value when present; a value of the wrong type
+  // fails with the value as written and the type expected.
   template <typename T>
   void get(const YAML::Node& node, const char* key, const std::string& where, T* value) const {
     if (!node[key]) return;
     try {
       *value = node[key].as<T>();
     } catch (const YAML::Exception&) {
-      fail(where + "." + key, "has the wrong type");
+      fail(where + "." + key, "is " + describe(node[key]) + ", expected " + type_name<T>());
     }
   }
 
@@ -47,6 +53,25 @@ class ConfigReader {
   const std::string& path() const { return path_; }
 
  private:
+  // "'-3'", "a list", "a mapping", "empty": the value as the error shows it.
+  static std::string describe(const YAML::Node& value);
+  template <typename T>
+  static const char* type_name() {
+    if constexpr (std::is_same_v<T, bool>) {
+      return "true or false";
+    } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
+      return "a whole number >= 0";
+    } else if constexpr (std::is_integral_v<T>) {
+      return "a whole number";
+    } else if constexpr (std::is_floating_point_v<T>) {
+      return "a number";
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      return "a string";
+    } else {
+      return "another type";
+    }
+  }
+
   std::string path_;
 };
 

@@ -42,7 +42,8 @@ struct ScanRecord {
 struct BagReaderStats {
   std::size_t scans_read = 0;
   std::size_t scans_without_odom = 0;  // outside the odometry span: skipped
-  std::size_t scans_malformed = 0;     // inconsistent limits: skipped
+  std::size_t scans_malformed = 0;     // refused by the layout check (or an unknown frame): skipped
+  geometry::ScanDefectLog refused;     // the same, per kind, with the first reason of each
   std::size_t odom_samples = 0;
 };
 
@@ -73,6 +74,15 @@ class BagReader {
   static std::string frame_id(const std::string& name);
   void resolve_frames(const BagReaderOptions& options);
   void load_odometry(const BagReaderOptions& options);
+  // base → `frame` through the static tree, cached; nullopt when no chain.
+  std::optional<geometry::Pose2> mount_of(const std::string& frame);
+
+  struct StaticLink {
+    std::string parent;
+    geometry::Pose2 pose;
+  };
+  std::map<std::string, StaticLink> statics_;
+  std::map<std::string, std::optional<geometry::Pose2>> mounts_;
 
   std::string path_;
   std::unique_ptr<BagFile> bag_;

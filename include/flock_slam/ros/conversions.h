@@ -27,6 +27,10 @@ geometry::Pose2 to_pose2(const geometry_msgs::Pose& pose);
 geometry_msgs::Transform to_transform(const geometry::Pose2& pose);
 geometry_msgs::Pose to_pose_msg(const geometry::Pose2& pose);
 
+// The one layout check of a LaserScan message (geometry::check_scan_layout),
+// for every entry point: kNone, or the defect with its sentence in *why.
+geometry::ScanDefect check_scan(const sensor_msgs::LaserScan& msg, std::string* why);
+
 // Throws std::invalid_argument (with the frame id) on inconsistent limits;
 // NaN/inf/out-of-range beams are kept and classified, never dropped.
 geometry::LaserScan from_msg(const sensor_msgs::LaserScan& msg, const geometry::Pose2& mount);

@@ -2,8 +2,10 @@
 // tf) to the core's per-agent loop and publishes what a ROS user expects -
 // a latched nav_msgs/OccupancyGrid map, tf map → odom (REP-105), the pose
 // and the path - with services to save and reset the map. Scans are queued
-// for a worker thread; when it falls behind, the oldest are dropped and
-// counted. With ~agent_id set, the node is one agent of a flock: its
+// for a worker thread, each waits (in ROS time) for the odometry that
+// brackets its stamp, as the offline reader interpolates it; when the worker
+// falls behind, the queue is thinned where scans lie closest together, and
+// every scan not processed is counted by reason on ~statistics. With ~agent_id set, the node is one agent of a flock: its
 // MultiAgentHandler (ros/multi_agent_handler.h) exchanges with the others
 // and merges their maps into this one.
 #pragma once
@@ -22,7 +24,9 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <map>
 #include <optional>
+#include <set>
 #include <thread>
 
 #include "flock_slam/SaveMap.h"
@@ -38,10 +42,15 @@ struct SlamNodeParams {
   std::string odom_frame = "odom";
   std::string base_frame = "base_link";
   double map_publish_period_s = 2.0;  // the map and the path (the pose goes out per scan)
-  double transform_timeout_s = 0.2;   // how long (wall time) to wait for odometry at a scan's stamp
+  // A scan waits for odometry at its stamp until the clock (bag time under
+  // use_sim_time) is odometry_wait_s past it; past that the scan is placed
+  // by the scan alone, and so are the next ones until odometry flows again.
+  double odometry_wait_s = 5.0;
+  double transform_timeout_s = 1.0;   // wall time a wait lasts while the clock stands still (a bag paused or ended)
   double tf_publish_period_s = 0.05;  // map → odom is re-sent this often between scans
-  int queue_size = 10;                // scans waiting for the worker; older ones are dropped
+  int queue_size = 100;               // scans waiting for the worker; beyond, the queue is thinned
   std::string save_prefix_on_shutdown;  // when set, the map is saved there on exit
+  int seed = -1;                        // >= 0 overrides the config's seed
   // Persistence: <autosave_prefix>.tbm and .resume.yaml, written atomically
   // every autosave_period_s (wall time) when the map changed, and on exit.
   std::string autosave_prefix;
@@ -73,13 +82,20 @@ class SlamNode : public FlockMapOwner {
   void change_map(const std::function<void(flock::TbmGrid*)>& change) override;
 
   std::size_t dropped() const { return dropped_; }
+  // "N scans received: P processed (Q without odometry), D dropped ..., S skipped (...)".
+  std::string summary_line();
 
  private:
   void on_scan(const sensor_msgs::LaserScan::ConstPtr& msg);
   void work();
   void process(const sensor_msgs::LaserScan::ConstPtr& scan_msg);
-  bool wait_for_transform(const std::string& target, const std::string& source, const ros::Time& stamp,
-                          std::string* error);
+  enum class OdometryWait { kReady, kGap, kTooOld, kStopped };
+  OdometryWait wait_for_odometry(const ros::Time& stamp, std::string* error);
+  // base → the scan's frame, looked up (and kept) per frame; nullptr when tf has none.
+  const geometry::Pose2* mount_for(const std::string& frame, std::string* error);
+  void skip(const std::string& reason);
+  void publish_statistics();
+  void send_map_to_odom(geometry_msgs::TransformStamped t, bool from_scan);
   void publish_map(const ros::TimerEvent&);
   void publish_tf(const ros::TimerEvent&);
   bool save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveMap::Response& response);
@@ -103,7 +119,7 @@ class SlamNode : public FlockMapOwner {
   ros::ServiceServer save_srv_, reset_srv_;
   ros::Timer map_timer_, tf_timer_;
   ros::WallTimer autosave_timer_;
-  ros::Publisher saved_pub_;
+  ros::Publisher saved_pub_, statistics_pub_;
   std::mutex save_mutex_;  // autosave(): the two below and the files
   std::uint32_t saved_version_ = 0;
   bool saved_once_ = false;
@@ -117,11 +133,25 @@ class SlamNode : public FlockMapOwner {
   std::condition_variable queue_cv_;
   std::deque<sensor_msgs::LaserScan::ConstPtr> queue_;
   bool stopping_ = false;
-  std::size_t dropped_ = 0, processed_ = 0, warnings_ = 0;
+  std::size_t received_ = 0, dropped_ = 0;
+  ros::Time last_taken_stamp_;  // the newest scan the worker took: the thinning's left neighbour
+  // The worker's counts (read under queue_mutex_ too, by the statistics).
+  std::size_t processed_ = 0, without_odometry_ = 0;
+  std::map<std::string, std::size_t> skipped_;
+  geometry::ScanDefectLog refused_;
+  bool statistics_dirty_ = true;
+  ros::WallTime statistics_due_;  // the worker's next publication of ~statistics while busy
+  // An odometry gap past odometry_wait_s: the newest odometry stamp then. No
+  // scan waits again until odometry newer than it is in.
+  std::optional<ros::Time> odometry_lost_at_;
+  bool odometry_gap_said_ = false;  // the gap's warning is out (once per gap)
   std::thread worker_;
-  std::unique_ptr<geometry::Pose2> mount_;  // base → laser, looked up once
+  std::map<std::string, std::optional<geometry::Pose2>> mounts_;  // base → laser, per frame_id
+  std::mutex tf_mutex_;                                          // map → odom stamps sent: timer vs worker
+  std::set<ros::Time> sent_stamps_;                              // the last few, so none is sent twice
   sensor_msgs::LaserScan::ConstPtr last_scan_;  // the latest processed, with the pose after it
   geometry::Pose2 last_pose_;
+  geometry::Pose2 last_mount_;  // the laser's mount for last_scan_
   std::uint32_t map_version_ = 0;  // grows with every map change
   std::unique_ptr<MultiAgentHandler> flock_;  // with ~agent_id; stopped before the agent goes
 };

@@ -42,6 +42,7 @@ const char* to_string(StepStatus status);
 struct StepResult {
   StepStatus status = StepStatus::kSkipped;
   std::string reason;  // why it was skipped or filtered, or a warning
+  std::string note;    // what the matcher did out of the ordinary (an odometry dispute settled): a log line, no warning
   geometry::Pose2 pose;  // base_link in the map frame after this scan
   double score = 0.0;
   double prior_score = 0.0;
