@@ -85,5 +85,39 @@ def test_mit_stata_launch_fits_the_sequences_layout():
     assert params["/flock_slam/odom_frame"] == "odom_combined"
     assert params["/flock_slam/config_file"].endswith("config/mit_stata.yaml")
     assert params["/use_sim_time"] is True
-    player = [n for n in nodes if n.type == "play"]
+    player = [n for n in nodes if n.type == "flock_play"]
     assert len(player) == 1 and "--clock" in player[0].args and "2011-01-19-07-49-38.bag" in player[0].args
+
+
+def test_freiburg_replay_ends_cleanly_and_rviz_follows_the_robot():
+    params, nodes = load("freiburg.launch", ["dataset:=mit-csail", "rviz:=true", "scan_topic:=/scan",
+                                             "rviz_config:=/tmp/mine.rviz", "duration:=30"])
+    assert params["/flock_slam/scan_topic"] == "/scan"
+    player = [n for n in nodes if n.name == "player"]
+    assert len(player) == 1 and player[0].type == "flock_play"
+    assert not player[0].required  # no red "REQUIRED process has died" at the end of the bag
+    args = player[0].args
+    assert "--end-nodes '/flock_slam /rviz'" in args and "-u 30" in args and "mit-csail.sort.bag" in args
+    rviz = [n for n in nodes if n.name == "rviz"]
+    assert len(rviz) == 1 and rviz[0].type == "flock_rviz"
+    assert "--config /tmp/mine.rviz" in rviz[0].args and "--scan-topic /scan" in rviz[0].args
+    assert "--base-frame base_link" in rviz[0].args
+    _, kept = load("freiburg.launch", ["exit_with_bag:=false"])
+    assert "--end-nodes ''" in [n for n in kept if n.name == "player"][0].args
+    assert "-u " not in [n for n in kept if n.name == "player"][0].args
+
+
+def test_flock_rviz_fits_the_config_to_the_replay():
+    import importlib.machinery
+    import importlib.util
+    import yaml
+    loader = importlib.machinery.SourceFileLoader("flock_rviz", os.path.join(ROOT, "scripts", "flock_rviz"))
+    module = importlib.util.module_from_spec(importlib.util.spec_from_loader("flock_rviz", loader))
+    loader.exec_module(module)
+    with open(os.path.join(ROOT, "rviz", "flock_slam.rviz")) as f:
+        config = module.fit(yaml.safe_load(f), "/robot1/scan", "robot1/base_link", "map")
+    manager = config["Visualization Manager"]
+    assert [d["Topic"] for d in manager["Displays"] if d["Class"] == "rviz/LaserScan"] == ["/robot1/scan"]
+    assert manager["Views"]["Current"]["Target Frame"] == "robot1/base_link"
+    assert manager["Global Options"]["Fixed Frame"] == "map"
+    assert manager["Global Options"]["Frame Rate"] <= 10  # rviz at 30 fps burns a core
