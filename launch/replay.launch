@@ -4,7 +4,7 @@
          base_frame:=robot1/base_link odom_frame:=robot1/odom rviz:=true
        When the bag is over (exit_with_bag, the default), the node is asked to shut down once it has
        accounted for every scan it received (its summary prints, save_prefix_on_shutdown is written), and so is
-       rviz: the launch ends with "all processes on machine have died". -->
+       rviz, and then the launch ends as Ctrl-C would end it (scripts/flock_play). -->
   <arg name="bag"/>
   <arg name="rate" default="1.0"/>
   <arg name="start" default="0"/>
