@@ -1,7 +1,7 @@
 # flock_slam: one Makefile for a fresh Debian 12 machine.
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
-# Other targets: deps, build, test-arm64, bench, bench-pi, bench-robust, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
+# Other targets: deps, build, test-arm64, bench, bench-pi, bench-robust, bench-live, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
 #   bench-flock-sim, bench-flock-online, bench-flock-masters, bench-experiments, soak, fuzz, fuzz-corpus,
 #   screenshot, clean.
 
@@ -23,11 +23,11 @@ DEPS_BUILD := g++ make cmake catkin python3-catkin-pkg python3-empy \
   libyaml-cpp-dev libeigen3-dev libopencv-dev libfastrtps-dev libfastcdr-dev fastddsgen libbz2-dev libroslz4-dev
 DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
   python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-nav-msgs \
-  python3-roslaunch ros-core
-DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest procps iproute2 ethtool
+  python3-roslaunch python3-rospy python3-rosnode ros-core rosbash
+DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest procps iproute2 ethtool file
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bench bench-pi bench-robust bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
+.PHONY: deps build test demo bench bench-pi bench-robust bench-live bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
   bench-flock-masters soak fuzz fuzz-corpus screenshot clean test-arm64
 
 deps:
@@ -72,6 +72,11 @@ bench-pi: build
 # seed and failure rate per cell; and the simulated worlds (~50 min for seeds 1-10 on 2 cores).
 bench-robust: build
 	@scripts/bench_robust --seeds "$(or $(BENCH_SEEDS),1 2 3 4 5 6 7 8 9 10)"
+
+# Freiburg logs replayed live through flock_slam_node against flock offline
+# (intel at 4x and 1x, mit-csail at 2x; ~60 min).
+bench-live: build
+	@scripts/bench_live
 
 # The odometry-only figures of docs/benchmarks.md.
 bench-odom: build
