@@ -62,15 +62,20 @@ ScanDefect check_scan_layout(const ScanLayout& layout, std::string* why) {
     return defect(ScanDefect::kAngles);
   }
   if (layout.beams == 1) return ScanDefect::kNone;
-  if (!std::isfinite(layout.angle_increment_rad) || !(layout.angle_increment_rad > 0.0)) {
-    std::snprintf(text, sizeof(text), "scan in '%s': %zu beams with angle_increment %g rad (it must be finite and positive)",
-                  frame, layout.beams, layout.angle_increment_rad);
+  // A clockwise scanner (angle_max below angle_min, a negative increment)
+  // is fine: the increment must only be finite, non-zero and go the span's way.
+  const double span = layout.angle_max_rad - layout.angle_min_rad;
+  if (!std::isfinite(layout.angle_increment_rad) || layout.angle_increment_rad == 0.0 ||
+      span * layout.angle_increment_rad < 0.0) {
+    std::snprintf(text, sizeof(text),
+                  "scan in '%s': %zu beams with angle_increment %g rad over angles %g .. %g rad (it must be finite, "
+                  "non-zero and go from angle_min towards angle_max)",
+                  frame, layout.beams, layout.angle_increment_rad, layout.angle_min_rad, layout.angle_max_rad);
     return defect(ScanDefect::kAngleIncrement);
   }
-  const double span = layout.angle_max_rad - layout.angle_min_rad;
-  if (span < 0.0 || span > 2.0 * M_PI + layout.angle_increment_rad) {
-    std::snprintf(text, sizeof(text), "scan in '%s': angles %g .. %g rad are not a span between 0 and a full turn",
-                  frame, layout.angle_min_rad, layout.angle_max_rad);
+  if (std::abs(span) > 2.0 * M_PI + std::abs(layout.angle_increment_rad)) {
+    std::snprintf(text, sizeof(text), "scan in '%s': angles %g .. %g rad span more than a full turn", frame,
+                  layout.angle_min_rad, layout.angle_max_rad);
     return defect(ScanDefect::kAngles);
   }
   const double expected = span / layout.angle_increment_rad + 1.0;

@@ -157,7 +157,6 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   agent_ = slam::make_agent(config);
   if (!params_.load_map.empty()) load(params_.load_map, true);
   if (params_.resume) load(params_.autosave_prefix, false);
-  // Everything that can throw comes before the worker thread starts.
   FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
   if (!flock_params.agent_id.empty()) {
     if (!agent_->has_tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
@@ -171,7 +170,6 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   save_srv_ = private_nh_.advertiseService("save_map", &SlamNode::save_map, this);
   reset_srv_ = private_nh_.advertiseService("reset", &SlamNode::reset, this);
   path_.header.frame_id = params_.map_frame;
-  worker_ = std::thread(&SlamNode::work, this);
   // roscpp's own queue never drops: the node's queue decides what goes.
   scan_sub_ = nh_.subscribe(params_.scan_topic, 0, &SlamNode::on_scan, this);
   map_timer_ = nh_.createTimer(ros::Duration(params_.map_publish_period_s), &SlamNode::publish_map, this);
@@ -182,6 +180,8 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     autosave_timer_ = nh_.createWallTimer(ros::WallDuration(params_.autosave_period_s),
                                           [this](const ros::WallTimerEvent&) { autosave(false); });
   }
+  // Last: a joinable thread destroyed by an exception above would abort.
+  worker_ = std::thread(&SlamNode::work, this);
   ROS_INFO("flock_slam: %s cells of %.3f m, scans on %s, frames %s -> %s -> %s, config %s", config.cell_model.c_str(),
            config.cell_size_m, scan_sub_.getTopic().c_str(), params_.map_frame.c_str(), params_.odom_frame.c_str(),
            params_.base_frame.c_str(), params_.config_file.empty() ? "(built-in defaults)" : params_.config_file.c_str());
@@ -233,6 +233,10 @@ void SlamNode::skip(const std::string& reason) {
 }
 
 void SlamNode::publish_statistics() {
+  // One publisher at a time, copy and publish together: the worker and the
+  // map timer both publish, and an older copy must not go out (and stay
+  // latched) after a newer one.
+  std::lock_guard<std::mutex> publishing(statistics_mutex_);
   flock_slam::NodeStatistics msg;
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
@@ -327,7 +331,7 @@ SlamNode::OdometryWait SlamNode::wait_for_odometry(const ros::Time& stamp, std::
   if (odometry_lost_at_) {
     // Odometry stopped past the horizon: no scan waits until newer odometry is in.
     if (tf_buffer_.canTransform(odom, base, stamp, error)) return OdometryWait::kReady;
-    if (newest() <= *odometry_lost_at_) return OdometryWait::kGap;
+    if (newest() == *odometry_lost_at_) return OdometryWait::kGap;
     odometry_lost_at_.reset();
   }
   ros::Time clock = ros::Time::now();
@@ -375,6 +379,16 @@ const geometry::Pose2* SlamNode::mount_for(const std::string& frame, std::string
 
 void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   const sensor_msgs::LaserScan& msg = *scan_msg;
+  if (msg.header.stamp < last_stamp_) {
+    // A bag played again (or a clock that jumped back): what was kept about
+    // the past - an odometry gap, the map -> odom stamps sent - is of another
+    // time line. (The core refuses the scan until ~reset.)
+    odometry_lost_at_.reset();
+    odometry_gap_said_ = false;
+    std::lock_guard<std::mutex> lock(tf_mutex_);
+    sent_stamps_.clear();
+  }
+  last_stamp_ = msg.header.stamp;
   // The one layout check every entry point makes (the bag reader's too).
   std::string why;
   const geometry::ScanDefect defect = check_scan(msg, &why);
@@ -407,8 +421,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
                           msg.header.stamp.toSec(), error.c_str());
         return;
       case OdometryWait::kGap: {
-        std::lock_guard<std::mutex> lock(queue_mutex_);
-        if (without_odometry_++ == 0 || !odometry_gap_said_) {
+        if (!odometry_gap_said_) {
           ROS_WARN("flock_slam: no odometry %s -> %s at the scan's stamp %.3f within odometry_wait_s (%.1f s) (%s): "
                    "going on from the scans alone until odometry is back",
                    params_.odom_frame.c_str(), params_.base_frame.c_str(), msg.header.stamp.toSec(),
@@ -455,6 +468,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     ++processed_;
+    if (agent_->config().use_odometry && !odom) ++without_odometry_;
     statistics_dirty_ = true;
   }
   const geometry_msgs::TransformStamped t =

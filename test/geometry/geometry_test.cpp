@@ -3,6 +3,7 @@
 #include <cmath>
 #include <limits>
 #include <random>
+#include <utility>
 
 #include "flock_slam/geometry/laser_scan.h"
 #include "flock_slam/geometry/pose2.h"
@@ -152,9 +153,16 @@ TEST(LaserScan, LayoutCheckNamesEachDefect) {
   EXPECT_EQ(with([](ScanLayout* l) { l->beams = 170; }), ScanDefect::kBeamCount);
   EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = 0.0; }), ScanDefect::kAngleIncrement);
   EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = std::nan(""); }), ScanDefect::kAngleIncrement);
+  // Against the span's direction; a clockwise scanner (the span reversed too) is fine.
   EXPECT_EQ(with([](ScanLayout* l) { l->angle_increment_rad = -0.0175; }), ScanDefect::kAngleIncrement);
+  EXPECT_EQ(with([](ScanLayout* l) {
+              std::swap(l->angle_min_rad, l->angle_max_rad);
+              l->angle_increment_rad = -l->angle_increment_rad;
+            }),
+            ScanDefect::kNone)
+      << why;
   EXPECT_EQ(with([](ScanLayout* l) { l->angle_max_rad = INFINITY; }), ScanDefect::kAngles);
-  EXPECT_EQ(with([](ScanLayout* l) { l->angle_max_rad = -2.0; }), ScanDefect::kAngles);
+  EXPECT_EQ(with([](ScanLayout* l) { l->angle_min_rad = -4.0, l->angle_max_rad = 4.0; }), ScanDefect::kAngles);
   EXPECT_EQ(with([](ScanLayout* l) { l->range_max_m = 0.0; }), ScanDefect::kRangeLimits);
   EXPECT_NE(why.find("range limits"), std::string::npos) << why;
   EXPECT_EQ(with([](ScanLayout* l) { l->range_min_m = -1.0; }), ScanDefect::kRangeLimits);

@@ -49,7 +49,7 @@ enum class ScanDefect {
   kNone,
   kNoBeams,          // no ranges at all
   kNoFrame,          // an empty frame_id: where the laser is cannot be known
-  kAngleIncrement,   // not finite, or not positive with several beams
+  kAngleIncrement,   // not finite, zero, or against the span's direction, with several beams
   kAngles,           // angle_min / angle_max not finite, or a span above a full turn
   kBeamCount,        // ranges.size() against (angle_max - angle_min) / angle_increment + 1
   kRangeLimits,      // range_min / range_max not a finite interval with 0 <= min < max

@@ -140,6 +140,8 @@ class SlamNode : public FlockMapOwner {
   std::map<std::string, std::size_t> skipped_;
   geometry::ScanDefectLog refused_;
   bool statistics_dirty_ = true;
+  std::mutex statistics_mutex_;  // publish_statistics(): the worker vs the map timer
+  ros::Time last_stamp_;         // the worker's last scan: time going backwards resets the two below
   ros::WallTime statistics_due_;  // the worker's next publication of ~statistics while busy
   // An odometry gap past odometry_wait_s: the newest odometry stamp then. No
   // scan waits again until odometry newer than it is in.
