@@ -61,14 +61,18 @@ ScanDefect check_scan_layout(const ScanLayout& layout, std::string* why) {
                   layout.angle_min_rad, layout.angle_max_rad);
     return defect(ScanDefect::kAngles);
   }
+  if (!std::isfinite(layout.angle_increment_rad)) {
+    std::snprintf(text, sizeof(text), "scan in '%s': angle_increment %g rad is not finite", frame,
+                  layout.angle_increment_rad);
+    return defect(ScanDefect::kAngleIncrement);
+  }
   if (layout.beams == 1) return ScanDefect::kNone;
   // A clockwise scanner (angle_max below angle_min, a negative increment)
   // is fine: the increment must only be finite, non-zero and go the span's way.
   const double span = layout.angle_max_rad - layout.angle_min_rad;
-  if (!std::isfinite(layout.angle_increment_rad) || layout.angle_increment_rad == 0.0 ||
-      span * layout.angle_increment_rad < 0.0) {
+  if (layout.angle_increment_rad == 0.0 || span * layout.angle_increment_rad < 0.0) {
     std::snprintf(text, sizeof(text),
-                  "scan in '%s': %zu beams with angle_increment %g rad over angles %g .. %g rad (it must be finite, "
+                  "scan in '%s': %zu beams with angle_increment %g rad over angles %g .. %g rad (it must be "
                   "non-zero and go from angle_min towards angle_max)",
                   frame, layout.beams, layout.angle_increment_rad, layout.angle_min_rad, layout.angle_max_rad);
     return defect(ScanDefect::kAngleIncrement);

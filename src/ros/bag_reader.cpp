@@ -252,20 +252,13 @@ std::optional<ScanRecord> BagReader::next() {
         why = "scan in '" + frame + "': no static transform chain from base frame '" + base_frame_ + "' to it";
       }
     }
-    ScanRecord record;
-    if (defect == geometry::ScanDefect::kNone) {
-      try {
-        record.scan = from_msg(*msg, *mount);
-      } catch (const std::invalid_argument& error) {
-        defect = geometry::ScanDefect::kRangeLimits;
-        why = error.what();
-      }
-    }
     if (defect != geometry::ScanDefect::kNone) {
       ++stats_.scans_malformed;
       stats_.refused.add(defect, why);
       continue;
     }
+    ScanRecord record;
+    record.scan = from_msg(*msg, *mount);  // cannot throw: the check covers make_scan's preconditions
     if (odom_source_ != "none") {
       const auto pose = odometry_.at(record.scan.stamp_ns, max_extrapolation_ns_);
       if (!pose) {

@@ -19,6 +19,7 @@
 #include <stdexcept>
 
 #include "FlockWirePubSubTypes.h"
+#include "flock_slam/ros/param_reader.h"
 
 namespace flock_slam::ros_bridge {
 
@@ -30,19 +31,21 @@ int discovery_port(int domain, int index) { return 7400 + 250 * domain + 10 + 2 
 
 DdsLinkParams read_dds_link_params(const ros::NodeHandle& pnh) {
   DdsLinkParams p;
-  pnh.param("agent_id", p.agent_id, p.agent_id);
-  pnh.param("domain_id", p.domain_id, p.domain_id);
-  pnh.param("address", p.address, p.address);
-  pnh.param("participant_index", p.participant_index, p.participant_index);
-  pnh.param("peers", p.peers, p.peers);
-  pnh.param("peer_indices", p.peer_indices, p.peer_indices);
-  pnh.param("max_message_bytes", p.max_message_bytes, p.max_message_bytes);
-  pnh.param("max_payload_mb", p.max_payload_mb, p.max_payload_mb);
-  pnh.param("presence_timeout_s", p.presence_timeout_s, p.presence_timeout_s);
-  pnh.param("rendezvous_topic", p.rendezvous_topic, p.rendezvous_topic);
-  pnh.param("exchange_topic", p.exchange_topic, p.exchange_topic);
-  pnh.param("reports_topic", p.reports_topic, p.reports_topic);
-  pnh.param("presence_topic", p.presence_topic, p.presence_topic);
+  ParamReader r(pnh);
+  r.param("agent_id", &p.agent_id);
+  r.param("domain_id", &p.domain_id);
+  r.param("address", &p.address);
+  r.param("participant_index", &p.participant_index);
+  r.param("peers", &p.peers);
+  r.param("peer_indices", &p.peer_indices);
+  r.param("max_message_bytes", &p.max_message_bytes);
+  r.param("max_payload_mb", &p.max_payload_mb);
+  r.param("presence_timeout_s", &p.presence_timeout_s);
+  r.param("rendezvous_topic", &p.rendezvous_topic);
+  r.param("exchange_topic", &p.exchange_topic);
+  r.param("reports_topic", &p.reports_topic);
+  r.param("presence_topic", &p.presence_topic);
+  r.refuse_unknown();
   if (p.agent_id.empty()) throw std::runtime_error("~agent_id is required (this robot's name in the flock)");
   if (p.domain_id < 0 || p.domain_id > 232) throw std::runtime_error("~domain_id must be in 0 .. 232");
   if (p.participant_index < 0 || p.participant_index > 119) throw std::runtime_error("~participant_index must be in 0 .. 119");

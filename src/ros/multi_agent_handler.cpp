@@ -10,6 +10,7 @@
 #include "flock_slam/common/cpu_time.h"
 #include "flock_slam/ros/conversions.h"
 #include "flock_slam/ros/map_msg.h"
+#include "flock_slam/ros/param_reader.h"
 
 namespace flock_slam::ros_bridge {
 namespace {
@@ -40,22 +41,23 @@ constexpr std::size_t kMaxConflictBoxes = 1000;
 FlockNodeParams read_flock_params(const ros::NodeHandle& pnh, const std::string& map_frame) {
   FlockNodeParams p;
   p.map_frame = map_frame;
-  pnh.param("agent_id", p.agent_id, p.agent_id);
-  pnh.param("flock_config", p.flock_config, p.flock_config);
-  pnh.param("flock/exchange_topic", p.exchange_topic, p.exchange_topic);
-  pnh.param("flock/rendezvous_topic", p.rendezvous_topic, p.rendezvous_topic);
-  pnh.param("flock/reports_topic", p.reports_topic, p.reports_topic);
-  pnh.param("flock/exchange_timeout_s", p.exchange_timeout_s, p.exchange_timeout_s);
-  pnh.param("flock/proximity_max_distance_m", p.proximity_max_distance_m, p.proximity_max_distance_m);
-  pnh.param("flock/proximity_min_signal_dbm", p.proximity_min_signal_dbm, p.proximity_min_signal_dbm);
-  pnh.param("flock/proximity_fresh_s", p.proximity_fresh_s, p.proximity_fresh_s);
-  pnh.param("flock/cooldown_s", p.cooldown_s, p.cooldown_s);
-  pnh.param("flock/retry_period_s", p.retry_period_s, p.retry_period_s);
-  pnh.param("flock/retry_window_s", p.retry_window_s, p.retry_window_s);
-  pnh.param("flock/rendezvous_file", p.rendezvous_file, p.rendezvous_file);
-  pnh.param("flock/max_peer_map_mb", p.max_peer_map_mb, p.max_peer_map_mb);
-  pnh.param("flock/presence_topic", p.presence_topic, p.presence_topic);
-  pnh.param("flock/presence_period_s", p.presence_period_s, p.presence_period_s);
+  ParamReader r(pnh);
+  r.param("agent_id", &p.agent_id);
+  r.param("flock_config", &p.flock_config);
+  r.param("flock/exchange_topic", &p.exchange_topic);
+  r.param("flock/rendezvous_topic", &p.rendezvous_topic);
+  r.param("flock/reports_topic", &p.reports_topic);
+  r.param("flock/exchange_timeout_s", &p.exchange_timeout_s);
+  r.param("flock/proximity_max_distance_m", &p.proximity_max_distance_m);
+  r.param("flock/proximity_min_signal_dbm", &p.proximity_min_signal_dbm);
+  r.param("flock/proximity_fresh_s", &p.proximity_fresh_s);
+  r.param("flock/cooldown_s", &p.cooldown_s);
+  r.param("flock/retry_period_s", &p.retry_period_s);
+  r.param("flock/retry_window_s", &p.retry_window_s);
+  r.param("flock/rendezvous_file", &p.rendezvous_file);
+  r.param("flock/max_peer_map_mb", &p.max_peer_map_mb);
+  r.param("flock/presence_topic", &p.presence_topic);
+  r.param("flock/presence_period_s", &p.presence_period_s);
   if (p.agent_id.find_first_of(" /\t\n") != std::string::npos) {
     throw std::runtime_error("~agent_id '" + p.agent_id + "' must be one name (no '/' or spaces)");
   }

@@ -8,6 +8,7 @@
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -22,6 +23,7 @@
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/ros/conversions.h"
 #include "flock_slam/ros/node_main.h"
+#include "flock_slam/ros/param_reader.h"
 #include "flock_slam/slam/config.h"
 
 namespace flock_slam::ros_bridge {
@@ -36,60 +38,6 @@ geometry_msgs::TransformStamped stamped(const geometry::Pose2& pose, const std::
   t.transform = to_transform(pose);
   return t;
 }
-
-}  // namespace
-
-namespace {
-
-// ~parameters read strictly: a value of the wrong type is an error naming
-// the key, the value and the type expected (ros::NodeHandle::param would
-// quietly use the default), and so is a key under ~ that no one reads.
-class ParamReader {
- public:
-  explicit ParamReader(const ros::NodeHandle& pnh) : pnh_(pnh) {}
-
-  template <typename T>
-  void param(const std::string& key, T* value) {
-    known_.insert(key);
-    if (!pnh_.hasParam(key)) return;
-    if (pnh_.getParam(key, *value)) return;
-    XmlRpc::XmlRpcValue raw;
-    pnh_.getParam(key, raw);
-    std::string text = raw.getType() == XmlRpc::XmlRpcValue::TypeString ? "'" + static_cast<std::string>(raw) + "'"
-                                                                         : raw.toXml();
-    if (raw.getType() == XmlRpc::XmlRpcValue::TypeInt) text = std::to_string(static_cast<int>(raw));
-    if (raw.getType() == XmlRpc::XmlRpcValue::TypeDouble) text = std::to_string(static_cast<double>(raw));
-    if (raw.getType() == XmlRpc::XmlRpcValue::TypeBoolean) text = static_cast<bool>(raw) ? "true" : "false";
-    throw std::runtime_error("~" + key + " is " + text + ", expected " + type_name(value));
-  }
-  // Keys read elsewhere (the flock's), first path component only.
-  void also(const std::set<std::string>& keys) { known_.insert(keys.begin(), keys.end()); }
-  void refuse_unknown() const {
-    std::vector<std::string> names;
-    if (!ros::param::getParamNames(names)) return;
-    const std::string ns = pnh_.getNamespace() + "/";
-    std::set<std::string> unknown;
-    for (const std::string& name : names) {
-      if (name.compare(0, ns.size(), ns) != 0) continue;
-      const std::string key = name.substr(ns.size(), name.find('/', ns.size()) - ns.size());
-      if (!known_.count(key)) unknown.insert(key);
-    }
-    if (unknown.empty()) return;
-    std::string list, valid;
-    for (const std::string& k : unknown) list += (list.empty() ? "~" : ", ~") + k;
-    for (const std::string& k : known_) valid += (valid.empty() ? "" : ", ") + k;
-    throw std::runtime_error("unknown parameter " + list + " (valid: " + valid + ")");
-  }
-
- private:
-  static const char* type_name(const std::string*) { return "a string"; }
-  static const char* type_name(const double*) { return "a number"; }
-  static const char* type_name(const int*) { return "a whole number"; }
-  static const char* type_name(const bool*) { return "true or false"; }
-
-  const ros::NodeHandle& pnh_;
-  std::set<std::string> known_;
-};
 
 }  // namespace
 
@@ -286,7 +234,14 @@ void SlamNode::work() {
     sensor_msgs::LaserScan::ConstPtr msg;
     {
       std::unique_lock<std::mutex> lock(queue_mutex_);
-      queue_cv_.wait(lock, [this] { return stopping_ || !queue_.empty(); });
+      // Idle for half a second with counts not yet out (the end of a bag,
+      // whose clock no longer drives the map timer): they go out now.
+      while (!queue_cv_.wait_for(lock, std::chrono::milliseconds(500), [this] { return stopping_ || !queue_.empty(); })) {
+        if (!statistics_dirty_) continue;
+        lock.unlock();
+        publish_statistics();
+        lock.lock();
+      }
       if (stopping_) return;
       msg = queue_.front();
       queue_.pop_front();
@@ -298,14 +253,9 @@ void SlamNode::work() {
       skip("error");
       ROS_ERROR_THROTTLE(1.0, "flock_slam: scan at %.3f not processed: %s", msg->header.stamp.toSec(), error.what());
     }
-    // ~statistics from here too, in wall time: when a bag ends its clock
-    // stops, and with it the map timer; the last count must still go out.
-    bool idle = false;
-    {
-      std::lock_guard<std::mutex> lock(queue_mutex_);
-      idle = queue_.empty();
-    }
-    if (idle || ros::WallTime::now() > statistics_due_) {
+    // ~statistics from here too, at most once a second of wall time: the map
+    // timer runs on ROS time, which stops with a bag.
+    if (ros::WallTime::now() > statistics_due_) {
       statistics_due_ = ros::WallTime::now() + ros::WallDuration(1.0);
       publish_statistics();
     }
@@ -436,14 +386,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
       ROS_INFO("flock_slam: odometry is back at %.3f", msg.header.stamp.toSec());
     }
   }
-  geometry::LaserScan scan;
-  try {
-    scan = from_msg(msg, *mount);
-  } catch (const std::invalid_argument& error) {
-    skip(geometry::to_string(geometry::ScanDefect::kRangeLimits));
-    ROS_WARN_THROTTLE(2.0, "flock_slam: malformed scan skipped: %s", error.what());
-    return;
-  }
+  const geometry::LaserScan scan = from_msg(msg, *mount);  // cannot throw: checked above
   slam::StepResult step;
   geometry::Pose2 map_to_odom;
   {

@@ -171,6 +171,8 @@ TEST(LaserScan, LayoutCheckNamesEachDefect) {
   // A single beam has no increment to check.
   EXPECT_EQ(with([](ScanLayout* l) { l->beams = 1, l->angle_increment_rad = 0.0, l->angle_max_rad = l->angle_min_rad; }),
             ScanDefect::kNone);
+  // ... but a NaN there is still refused (make_scan would throw on it).
+  EXPECT_EQ(with([](ScanLayout* l) { l->beams = 1, l->angle_increment_rad = std::nan(""); }), ScanDefect::kAngleIncrement);
 }
 
 TEST(LaserScan, DefectLogCountsPerKindWithTheFirstReason) {

@@ -19,26 +19,19 @@
 #include "flock_slam/SaveMap.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/bag_file.h"
+#include "../test_util.h"
 #include "rostest_util.h"
 
 namespace {
 
 using flock_slam::testing::param;
-
-std::string run(const std::string& command) {
-  std::string out;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return out;
-  char buffer[4096];
-  while (std::fgets(buffer, sizeof(buffer), pipe)) out += buffer;
-  pclose(pipe);
-  return out;
-}
+using flock_slam::testing::run;
 
 // The mean translational error `flock eval relations` prints; -1 when none.
 double relations_error(const std::string& relations, const std::string& tum) {
   const std::string out = run("/usr/bin/python3 " FLOCK_SOURCE_DIR "/scripts/flock_eval relations --relations " +
-                              relations + " --est " + tum);
+                              relations + " --est " + tum)
+                              .output;
   const std::size_t at = out.find("translational error");
   if (at == std::string::npos) {
     ADD_FAILURE() << out;
@@ -110,7 +103,8 @@ TEST(LiveReplay, IntelAt4xMatchesTheOfflineRun) {
 
   const std::string offline = (dir / "offline").string();
   const std::string out = run(std::string(FLOCK_OFFLINE_EXE) + " --bag " + bag + " --out " + offline +
-                              " --seed 1 --max-scans " + std::to_string(expected));
+                              " --seed 1 --max-scans " + std::to_string(expected))
+                              .output;
   ASSERT_TRUE(std::filesystem::exists(offline + "/trajectory.tum")) << out;
   const double offline_error = relations_error(param("relations"), offline + "/trajectory.tum");
   const double live_error = relations_error(param("relations"), save.request.prefix + ".tum");

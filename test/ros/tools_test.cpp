@@ -2,11 +2,9 @@
 // the shipped bags regenerated bit for bit, and clear failures on bad input.
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
-
-#include <array>
-#include <cstdio>
 #include <dirent.h>
+
+#include <cstdio>
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
@@ -19,26 +17,11 @@ namespace {
 
 using flock_slam::testing::exists;
 using flock_slam::testing::read_file;
+using flock_slam::testing::run;
+using flock_slam::testing::RunResult;
 using flock_slam::testing::source_dir;
 using flock_slam::testing::temp_dir;
 using flock_slam::testing::write_file;
-
-struct RunResult {
-  int exit_code = -1;
-  std::string output;  // stdout and stderr
-};
-
-RunResult run(const std::string& command) {
-  RunResult result;
-  FILE* pipe = popen((command + " 2>&1").c_str(), "r");
-  if (!pipe) return result;
-  std::array<char, 4096> buffer;
-  std::size_t n;
-  while ((n = fread(buffer.data(), 1, buffer.size(), pipe)) > 0) result.output.append(buffer.data(), n);
-  const int status = pclose(pipe);
-  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return result;
-}
 
 const std::string kSim = FLOCK_SIM_EXE;
 const std::string kOdom = FLOCK_ODOM_EXE;
