@@ -16,6 +16,7 @@ find_package(catkin REQUIRED COMPONENTS roscpp rosbag sensor_msgs nav_msgs geome
 find_package(rostest REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Eigen3 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 
 add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg FlockExchange.msg Proximity.msg
@@ -35,7 +36,7 @@ include(cmake/flock_core.cmake)
 add_library(flock_slam_core ${FLOCK_CORE_SOURCES})
 target_include_directories(flock_slam_core PUBLIC include)
 target_include_directories(flock_slam_core SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(flock_slam_core PUBLIC yaml-cpp PRIVATE ${OpenCV_LIBS} Eigen3::Eigen)
+target_link_libraries(flock_slam_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json PRIVATE ${OpenCV_LIBS} Eigen3::Eigen)
 
 # --- Bags without ROS's runtime ------------------------------------------------
 # The offline tools read bags with the project's own reader and ROS's message
@@ -55,6 +56,7 @@ add_library(flock_slam_ros
   src/ros/map_msg.cpp
   src/ros/node_main.cpp
   src/ros/sim_bag_writer.cpp
+  src/ros/flock_messages.cpp
   src/ros/multi_agent_handler.cpp
   src/ros/slam_node.cpp
 )
@@ -75,7 +77,7 @@ add_custom_command(OUTPUT ${FLOCK_DDS_GENERATED}
   COMMAND ${FASTDDSGEN} -replace -d ${FLOCK_DDS_GEN} ${PROJECT_SOURCE_DIR}/idl/FlockWire.idl > /dev/null
   DEPENDS ${PROJECT_SOURCE_DIR}/idl/FlockWire.idl
   COMMENT "fastddsgen idl/FlockWire.idl")
-add_library(flock_slam_dds ${FLOCK_DDS_GENERATED} src/dds/wire.cpp src/dds/fuzz_entry.cpp src/ros/dds_link.cpp)
+add_library(flock_slam_dds ${FLOCK_DDS_GENERATED} src/ros/dds/wire.cpp src/ros/dds/fuzz_entry.cpp src/ros/dds_link.cpp)
 # Generated code is not ours to warn about.
 set_source_files_properties(${FLOCK_DDS_GEN}/FlockWire.cxx ${FLOCK_DDS_GEN}/FlockWirePubSubTypes.cxx
   PROPERTIES COMPILE_OPTIONS "-w")

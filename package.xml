@@ -11,6 +11,9 @@
   <maintainer email="flock-slam@example.com">flock_slam developers</maintainer>
   <license>BSD-3-Clause</license>
 
+  <!-- Every library the build links and every package a node, script or
+       test uses, as rosdep keys; test/python/test_package_xml.py checks that
+       they are the Debian packages the Makefile installs (DEPS). -->
   <buildtool_depend>catkin</buildtool_depend>
 
   <build_depend>message_generation</build_depend>
@@ -29,10 +32,17 @@
   <depend>tf2_ros</depend>
   <depend>yaml-cpp</depend>
   <depend>eigen</depend>
+  <depend>libopencv-dev</depend>
   <depend>fastrtps</depend>
   <depend>fastcdr</depend>
+  <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>fastddsgen</build_depend>
 
+  <exec_depend>roscore</exec_depend>
+  <exec_depend>roslaunch</exec_depend>
+  <exec_depend>rospy</exec_depend>
+  <exec_depend>rosnode</exec_depend>
+  <exec_depend>rosbash</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
@@ -40,4 +50,8 @@
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>procps</test_depend>
+  <test_depend>iproute2</test_depend>
+  <test_depend>ethtool</test_depend>
+  <test_depend>file</test_depend>
 </package>

@@ -28,8 +28,11 @@ foreach(lib yaml-cpp opencv_core opencv_imgproc opencv_features2d)
   find_library(ARM64_${lib} NAMES ${lib} PATHS ${arm64_lib} NO_DEFAULT_PATH REQUIRED)
   list(APPEND FLOCK_ARM64_LIBS ${ARM64_${lib}})
 endforeach()
-# Eigen is headers only, the same for every architecture: the native copy.
-set(FLOCK_ARM64_INCLUDES /usr/include/eigen3 ${FLOCK_ARM64_SYSROOT}/usr/include ${FLOCK_ARM64_SYSROOT}/usr/include/opencv4
+# Eigen and nlohmann-json are headers only, the same for every architecture:
+# the native copies (nlohmann's through a folder of its own, not all of /usr/include).
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/host_headers)
+file(CREATE_LINK /usr/include/nlohmann ${CMAKE_BINARY_DIR}/host_headers/nlohmann SYMBOLIC)
+set(FLOCK_ARM64_INCLUDES /usr/include/eigen3 ${CMAKE_BINARY_DIR}/host_headers ${FLOCK_ARM64_SYSROOT}/usr/include ${FLOCK_ARM64_SYSROOT}/usr/include/opencv4
     ${FLOCK_ARM64_SYSROOT}/usr/include/aarch64-linux-gnu/opencv4)
 # The libraries' own dependencies (libtbb, ...) from the multiarch directory.
 add_link_options(-Wl,-rpath-link,/usr/lib/aarch64-linux-gnu)

@@ -18,7 +18,7 @@
 #include <thread>
 #include <vector>
 
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 #include "flock_slam/ros/dds_link.h"
 
 namespace {

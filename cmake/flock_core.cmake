@@ -20,10 +20,13 @@ set(FLOCK_CORE_SOURCES
   src/flock/map_merge.cpp
   src/flock/conflict.cpp
   src/flock/rendezvous.cpp
+  src/flock/exchange.cpp
+  src/flock/offline_flock.cpp
   src/slam/agent.cpp
   src/slam/config.cpp
   src/slam/loop_closure.cpp
   src/slam/pose_graph.cpp
+  src/slam/resume_state.cpp
   src/sim/perturbation.cpp
   src/sim/scenario.cpp
   src/sim/simulator.cpp
@@ -40,4 +43,5 @@ set(FLOCK_CORE_TESTS
   slam_test:test/slam/slam_test.cpp
   global_test:test/slam/global_test.cpp
   flock_test:test/flock/flock_test.cpp
+  exchange_test:test/flock/exchange_test.cpp
 )

@@ -1,7 +1,8 @@
 # The flock (method.md §4): relative pose at a rendezvous, conflict
-# detection, merging. Every key with its default: deleting a line keeps the
-# same behaviour. Used by flock offline --scenario and by flock_slam_node's
-# MultiAgentHandler (~flock_config).
+# detection, merging, and the rendezvous protocol's timings. Every key with
+# its default: deleting a line keeps the same behaviour. Used by flock
+# offline --scenario and by flock_slam_node's MultiAgentHandler
+# (~flock_config): both run the same protocol (src/flock/exchange.cpp).
 
 relative_pose:                # branch and bound over the whole window, then a fine search
   window_translation_m: 5.0   # ± around this agent's pose (the two are near each other)
@@ -14,6 +15,10 @@ relative_pose:                # branch and bound over the whole window, then a f
   refine_window_rad: 0.05
   refine_point_spacing_m: 0.05
   polish_evaluations: 300     # then Monte-Carlo on interpolated occupancy, below a cell (0: off)
+  polish_sigma_rad: 0.01      # its rotation step (its translation step: one cell)
+  polish_levels: 3            # its step halvings
+  polish_max_turn_rad: 0.02   # a polish moving more than a cell or turning more than this is not taken
+  polish_seed: 1              # fixed: the same query always gives the same pose
   min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this
   max_ambiguity: 0.9          # ... and no pose apart scoring more than this share of the best (fine scores)
   coarse_share: 0.8           # poses apart above this share of the coarse best are refined as runner-ups ...
@@ -45,3 +50,17 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   max_hamming: 64             # matches: within max_offset_m, mutual best, at most this Hamming distance ...
   ratio: 0.8                  # ... and this share of the next best within reach
   grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints
+
+protocol:                     # the rendezvous protocol (include/flock_slam/flock/exchange.h); offline on the flock clock
+  exchange_timeout_s: 10.0    # a peer's offer or reply must come this soon (wall time on a robot)
+  proximity_max_distance_m: 3.0   # a proximity reading this near starts a rendezvous ...
+  proximity_min_signal_dbm: -50.0 # ... or a signal this strong
+  proximity_fresh_s: 2.0      # a near reading counts this long (retries need a fresh one)
+  cooldown_s: 30.0            # proximity starts nothing with a peer this long after a merge (or failed retries)
+  retry_period_s: 1.0         # a weak or ambiguous match is tried again this often ...
+  retry_window_s: 5.0         # ... for this long after the first attempt, while the two are still together
+  schedule_grace_s: 1.0       # a scheduled meeting is still announced this long after its end (s of bag time)
+  tick_period_s: 0.1          # how often a node checks timeouts, retries and the schedule
+  offer_wait_s: 0.5           # a node's offer waits at most this long for its map to reach the rendezvous' stamp
+  hold_max_s: 3.0             # while exchanging, a node holds scans after that stamp at most this long (wall):
+                              # the meeting is atomic for its map, as offline (0: no hold)

@@ -20,7 +20,7 @@ cp -n "$root"/test/corpus/map_decoder/* "$out/corpus/" 2>/dev/null || true
 echo "fuzz: building $out/map_decoder_fuzz (clang++, -fsanitize=fuzzer,address,undefined)"
 clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   -I "$root/include" -I "$ws/devel/include" -I "$gen" \
-  "$root/bench/fuzz/map_decoder_fuzz.cpp" "$root/src/dds/fuzz_entry.cpp" "$root/src/dds/wire.cpp" \
+  "$root/bench/fuzz/map_decoder_fuzz.cpp" "$root/src/ros/dds/fuzz_entry.cpp" "$root/src/ros/dds/wire.cpp" \
   "$root/src/ros/map_msg.cpp" "$root/src/map/map_file.cpp" "$root/src/map/cell.cpp" "$gen/FlockWire.cxx" \
   -lroscpp_serialization -lrostime -lcpp_common -lfastcdr -o "$out/map_decoder_fuzz"
 echo "fuzz: running for $seconds s on $(ls "$out/corpus" | wc -l) corpus inputs (log $out/fuzz.log)"

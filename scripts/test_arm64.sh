@@ -20,7 +20,7 @@ fi
 # remove their amd64 twins, which the ROS build needs.
 runtime=(libyaml-cpp0.7 libopencv-core406 libopencv-imgproc406 libopencv-flann406 libopencv-features2d406)
 dev=(libyaml-cpp-dev libopencv-core-dev libopencv-imgproc-dev libopencv-flann-dev libopencv-features2d-dev)
-"$root/scripts/install_deps.sh" cmake make file g++-aarch64-linux-gnu qemu-user googletest "${runtime[@]/%/:arm64}"
+"$root/scripts/install_deps.sh" cmake make file g++-aarch64-linux-gnu qemu-user googletest nlohmann-json3-dev "${runtime[@]/%/:arm64}"
 sysroot="$build/sysroot"
 if [[ ! -f "$sysroot/.complete" ]]; then
   echo "test-arm64: unpacking ${runtime[*]} ${dev[*]} (arm64) into $sysroot"

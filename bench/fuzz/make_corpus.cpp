@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/ros/map_msg.h"
 

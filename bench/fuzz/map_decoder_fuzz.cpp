@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <string>
 
-#include "flock_slam/dds/fuzz_entry.h"
+#include "flock_slam/ros/dds/fuzz_entry.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   std::string why;

@@ -21,6 +21,16 @@ std::string format(const char* pattern, double a, double b) {
 
 }  // namespace
 
+const char* to_string(MatchVerdict verdict) {
+  switch (verdict) {
+    case MatchVerdict::kAccepted: return "accepted";
+    case MatchVerdict::kTooFewPoints: return "too few points";
+    case MatchVerdict::kWeak: return "weak";
+    case MatchVerdict::kAmbiguous: return "ambiguous";
+  }
+  return "unknown";
+}
+
 void validate(const RelativePoseConfig& c) {
   const auto require = [](bool ok, const std::string& what) {
     if (!ok) throw std::invalid_argument("relative pose: " + what);
@@ -38,6 +48,9 @@ void validate(const RelativePoseConfig& c) {
   require(c.max_candidates >= 1 && c.max_candidates <= 100, "max_candidates must be in [1, 100]");
   require(c.min_points >= 1, "min_points must be >= 1");
   require(c.polish_evaluations >= 0 && c.polish_evaluations <= 100000, "polish_evaluations must be in [0, 100000]");
+  require(c.polish_sigma_rad > 0.0 && c.polish_sigma_rad <= 1.0, "polish_sigma_rad must be in (0, 1]");
+  require(c.polish_levels >= 1 && c.polish_levels <= 10, "polish_levels must be in [1, 10]");
+  require(c.polish_max_turn_rad >= 0.0 && c.polish_max_turn_rad <= 1.0, "polish_max_turn_rad must be in [0, 1]");
   require(c.unknown_score >= 0.0 && c.unknown_score < 0.5, "unknown_score must be in [0, 0.5)");
   require(c.map_query_radius_m >= 0.0 && c.map_query_radius_m <= 30.0, "map_query_radius_m must be in [0, 30]");
   require(c.map_query_rays >= 8 && c.map_query_rays <= 10000, "map_query_rays must be in [8, 10000]");
@@ -187,6 +200,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.points = static_cast<int>(search_points.size());
   const double start = common::thread_cpu_ms();
   if (static_cast<int>(search_points.size()) < config_.min_points || refine_points.size() == 0) {
+    result.verdict = MatchVerdict::kTooFewPoints;
     result.reason = "only " + std::to_string(search_points.size()) + " usable points (need " +
                     std::to_string(config_.min_points) + ")";
     return result;
@@ -206,6 +220,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.nodes = coarse.nodes;
   if (!coarse.found) {
     result.cpu_ms = common::thread_cpu_ms() - start;
+    result.verdict = MatchVerdict::kWeak;
     result.reason = format("weak match: no pose in the window scores min_score %.3f (%.0f nodes)", config_.min_score,
                            static_cast<double>(coarse.nodes));
     return result;
@@ -234,14 +249,14 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     matching::MonteCarloConfig polish;
     polish.budget_evaluations = config_.polish_evaluations;
     polish.sigma_translation_m = map_->cell_size_m();
-    polish.sigma_rotation_rad = 0.01;
-    polish.levels = 3;
+    polish.sigma_rotation_rad = config_.polish_sigma_rad;
+    polish.levels = config_.polish_levels;
     polish.prior_translation_weight = 0.0;
     polish.prior_rotation_weight = 0.0;
-    common::Random random(1);
+    common::Random random(config_.polish_seed);
     const matching::MatchResult m = matching::monte_carlo_match(*map_, refine_points, best.pose, polish, &random);
     const geometry::Pose2 step = best.pose.between(m.pose);
-    if (step.translation_norm() <= map_->cell_size_m() && std::abs(step.theta()) <= 0.02) result.pose = m.pose;
+    if (step.translation_norm() <= map_->cell_size_m() && std::abs(step.theta()) <= config_.polish_max_turn_rad) result.pose = m.pose;
   }
   result.runner_up_score = runner_up;
   result.runner_up = runner_up_pose;
@@ -249,12 +264,15 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
   result.cpu_ms = common::thread_cpu_ms() - start;
   if (result.score < config_.min_score) {
+    result.verdict = MatchVerdict::kWeak;
     result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
   } else if (result.ambiguity > config_.max_ambiguity) {
+    result.verdict = MatchVerdict::kAmbiguous;
     result.reason = format("ambiguous: a pose apart scores %.3f of the best or more (max_ambiguity %.3f)",
                            result.ambiguity, config_.max_ambiguity);
   } else {
     result.accepted = true;
+    result.verdict = MatchVerdict::kAccepted;
     result.reason = "accepted";
   }
   return result;

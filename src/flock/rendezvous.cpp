@@ -9,13 +9,35 @@
 namespace flock_slam::flock {
 namespace {
 
+AlignVerdict from_match(MatchVerdict v) {
+  switch (v) {
+    case MatchVerdict::kAccepted: return AlignVerdict::kAccepted;
+    case MatchVerdict::kTooFewPoints: return AlignVerdict::kTooFewPoints;
+    case MatchVerdict::kWeak: return AlignVerdict::kWeak;
+    case MatchVerdict::kAmbiguous: return AlignVerdict::kAmbiguous;
+  }
+  return AlignVerdict::kBadPeerData;
+}
 
 }  // namespace
+
+const char* to_string(AlignVerdict verdict) {
+  switch (verdict) {
+    case AlignVerdict::kAccepted: return "accepted";
+    case AlignVerdict::kBadPeerData: return "bad peer data";
+    case AlignVerdict::kEmptyMap: return "empty map";
+    case AlignVerdict::kTooFewPoints: return "too few points";
+    case AlignVerdict::kWeak: return "weak";
+    case AlignVerdict::kAmbiguous: return "ambiguous";
+  }
+  return "unknown";
+}
 
 void validate(const FlockConfig& config) {
   validate(config.relative_pose);
   validate(config.merge);
   validate(config.conflicts);
+  validate(config.protocol);
 }
 
 FlockConfig load_flock_config(const std::string& path) {
@@ -23,12 +45,12 @@ FlockConfig load_flock_config(const std::string& path) {
   const YAML::Node root = r.load();
   FlockConfig c;
   if (root.IsNull()) return c;
-  r.check_keys(root, "flock", {"relative_pose", "merge", "conflicts"});
+  r.check_keys(root, "flock", {"relative_pose", "merge", "conflicts", "protocol"});
   if (const YAML::Node n = root["relative_pose"]) {
     const std::string w = "relative_pose";
     r.check_keys(n, w,
                  {"window_translation_m", "window_rotation_rad", "coarsen", "levels", "search_point_spacing_m",
-                  "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "min_score",
+                  "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "polish_sigma_rad", "polish_levels", "polish_max_turn_rad", "polish_seed", "min_score",
                   "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
                   "map_query_visible_only"});
@@ -43,6 +65,10 @@ FlockConfig load_flock_config(const std::string& path) {
     p.refine_window_rad = r.non_negative(n, "refine_window_rad", w, p.refine_window_rad);
     p.refine_point_spacing_m = r.non_negative(n, "refine_point_spacing_m", w, p.refine_point_spacing_m);
     r.get(n, "polish_evaluations", w, &p.polish_evaluations);
+    p.polish_sigma_rad = r.positive(n, "polish_sigma_rad", w, p.polish_sigma_rad);
+    r.get(n, "polish_levels", w, &p.polish_levels);
+    p.polish_max_turn_rad = r.non_negative(n, "polish_max_turn_rad", w, p.polish_max_turn_rad);
+    r.get(n, "polish_seed", w, &p.polish_seed);
     p.min_score = r.in_range(n, "min_score", w, p.min_score, 0.0, 1.0);
     p.max_ambiguity = r.in_range(n, "max_ambiguity", w, p.max_ambiguity, 0.0, 1.0);
     p.coarse_share = r.in_range(n, "coarse_share", w, p.coarse_share, 0.0, 1.0);
@@ -82,6 +108,24 @@ FlockConfig load_flock_config(const std::string& path) {
     k.ratio = r.in_range(n, "ratio", w, k.ratio, 0.0, 1.0);
     k.grow_m = r.non_negative(n, "grow_m", w, k.grow_m);
   }
+  if (const YAML::Node n = root["protocol"]) {
+    const std::string w = "protocol";
+    r.check_keys(n, w,
+                 {"exchange_timeout_s", "proximity_max_distance_m", "proximity_min_signal_dbm", "proximity_fresh_s",
+                  "cooldown_s", "retry_period_s", "retry_window_s", "schedule_grace_s", "tick_period_s", "offer_wait_s", "hold_max_s"});
+    ProtocolConfig& t = c.protocol;
+    t.exchange_timeout_s = r.positive(n, "exchange_timeout_s", w, t.exchange_timeout_s);
+    t.proximity_max_distance_m = r.non_negative(n, "proximity_max_distance_m", w, t.proximity_max_distance_m);
+    r.get(n, "proximity_min_signal_dbm", w, &t.proximity_min_signal_dbm);
+    t.proximity_fresh_s = r.positive(n, "proximity_fresh_s", w, t.proximity_fresh_s);
+    t.cooldown_s = r.non_negative(n, "cooldown_s", w, t.cooldown_s);
+    t.retry_period_s = r.positive(n, "retry_period_s", w, t.retry_period_s);
+    t.retry_window_s = r.non_negative(n, "retry_window_s", w, t.retry_window_s);
+    t.schedule_grace_s = r.non_negative(n, "schedule_grace_s", w, t.schedule_grace_s);
+    t.tick_period_s = r.positive(n, "tick_period_s", w, t.tick_period_s);
+    t.offer_wait_s = r.non_negative(n, "offer_wait_s", w, t.offer_wait_s);
+    t.hold_max_s = r.non_negative(n, "hold_max_s", w, t.hold_max_s);
+  }
   try {
     validate(c);
   } catch (const std::invalid_argument& error) {
@@ -100,6 +144,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
                      const FlockConfig& config) {
   Alignment out;
   out.peer_map_in_this_map = geometry::Pose2();
+  out.verdict = AlignVerdict::kBadPeerData;
   if (!peer.map || !peer.scan) {
     out.reason = "bad peer data: no map or no scan from '" + peer.agent_id + "'";
     return out;
@@ -110,6 +155,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
     return out;
   }
   if (peer.map->bounds().empty() || this_map.bounds().empty()) {
+    out.verdict = AlignVerdict::kEmptyMap;
     out.reason = "nothing to match: a map is empty";
     return out;
   }
@@ -123,6 +169,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
   const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
+  out.verdict = from_match(out.match.verdict);
   if (!out.match.accepted) {
     out.reason = out.match.reason;
     return out;

@@ -8,11 +8,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <numeric>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "flock_slam/io/cli.h"
 #include "flock_slam/io/map_image.h"
@@ -189,34 +192,51 @@ int main(int argc, char** argv) {
     total_cpu_ms += global.loop_cpu_ms - global.loop_scan_path_cpu_ms;
     const double median = percentile(cpu_ms, 0.5), p99 = percentile(cpu_ms, 0.99);
     const double mean = cpu_ms.empty() ? 0.0 : std::accumulate(cpu_ms.begin(), cpu_ms.end(), 0.0) / cpu_ms.size();
-    std::string refused_json;
-    for (const auto& [kind, count] : read_stats.refused.counts()) {
-      refused_json += (refused_json.empty() ? "" : ", ") + ("\"" + kind + "\": " + std::to_string(count));
-    }
+    nlohmann::ordered_json refused_json = nlohmann::ordered_json::object();
+    for (const auto& [kind, count] : read_stats.refused.counts()) refused_json[kind] = count;
+    const auto fixed = [](double value, int digits) {  // as many decimals as the figure has
+      const double scale = std::pow(10.0, digits);
+      return std::round(value * scale) / scale;
+    };
+    const nlohmann::ordered_json summary_json = {
+        {"bag", bag_path},
+        {"scans", index},
+        {"scans_processed", trajectory.size()},
+        {"scans_skipped", skipped},
+        {"per_scan_ms_median", fixed(median, 4)},
+        {"per_scan_ms_p99", fixed(p99, 4)},
+        {"per_scan_ms_mean", fixed(mean, 4)},
+        {"timing", "thread CPU time of match + map update per matched scan"},
+        {"scans_dropped", filtered},
+        {"filter", config.filter},
+        {"filter_us_median", fixed(percentile(filter_us, 0.5), 2)},
+        {"total_cpu_ms", fixed(total_cpu_ms, 1)},
+        {"peak_rss_mb", fixed(peak_rss_mb(), 1)},
+        {"map_bytes", agent->map_bytes()},
+        {"cell_model", config.cell_model},
+        {"cell_size_m", config.cell_size_m},
+        {"loop_closure", global.enabled},
+        {"submaps", global.submaps},
+        {"loop_searches", global.searches},
+        {"loop_closures", global.loop_closures},
+        {"loop_anchors", global.loop_anchors},
+        {"loop_closures_rejected", global.rejected_loop_closures},
+        {"map_rerenders", global.rerenders},
+        {"restarted_matches", global.restarted_matches},
+        {"alternative_searches", global.alternative_searches},
+        {"alternatives_taken", global.alternatives_taken},
+        {"loop_cpu_ms", fixed(global.loop_cpu_ms, 1)},
+        {"loop_scan_path_cpu_ms", fixed(global.loop_scan_path_cpu_ms, 1)},
+        {"loop_wait_ms", fixed(global.loop_wait_ms, 1)},
+        {"loop_background", config.loop_closure.background},
+        {"rerender_cpu_ms", fixed(global.rerender_cpu_ms, 1)},
+        {"global_layer_bytes", global.bytes},
+        {"scans_refused", refused_json},
+        {"scans_without_odometry", read_stats.scans_without_odom},
+        {"perturb", perturb},
+        {"seed", config.seed}};
     std::ofstream summary(out + "/summary.json");
-    char text[4096];
-    std::snprintf(text, sizeof(text),
-                  "{\n  \"bag\": \"%s\",\n  \"scans\": %zu,\n  \"scans_processed\": %zu,\n  \"scans_skipped\": %zu,\n"
-                  "  \"per_scan_ms_median\": %.4f,\n  \"per_scan_ms_p99\": %.4f,\n  \"per_scan_ms_mean\": %.4f,\n"
-                  "  \"timing\": \"thread CPU time of match + map update per matched scan\",\n"
-                  "  \"scans_dropped\": %zu,\n  \"filter\": \"%s\",\n  \"filter_us_median\": %.2f,\n"
-                  "  \"total_cpu_ms\": %.1f,\n"
-                  "  \"peak_rss_mb\": %.1f,\n  \"map_bytes\": %zu,\n  \"cell_model\": \"%s\",\n  \"cell_size_m\": %.4f,\n"
-                  "  \"loop_closure\": %s,\n  \"submaps\": %d,\n  \"loop_searches\": %d,\n"
-                  "  \"loop_closures\": %d,\n  \"loop_anchors\": %d,\n  \"loop_closures_rejected\": %d,\n  \"map_rerenders\": %d,\n"
-                  "  \"restarted_matches\": %d,\n  \"alternative_searches\": %d,\n  \"alternatives_taken\": %d,\n  \"loop_cpu_ms\": %.1f,\n  \"loop_scan_path_cpu_ms\": %.1f,\n  \"loop_wait_ms\": %.1f,\n"
-                  "  \"loop_background\": %s,\n  \"rerender_cpu_ms\": %.1f,\n  \"global_layer_bytes\": %zu,\n"
-                  "  \"scans_refused\": {%s},\n  \"scans_without_odometry\": %zu,\n"
-                  "  \"perturb\": \"%s\",\n  \"seed\": %llu\n}\n",
-                  bag_path.c_str(), index, trajectory.size(), skipped, median, p99, mean, filtered, config.filter.c_str(),
-                  percentile(filter_us, 0.5), total_cpu_ms, peak_rss_mb(),
-                  agent->map_bytes(), config.cell_model.c_str(), config.cell_size_m,
-                  global.enabled ? "true" : "false", global.submaps, global.searches, global.loop_closures,
-                  global.loop_anchors, global.rejected_loop_closures, global.rerenders, global.restarted_matches, global.alternative_searches, global.alternatives_taken, global.loop_cpu_ms, global.loop_scan_path_cpu_ms,
-                  global.loop_wait_ms, config.loop_closure.background ? "true" : "false", global.rerender_cpu_ms,
-                  global.bytes, refused_json.c_str(), read_stats.scans_without_odom, perturb.c_str(),
-                  static_cast<unsigned long long>(config.seed));
-    summary << text;
+    summary << summary_json.dump(2) << "\n";
     summary.close();
     timings.close();
     if (!summary || !timings) throw std::runtime_error("cannot write the results in '" + out + "'");

@@ -136,13 +136,13 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
 }
 
 SlamNode::~SlamNode() {
-  flock_.reset();
   {
     std::lock_guard<std::mutex> lock(queue_mutex_);
     stopping_ = true;
   }
   queue_cv_.notify_all();
   if (worker_.joinable()) worker_.join();
+  flock_.reset();  // after the worker, which tells it of each scan
   if (!params_.autosave_prefix.empty()) {
     autosave_timer_.stop();
     autosave(false);
@@ -236,8 +236,14 @@ void SlamNode::work() {
       std::unique_lock<std::mutex> lock(queue_mutex_);
       // Idle for half a second with counts not yet out (the end of a bag,
       // whose clock no longer drives the map timer): they go out now.
-      while (!queue_cv_.wait_for(lock, std::chrono::milliseconds(500), [this] { return stopping_ || !queue_.empty(); })) {
-        if (!statistics_dirty_) continue;
+      // A scan after the stamp the flock holds at waits (a meeting is atomic
+      // for this agent's map, as offline); the hold ends with the exchange or
+      // after protocol.hold_max_s.
+      const auto ready = [this] {
+        return stopping_ || (!queue_.empty() && !held(queue_.front()->header.stamp.toSec()));
+      };
+      while (!queue_cv_.wait_for(lock, std::chrono::milliseconds(queue_.empty() ? 500 : 10), ready)) {
+        if (!statistics_dirty_ || !queue_.empty()) continue;
         lock.unlock();
         publish_statistics();
         lock.lock();
@@ -445,6 +451,8 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
   }
   send_map_to_odom(t, true);
   pose_pub_.publish(pose);
+  // The flock's schedule runs on the stamps of processed scans, as offline.
+  if (flock_) flock_->scan_processed(msg.header.stamp.toSec());
 }
 
 // tf2 (and rviz) warn of TF_REPEATED_DATA when one stamp comes twice: the
@@ -463,6 +471,19 @@ void SlamNode::send_map_to_odom(geometry_msgs::TransformStamped t, bool from_sca
     sent_stamps_.erase(sent_stamps_.begin());
   }
   tf_broadcaster_.sendTransform(t);
+}
+
+bool SlamNode::held(double stamp_s) const {
+  return std::isfinite(hold_after_s_) && stamp_s > hold_after_s_ + 1e-6 && ros::WallTime::now() < hold_until_;
+}
+
+void SlamNode::hold_scans_after(double stamp_s, double max_s) {
+  {
+    std::lock_guard<std::mutex> lock(queue_mutex_);
+    hold_after_s_ = stamp_s;
+    hold_until_ = ros::WallTime::now() + ros::WallDuration(std::isfinite(stamp_s) ? max_s : 0.0);
+  }
+  queue_cv_.notify_all();
 }
 
 bool SlamNode::snapshot(Snapshot* out) {
@@ -623,44 +644,6 @@ void SlamNode::load(const std::string& prefix, bool must_exist) {
   ROS_INFO("flock_slam: resumed from %s (map version %u, %zu bytes), pose %.3f %.3f %.3f%s", tbm.c_str(),
            state.map_version, bytes.size(), state.pose.x(), state.pose.y(), state.pose.theta(),
            state.map_to_odom ? ", odometry continues from the saved map -> odom" : "");
-}
-
-void write_resume_state(const std::string& path, const ResumeState& state) {
-  char text[512];
-  int n = std::snprintf(text, sizeof(text),
-                        "# flock_slam: what the map beside this file resumes from\n"
-                        "map_version: %u\nmap_crc32: %u\npose: [%.17g, %.17g, %.17g]\n",
-                        state.map_version, state.map_crc32, state.pose.x(), state.pose.y(), state.pose.theta());
-  std::string out(text, static_cast<std::size_t>(n));
-  if (state.map_to_odom) {
-    n = std::snprintf(text, sizeof(text), "map_to_odom: [%.17g, %.17g, %.17g]\n", state.map_to_odom->x(),
-                      state.map_to_odom->y(), state.map_to_odom->theta());
-    out.append(text, static_cast<std::size_t>(n));
-  }
-  map::write_file_atomic(path, std::vector<std::uint8_t>(out.begin(), out.end()));
-}
-
-ResumeState read_resume_state(const std::string& path) {
-  ResumeState state;
-  try {
-    const YAML::Node root = YAML::LoadFile(path);
-    const auto pose = [&](const char* key) {
-      const YAML::Node v = root[key];
-      if (!v.IsSequence() || v.size() != 3) throw std::runtime_error(std::string(key) + " is not [x, y, theta]");
-      const geometry::Pose2 p(v[0].as<double>(), v[1].as<double>(), v[2].as<double>());
-      if (!std::isfinite(p.x()) || !std::isfinite(p.y()) || !std::isfinite(p.theta())) {
-        throw std::runtime_error(std::string(key) + " is not finite");
-      }
-      return p;
-    };
-    state.map_version = root["map_version"].as<std::uint32_t>();
-    state.map_crc32 = root["map_crc32"].as<std::uint32_t>();
-    state.pose = pose("pose");
-    if (root["map_to_odom"]) state.map_to_odom = pose("map_to_odom");
-  } catch (const std::exception& error) {
-    throw std::runtime_error("'" + path + "': " + error.what());
-  }
-  return state;
 }
 
 bool SlamNode::save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveMap::Response& response) {

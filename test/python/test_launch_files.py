@@ -42,7 +42,7 @@ def test_flock_replay_starts_one_agent_per_robot():
         assert params[p + "base_frame"] == robot + "/base_link"
         assert params[p + "seed"] == 5 + k  # as flock offline --scenario seeds agent k
         assert params[p + "flock/rendezvous_file"].endswith("bags/sim_three.rendezvous.yaml")
-        assert params[p + "flock/exchange_timeout_s"] > 0
+        assert p + "flock/exchange_timeout_s" not in params  # the protocol's timings: config/flock.yaml
         assert params[p + "flock_config"].endswith("config/flock.yaml")
     assert params["/use_sim_time"] is True
     two, nodes = load("flock_replay.launch", ["agents:=2", "seed:=-1"])

@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "flock_slam/LinkStats.h"
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/ros/dds_link.h"
 #include "rostest_util.h"

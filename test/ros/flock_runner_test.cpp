@@ -54,14 +54,18 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   EXPECT_FALSE(find("unknown agent 'robot9'")["accepted"].as<bool>());
   EXPECT_TRUE(find("unknown agent 'robot1'"));
   // At 6 s the two are far apart: a weak match, tried again every second
-  // while they are together (1.5 s here), then given up.
+  // while they are together (1.5 s here), then given up. The greater name
+  // computes, whatever the event's order: robot3, as the node would.
   int early = 0;
   for (const YAML::Node& r : reports) {
     const double t = r["time_s"].as<double>();
-    if (t < 5.9 || t > 12.0 || r["agent_a"].as<std::string>() != "robot3") continue;
+    if (t < 5.9 || t > 12.0 || !r["verdict"]) continue;  // (robot9 at 10 s: no match, no verdict)
     ++early;
+    EXPECT_EQ(r["computed_by"].as<std::string>(), "robot3");
+    EXPECT_EQ(r["agent_a"].as<std::string>(), "robot2");
     EXPECT_FALSE(r["accepted"].as<bool>());
-    EXPECT_EQ(r["reason"].as<std::string>().rfind("weak", 0), 0u) << r["reason"].as<std::string>();
+    EXPECT_EQ(r["verdict"].as<std::string>(), "weak") << r["reason"].as<std::string>();
+    EXPECT_EQ(r["source"].as<std::string>(), early == 1 ? "schedule" : "retry");
   }
   EXPECT_EQ(early, 2) << "attempts at 6 and 7 s";
   // The first meeting (18.3 s): robot3 computes; merged, with the robots'
@@ -84,7 +88,8 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   const geometry::Pose2 error = truth.between(found);
   EXPECT_LT(error.translation_norm(), 0.15) << "truth " << truth << " found " << found;
   EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
-  EXPECT_GT(meeting["bytes_exchanged"].as<double>(), 10000);
+  EXPECT_GT(meeting["estimated_bytes_exchanged"].as<double>(), 10000);
+  EXPECT_TRUE(meeting["merged_by_robot2"].as<bool>());  // the reply, merged by the other
   EXPECT_GE(summary.merges_accepted, 1);
   // Both agents ran to the end of their part, and the merged trajectory holds both.
   EXPECT_GT(t1.size(), 200u);

@@ -9,7 +9,7 @@
 #include <iterator>
 #include <vector>
 
-#include "flock_slam/dds/fuzz_entry.h"
+#include "flock_slam/ros/dds/fuzz_entry.h"
 
 namespace {
 

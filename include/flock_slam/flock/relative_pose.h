@@ -8,6 +8,7 @@
 // and no pose clearly apart from it scores nearly as well (the ambiguity).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <string>
 
@@ -31,6 +32,10 @@ struct RelativePoseConfig {
   double refine_window_rad = 0.05;
   double refine_point_spacing_m = 0.05;
   int polish_evaluations = 300;  // then Monte-Carlo with bilinear scores, below a cell (0: off)
+  double polish_sigma_rad = 0.01;  // its rotation step (translation: one cell)
+  int polish_levels = 3;           // its step halvings
+  double polish_max_turn_rad = 0.02;  // a polish that moves more than a cell or this much is not taken
+  std::uint64_t polish_seed = 1;   // fixed: the same query gives the same pose
   // Acceptance.
   double min_score = 0.45;      // fine score (weighted mean occupancy at the points)
   double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
@@ -64,9 +69,15 @@ std::vector<geometry::Point2> virtual_scan(const map::GridMap<map::TbmCell>& map
 QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
                        const geometry::Pose2& own_pose, const RelativePoseConfig& config);
 
+// Why a relative pose was taken or not. Weak and ambiguous matches may be
+// tried again with a later scan; the others not.
+enum class MatchVerdict : std::uint8_t { kAccepted, kTooFewPoints, kWeak, kAmbiguous };
+const char* to_string(MatchVerdict verdict);
+
 struct RelativePoseResult {
   bool accepted = false;
-  std::string reason;       // why it was rejected, or "accepted"
+  MatchVerdict verdict = MatchVerdict::kTooFewPoints;
+  std::string reason;       // the verdict for people, with its figures"
   geometry::Pose2 pose;     // the scan's base in this map (accepted or not: the best found)
   double score = 0.0;       // fine score at `pose`
   double coarse_score = 0.0;

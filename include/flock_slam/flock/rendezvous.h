@@ -10,6 +10,7 @@
 #include <string>
 
 #include "flock_slam/flock/conflict.h"
+#include "flock_slam/flock/exchange.h"
 #include "flock_slam/flock/map_merge.h"
 #include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/geometry/laser_scan.h"
@@ -21,6 +22,7 @@ struct FlockConfig {
   MergeConfig merge;
   bool detect_conflicts = true;
   ConflictConfig conflicts;
+  ProtocolConfig protocol;  // the rendezvous protocol's timings (exchange.h)
 };
 
 // Reads config/flock.yaml (every key optional; unknown keys and bad values
@@ -36,9 +38,16 @@ struct PeerView {
   geometry::Pose2 pose;  // its base in its own map, at the scan
 };
 
+// How an alignment came out: the match's verdict, or why there was none.
+enum class AlignVerdict : std::uint8_t { kAccepted, kBadPeerData, kEmptyMap, kTooFewPoints, kWeak, kAmbiguous };
+const char* to_string(AlignVerdict verdict);
+// Weak or ambiguous: a later scan may do (the protocol tries again).
+inline bool retryable(AlignVerdict v) { return v == AlignVerdict::kWeak || v == AlignVerdict::kAmbiguous; }
+
 struct Alignment {
   bool accepted = false;
-  std::string reason;
+  AlignVerdict verdict = AlignVerdict::kBadPeerData;
+  std::string reason;  // the verdict for people, with its figures
   geometry::Pose2 peer_map_in_this_map;
   RelativePoseResult match;
   ConflictReport conflicts;

@@ -15,6 +15,7 @@
 #include "flock_slam/ros/bag_file.h"
 #include "flock_slam/geometry/pose_timeline.h"
 #include "flock_slam/slam/config.h"
+#include "flock_slam/slam/scan_source.h"
 
 namespace flock_slam::ros_bridge {
 
@@ -33,11 +34,7 @@ struct BagReaderOptions {
 // when it runs without): the options every reader of a config's bags starts from.
 BagReaderOptions bag_options(const slam::SlamConfig& config);
 
-struct ScanRecord {
-  geometry::LaserScan scan;
-  bool has_odom = false;
-  geometry::Pose2 odom_pose;  // odom → base_link at scan.stamp_ns
-};
+using slam::ScanRecord;
 
 struct BagReaderStats {
   std::size_t scans_read = 0;
@@ -47,16 +44,16 @@ struct BagReaderStats {
   std::size_t odom_samples = 0;
 };
 
-class BagReader {
+class BagReader : public slam::ScanSource {
  public:
   // Throws std::runtime_error with a clear message: missing or unreadable
   // file, no scan topic or a wrong one (listing the ones present), no
   // odometry where it is required, an unknown frame.
   BagReader(const std::string& path, const BagReaderOptions& options);
-  ~BagReader();
+  ~BagReader() override;
 
   // The next usable scan in stamp order, or nullopt at the end.
-  std::optional<ScanRecord> next();
+  std::optional<ScanRecord> next() override;
 
   std::size_t scan_messages() const { return scan_messages_; }
   const BagReaderStats& stats() const { return stats_; }

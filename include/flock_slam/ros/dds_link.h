@@ -34,7 +34,7 @@
 #include "flock_slam/MergeReport.h"
 #include "flock_slam/Presence.h"
 #include "flock_slam/Rendezvous.h"
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 
 namespace flock_slam::ros_bridge {
 

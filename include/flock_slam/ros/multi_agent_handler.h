@@ -9,14 +9,18 @@
 // the reply. Both publish a MergeReport on /flock/merge_reports and go on
 // mapping in the merged map. Decoding, matching and merging run on the
 // handler's own thread; an exchange whose peer goes quiet is abandoned after
-// ~flock/exchange_timeout_s, with a report, and never holds up the others.
+// protocol.exchange_timeout_s, with a report, and never holds up the others.
+// The protocol itself (roles, retries, cooldowns, timeouts, the schedule) is
+// flock::Exchange, the one `flock offline` runs: this class is its transport.
 #pragma once
 
 #include <ros/ros.h>
 #include <sensor_msgs/LaserScan.h>
 #include <tf2_ros/static_transform_broadcaster.h>
 
+#include <atomic>
 #include <condition_variable>
+#include <limits>
 #include <deque>
 #include <functional>
 #include <map>
@@ -33,107 +37,49 @@
 #include "flock_slam/MergeReport.h"
 #include "flock_slam/Proximity.h"
 #include "flock_slam/Rendezvous.h"
+#include "flock_slam/flock/exchange.h"
 #include "flock_slam/flock/rendezvous.h"
+#include "flock_slam/ros/flock_messages.h"
 #include "flock_slam/ros/map_msg.h"
 
 namespace flock_slam::ros_bridge {
-
-// What the handler needs of the agent it serves (SlamNode).
-class FlockMapOwner {
- public:
-  struct Snapshot {
-    std::optional<flock::TbmGrid> map;  // a deep copy
-    sensor_msgs::LaserScan scan_msg;     // the latest processed scan
-    geometry::Pose2 mount;               // the laser in base_link
-    geometry::Pose2 pose;                // base_link in the map at that scan
-    std::uint32_t map_version = 0;
-  };
-  virtual ~FlockMapOwner() = default;
-  // False while the agent has no map yet.
-  virtual bool snapshot(Snapshot* out) = 0;
-  // The latest pose and map version, cheaply (for the heartbeat); false while there is no map.
-  virtual bool state(geometry::Pose2* pose, std::uint32_t* map_version) = 0;
-  // Runs `change` on the live map under the agent's lock; the map is then republished.
-  virtual void change_map(const std::function<void(flock::TbmGrid*)>& change) = 0;
-};
-
-struct FlockNodeParams {
-  std::string agent_id;     // ~agent_id; the handler runs only when it is set
-  std::string map_frame;    // this agent's (from the SLAM node)
-  std::string flock_config;  // ~flock_config: config/flock.yaml (empty: built-in defaults)
-  std::string exchange_topic = "/flock/exchange";
-  std::string rendezvous_topic = "/flock/rendezvous";
-  std::string reports_topic = "/flock/merge_reports";
-  double exchange_timeout_s = 10.0;         // wall time a peer gets to send its offer or reply
-  double proximity_max_distance_m = 3.0;    // a reading at most this near starts a rendezvous
-  double proximity_min_signal_dbm = -50.0;  // or a signal at least this strong
-  double proximity_fresh_s = 2.0;           // a reading counts this long (for retries)
-  double cooldown_s = 30.0;                 // proximity starts nothing with a peer this long after a merge or failed retries
-  double retry_period_s = 1.0;              // a weak or ambiguous match is tried again this often ...
-  double retry_window_s = 5.0;              // ... for this long, while the two are still together
-  std::string rendezvous_file;              // ~flock/rendezvous_file: the simulator's schedule (bag times)
-  double max_peer_map_mb = 256.0;
-  std::string presence_topic = "/flock/presence";  // flock_slam/Presence heartbeats
-  double presence_period_s = 1.0;
-};
-
-// Reads ~agent_id, ~flock_config and ~flock/*; throws std::runtime_error on a bad value.
-FlockNodeParams read_flock_params(const ros::NodeHandle& private_nh, const std::string& map_frame);
 
 class MultiAgentHandler {
  public:
   MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private_nh, FlockNodeParams params, FlockMapOwner* owner,
                     double cell_size_m);
   ~MultiAgentHandler();
+  // The agent processed a scan of this stamp (ROS time, s): the schedule's
+  // clock, so that a meeting is announced once the map has reached it (as
+  // flock offline does), then the protocol's timeouts and retries.
+  void scan_processed(double stamp_s);
 
  private:
-  struct Session {
-    ros::WallTime started;       // this attempt began here (rendezvous, or an unannounced offer)
-    bool computing = false;      // this agent is agent_b
-    std::uint32_t id = 0;        // of the offer (ours when sending; the peer's once received)
-    bool busy = false;           // matching or merging: no deadline
-    ros::WallTime deadline;
-    std::string source;           // of this attempt
-    std::string origin;           // of the first attempt of a series of retries
-    ros::WallTime first_attempt;
-  };
-  struct RetrySeries {
-    ros::WallTime first;
-    std::string origin;
-  };
-  struct ScheduledMeeting {
-    ros::Time at, end;
-    std::string agent_a, agent_b;
-    bool done = false;
-  };
-  struct PendingRetry {
-    ros::WallTime at;
-    std::string agent_a, agent_b, source;
-  };
-
   void on_rendezvous(const flock_slam::Rendezvous::ConstPtr& msg);
   void on_exchange(const flock_slam::FlockExchange::ConstPtr& msg);
   void on_proximity(const flock_slam::Proximity::ConstPtr& msg);
   bool meet(flock_slam::Meet::Request& request, flock_slam::Meet::Response& response);
-  void tick(const ros::WallTimerEvent&);
-  void announce(const std::string& agent_a, const std::string& agent_b, const std::string& source, double distance_m);
+  void tick();
+  flock::Instant now() const;
+  // Performs what the protocol asks for (holds no lock).
+  // meeting_stamp_s: of a rendezvous, which the offer's map must have reached.
+  void perform(const std::vector<flock::Action>& actions, const flock_slam::FlockExchange::ConstPtr& msg = nullptr,
+               double meeting_stamp_s = 0.0);
 
   void send_offer(const std::string& peer, std::uint32_t session);
   void compute(const flock_slam::FlockExchange::ConstPtr& offer);
   void merge_reply(const flock_slam::FlockExchange::ConstPtr& reply);
+  // Ends the session in the protocol; the report gets its exchange time (and a note of a retry).
+  void finish(const std::string& peer, flock::Outcome outcome, flock_slam::MergeReport* report);
+  flock_slam::MergeReport blank_report(const std::string& peer) const;
   void publish_report(flock_slam::MergeReport report);
   void publish_presence();
   void guarded(const std::string& peer, const std::function<void()>& step);  // a step that throws ends the session
-  double end_session(const std::string& peer, bool merged);  // the session's wall time so far, ms
-  bool still_together(const std::string& peer, const Session& session) const;  // holds mutex_
-  void load_schedule(const std::string& path);
-
   void post(std::function<void()> job);
   void work();
 
   ros::NodeHandle nh_, private_nh_;
   FlockNodeParams params_;
-  flock::FlockConfig config_;
   FlockMapOwner* owner_;
   MapMsgLimits peer_limits_;  // what a peer's map must satisfy: our cell size, ~flock/max_peer_map_mb
 
@@ -143,16 +89,12 @@ class MultiAgentHandler {
   ros::WallTimer timer_, presence_timer_;
   tf2_ros::StaticTransformBroadcaster static_tf_;
 
-  std::mutex mutex_;  // what follows
-  std::map<std::string, Session> sessions_;  // by peer
-  std::map<std::string, ros::WallTime> cooldown_until_;
-  std::map<std::string, RetrySeries> series_;  // by peer
-  std::map<std::string, std::uint32_t> given_up_;  // by peer: the offer whose reply timed out
-  std::map<std::string, ros::WallTime> offer_taken_;  // by peer: an offer that came before its rendezvous
-  std::map<std::string, std::pair<ros::WallTime, bool>> proximity_;  // by peer: last reading, near
-  std::vector<ScheduledMeeting> schedule_;
-  std::vector<PendingRetry> retries_;
-  std::uint32_t next_session_ = 1;
+  std::mutex mutex_;  // guards exchange_ and holds_
+  flock::Exchange exchange_;
+  std::map<std::string, double> holds_;  // by peer: the rendezvous' stamp, while its session runs
+  // Holds the owner's scans after the earliest stamp of holds_ (holds mutex_); NaN ends `peer`'s.
+  void hold(const std::string& peer, double stamp_s);
+  std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
 
   std::mutex jobs_mutex_;
   std::condition_variable jobs_cv_;

@@ -21,6 +21,7 @@
 #include <tf2_ros/transform_listener.h>
 
 #include <condition_variable>
+#include <limits>
 #include <deque>
 #include <memory>
 #include <mutex>
@@ -31,6 +32,7 @@
 
 #include "flock_slam/SaveMap.h"
 #include "flock_slam/ros/multi_agent_handler.h"
+#include "flock_slam/slam/resume_state.h"
 #include "flock_slam/slam/agent.h"
 
 namespace flock_slam::ros_bridge {
@@ -59,15 +61,10 @@ struct SlamNodeParams {
   std::string load_map;  // start from this prefix (.tbm, + .resume.yaml if present); must exist
 };
 
-// What a saved map resumes from, beside <prefix>.tbm in <prefix>.resume.yaml.
-struct ResumeState {
-  std::uint32_t map_version = 0;
-  std::uint32_t map_crc32 = 0;  // of the .tbm written with it (stored_crc)
-  geometry::Pose2 pose;         // base_link in the map at the last scan
-  std::optional<geometry::Pose2> map_to_odom;
-};
-void write_resume_state(const std::string& path, const ResumeState& state);
-ResumeState read_resume_state(const std::string& path);  // throws std::runtime_error
+// The resume state is the core's (slam/resume_state.h).
+using slam::ResumeState;
+using slam::read_resume_state;
+using slam::write_resume_state;
 
 // Reads ~parameters; throws std::runtime_error on a bad value.
 SlamNodeParams read_params(const ros::NodeHandle& private_nh);
@@ -80,6 +77,7 @@ class SlamNode : public FlockMapOwner {
   bool snapshot(Snapshot* out) override;
   bool state(geometry::Pose2* pose, std::uint32_t* map_version) override;
   void change_map(const std::function<void(flock::TbmGrid*)>& change) override;
+  void hold_scans_after(double stamp_s, double max_s) override;
 
   std::size_t dropped() const { return dropped_; }
   // "N scans received: P processed (Q without odometry), D dropped ..., S skipped (...)".
@@ -131,6 +129,11 @@ class SlamNode : public FlockMapOwner {
 
   std::mutex queue_mutex_;
   std::condition_variable queue_cv_;
+  // The flock's hold (under queue_mutex_): scans stamped after hold_after_s_
+  // wait until hold_until_ (wall) or the release; NaN: none.
+  double hold_after_s_ = std::numeric_limits<double>::quiet_NaN();
+  ros::WallTime hold_until_;
+  bool held(double stamp_s) const;
   std::deque<sensor_msgs::LaserScan::ConstPtr> queue_;
   bool stopping_ = false;
   std::size_t received_ = 0, dropped_ = 0;

@@ -1,4 +1,4 @@
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>

@@ -1,8 +1,8 @@
-#include "flock_slam/dds/fuzz_entry.h"
+#include "flock_slam/ros/dds/fuzz_entry.h"
 
 #include <vector>
 
-#include "flock_slam/dds/wire.h"
+#include "flock_slam/ros/dds/wire.h"
 #include "flock_slam/map/map_file.h"
 
 namespace flock_slam::dds {

@@ -1,0 +1,116 @@
+// The MultiAgentHandler's parameters and the two steps of a meeting on its
+// messages: offers and replies decoded and checked (a peer's data is never
+// trusted), matched or merged with the core (flock::align_peer,
+// flock::merge_maps), reports filled. The protocol that decides when each
+// step runs is flock::Exchange (core); the transport is MultiAgentHandler.
+#pragma once
+
+#include <ros/ros.h>
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "flock_slam/FlockExchange.h"
+#include "flock_slam/MergeReport.h"
+#include "flock_slam/Rendezvous.h"
+#include <geometry_msgs/TransformStamped.h>
+#include <sensor_msgs/LaserScan.h>
+#include "flock_slam/flock/rendezvous.h"
+#include "flock_slam/ros/map_msg.h"
+
+namespace flock_slam::ros_bridge {
+
+struct FlockNodeParams {
+  std::string agent_id;      // ~agent_id; the handler runs only when it is set
+  std::string map_frame;     // this agent's (from the SLAM node)
+  std::string flock_config;  // ~flock_config: config/flock.yaml (empty: built-in defaults)
+  flock::FlockConfig flock;  // loaded from it; ~flock/<protocol key> overrides its protocol timings
+  std::string exchange_topic = "/flock/exchange";
+  std::string rendezvous_topic = "/flock/rendezvous";
+  std::string reports_topic = "/flock/merge_reports";
+  std::string rendezvous_file;  // ~flock/rendezvous_file: the simulator's schedule (bag times)
+  std::vector<flock::Meeting> schedule;  // read from it
+  double max_peer_map_mb = 256.0;
+  std::string presence_topic = "/flock/presence";  // flock_slam/Presence heartbeats
+  double presence_period_s = 1.0;
+};
+
+// Reads ~agent_id, ~flock_config and ~flock/*; throws std::runtime_error on a bad value.
+FlockNodeParams read_flock_params(const ros::NodeHandle& private_nh, const std::string& map_frame);
+
+// A peer's offer, decoded: its map, scan and pose (throws std::runtime_error
+// on bad data: a pose beyond reach, a map over the limits, a bad scan).
+struct PeerOffer {
+  flock::TbmGrid map;
+  geometry::LaserScan scan;
+  geometry::Pose2 pose;
+};
+PeerOffer decode_offer(const flock_slam::FlockExchange& offer, const MapMsgLimits& limits);
+
+// A peer's accepted reply, decoded: its map, the conflict boxes (cells) and
+// the pose of its map in ours. Throws std::runtime_error on bad data.
+struct PeerReply {
+  flock::TbmGrid map;
+  flock::CellRegions conflicts;
+  geometry::Pose2 peer_in_this_map;
+};
+PeerReply decode_reply(const flock_slam::FlockExchange& reply, const MapMsgLimits& limits);
+
+// What the handler needs of the agent it serves (SlamNode).
+class FlockMapOwner {
+ public:
+  struct Snapshot {
+    std::optional<flock::TbmGrid> map;  // a deep copy
+    sensor_msgs::LaserScan scan_msg;     // the latest processed scan
+    geometry::Pose2 mount;               // the laser in base_link
+    geometry::Pose2 pose;                // base_link in the map at that scan
+    std::uint32_t map_version = 0;
+  };
+  virtual ~FlockMapOwner() = default;
+  // False while the agent has no map yet.
+  virtual bool snapshot(Snapshot* out) = 0;
+  // The latest pose and map version, cheaply (for the heartbeat); false while there is no map.
+  virtual bool state(geometry::Pose2* pose, std::uint32_t* map_version) = 0;
+  // Runs `change` on the live map under the agent's lock; the map is then republished.
+  virtual void change_map(const std::function<void(flock::TbmGrid*)>& change) = 0;
+  // Processes no scan stamped after stamp_s (ROS time, s) for at most max_s
+  // (wall), so that a meeting is atomic for the map as in flock offline; NaN
+  // releases the hold.
+  virtual void hold_scans_after(double stamp_s, double max_s) = 0;
+};
+
+// One step of a meeting, done: what to send, what to report, how it ended.
+struct Answer {
+  flock_slam::FlockExchange reply;  // answer_offer: the reply to send
+  flock_slam::MergeReport report;
+  flock::Outcome outcome = flock::Outcome::kRejected;
+  std::optional<geometry_msgs::TransformStamped> tf;  // between the two map frames, after a merge
+};
+// The computing agent's step: decode and check the offer, match it against
+// a snapshot of the owner's map, merge it on acceptance.
+Answer answer_offer(const flock_slam::FlockExchange& offer, FlockMapOwner* owner, const FlockNodeParams& params,
+                    const MapMsgLimits& peer_limits);
+// The other agent's step: merge an accepted reply.
+Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
+                  const MapMsgLimits& peer_limits);
+
+flock_slam::MergeReport blank_report(const FlockNodeParams& params, const std::string& peer);
+// The offer of `session` to `peer`: a snapshot of the owner's map and scan ("no map yet" without one).
+flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams& params, const std::string& peer,
+                                     std::uint32_t session);
+// A kAnnounce as a message, stamped with the announcer's latest scan (now without one).
+flock_slam::Rendezvous rendezvous_msg(const flock::Action& announce, double stamp_s);
+flock_slam::MergeReport abandoned_report(const FlockNodeParams& params, const flock::Action& abandoned);
+void log_report(const flock_slam::MergeReport& report);  // ROS_INFO a merge, ROS_WARN the rest
+
+// The match figures of `alignment` into `report`.
+void fill_report(const flock::Alignment& alignment, flock_slam::MergeReport* report);
+// The excluded share of a merge.
+double excluded_fraction(const flock::MergeStats& stats);
+
+geometry::Pose2 from_pose2d(const geometry_msgs::Pose2D& p);
+geometry_msgs::Pose2D to_pose2d(const geometry::Pose2& p);
+
+}  // namespace flock_slam::ros_bridge

@@ -1,0 +1,541 @@
+#include "flock_slam/flock/offline_flock.h"
+
+#include <sys/stat.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <utility>
+
+#include "flock_slam/io/config_reader.h"
+#include "flock_slam/io/map_image.h"
+#include "flock_slam/io/paths.h"
+#include "flock_slam/io/tum.h"
+#include "flock_slam/map/map_file.h"
+#include "flock_slam/slam/agent.h"
+
+namespace flock_slam::flock {
+namespace {
+
+using geometry::Pose2;
+using nlohmann::json;
+
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
+constexpr double kStampTolerance_s = 1e-6;
+
+bool exists(const std::string& path) {
+  struct stat st;
+  return stat(path.c_str(), &st) == 0;
+}
+
+// ---- load -------------------------------------------------------------------
+
+struct Step {
+  double clock_s;
+  std::size_t record;
+};
+
+struct AgentState {
+  AgentPart part;
+  std::vector<slam::ScanRecord> records;
+  std::vector<Step> steps;  // in clock order
+  std::size_t next = 0;
+  std::unique_ptr<slam::Agent> agent;
+  std::unique_ptr<Exchange> exchange;
+  io::Trajectory trajectory;  // bag stamps
+  const slam::ScanRecord* last = nullptr;
+  bool linked = false;  // to the first agent, by merges
+  Pose2 map_in_root;    // its map frame in the first agent's map frame
+  double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
+  // Flock clock of a stamp of this agent's bag.
+  double clock_of(double bag_s) const {
+    return std::max(0.0, part.delay_s + (part.reverse ? part_end_s - bag_s : bag_s - part_begin_s));
+  }
+};
+
+AgentState load_agent(const AgentPart& part, const slam::SlamConfig& slam, const ScanSourceFactory& open,
+                      std::size_t k, long long seed) {
+  AgentState a;
+  a.part = part;
+  std::unique_ptr<slam::ScanSource> source = open(part, slam);
+  bool first = true;
+  double first_stamp_s = 0.0;
+  while (auto record = source->next()) {
+    const double t = geometry::to_seconds(record->scan.stamp_ns);
+    if (first) first_stamp_s = t, first = false;
+    const double rel = t - first_stamp_s;
+    if (rel < part.begin_s || rel > part.end_s) continue;
+    a.records.push_back(std::move(*record));
+  }
+  if (a.records.empty()) throw std::runtime_error("agent '" + part.name + "': no scan in its part of " + part.bag);
+  a.part_begin_s = geometry::to_seconds(a.records.front().scan.stamp_ns);
+  a.part_end_s = geometry::to_seconds(a.records.back().scan.stamp_ns);
+  for (std::size_t i = 0; i < a.records.size(); ++i) {
+    const std::size_t r = part.reverse ? a.records.size() - 1 - i : i;
+    a.steps.push_back({a.clock_of(geometry::to_seconds(a.records[r].scan.stamp_ns)), r});
+  }
+  slam::SlamConfig config = slam;
+  if (seed >= 0) config.seed = static_cast<std::uint64_t>(seed) + k;
+  a.agent = slam::make_agent(config);
+  if (!a.agent->has_tbm_map()) throw std::runtime_error("the flock needs cell_model: tbm");
+  std::fprintf(stderr, "flock_offline: agent %s: %zu scans of %s [%.1f, %.1f] s%s, starts at %.1f s\n",
+               part.name.c_str(), a.records.size(), part.bag.c_str(), a.part_begin_s - first_stamp_s,
+               a.part_end_s - first_stamp_s, part.reverse ? " backwards" : "", part.delay_s);
+  return a;
+}
+
+// ---- the run ------------------------------------------------------------------
+
+// What travels between agents, delivered at once and in order.
+struct Message {
+  enum class Kind { kRendezvous, kOffer, kReply } kind = Kind::kRendezvous;
+  std::string from, to;  // kRendezvous: to everyone
+  std::uint32_t session = 0;
+  std::string agent_a, agent_b;  // kRendezvous
+  Source source = Source::kCommand;
+  // kOffer: the sender's map, scan and pose; kReply: the computing agent's
+  // map before its merge, the conflicts and the relative pose (peer in it).
+  std::shared_ptr<const TbmGrid> map;
+  std::shared_ptr<const geometry::LaserScan> scan;
+  Pose2 pose;
+  bool accepted = false;
+  CellRegions conflicts;
+  std::string note;  // kOffer: why there is no map
+  std::size_t report = static_cast<std::size_t>(-1);  // kReply: the computing agent's report of it
+
+  static Message make(Kind kind, const std::string& from, const std::string& to, std::uint32_t session) {
+    Message m;
+    m.kind = kind;
+    m.from = from;
+    m.to = to;
+    m.session = session;
+    return m;
+  }
+};
+
+class Run {
+ public:
+  Run(const FlockScenario& scenario, std::vector<AgentState> agents)
+      : scenario_(scenario), agents_(std::move(agents)) {
+    for (std::size_t k = 0; k < agents_.size(); ++k) index_[agents_[k].part.name] = k;
+    agents_[0].linked = true;
+  }
+
+  // The scenario's meetings onto the flock clock, to each agent's protocol;
+  // one naming an unknown agent is reported when due.
+  void schedule() {
+    std::vector<Meeting> meetings;
+    for (const RendezvousEvent& e : scenario_.events) {
+      double at = e.time_s;
+      const auto a = index_.find(e.agent_a), b = index_.find(e.agent_b);
+      if (e.bag_time && a != index_.end()) at = agents_[a->second].clock_of(e.time_s);
+      if (a == index_.end() || b == index_.end()) {
+        unknown_.push_back({at, "unknown agent '" + (a == index_.end() ? e.agent_a : e.agent_b) + "': nothing merged", e});
+        continue;
+      }
+      const double window = scenario_.flock.protocol.retry_window_s;
+      meetings.push_back({at, at + (e.together_s >= 0.0 ? e.together_s : window), e.agent_a, e.agent_b, e.source});
+    }
+    for (AgentState& a : agents_) a.exchange = std::make_unique<Exchange>(a.part.name, scenario_.flock.protocol, meetings);
+    std::stable_sort(unknown_.begin(), unknown_.end(), [](const auto& x, const auto& y) { return x.at_s < y.at_s; });
+  }
+
+  // Scans and protocol steps in clock order until nothing is due.
+  void meet() {
+    std::size_t next_unknown = 0;
+    for (;;) {
+      double due = kInfinity;
+      for (const AgentState& a : agents_) {
+        due = std::min({due, a.exchange->next_steady_due(), a.exchange->next_stamp_due()});
+      }
+      if (next_unknown < unknown_.size()) due = std::min(due, unknown_[next_unknown].at_s);
+      if (!std::isfinite(due)) break;
+      process_until(due);
+      const Instant now{due, due};
+      while (next_unknown < unknown_.size() && unknown_[next_unknown].at_s <= due) {
+        const Unknown& u = unknown_[next_unknown++];
+        json r = report_base(now, u.event.agent_a, u.event.agent_b, u.event.source);
+        r["reason"] = u.reason;
+        add_report(std::move(r), false);
+      }
+      for (AgentState& a : agents_) perform(a, a.exchange->tick(now), now, nullptr);
+      while (!inbox_.empty()) {
+        const Message m = std::move(inbox_.front());
+        inbox_.pop_front();
+        deliver(m, now);
+      }
+    }
+    process_until(kInfinity);
+  }
+
+  void write(const std::string& out) const;
+  const FlockRunSummary& summary() const { return summary_; }
+
+ private:
+  struct Unknown {
+    double at_s;
+    std::string reason;
+    RendezvousEvent event;
+  };
+
+  // Every scan stamped up to clock_s (within a microsecond: a stamp read as
+  // nanoseconds and a time read as seconds differ in the last bit), as the
+  // node has processed its scan at a meeting's stamp when it announces it.
+  void process_until(double clock_s) {
+    for (;;) {
+      std::size_t best = agents_.size();
+      double best_clock = clock_s + kStampTolerance_s;
+      for (std::size_t k = 0; k < agents_.size(); ++k) {
+        const AgentState& a = agents_[k];
+        if (a.next < a.steps.size() && a.steps[a.next].clock_s <= best_clock) {
+          if (best == agents_.size() || a.steps[a.next].clock_s < best_clock) {
+            best = k;
+            best_clock = a.steps[a.next].clock_s;
+          }
+        }
+      }
+      if (best == agents_.size()) return;
+      AgentState& a = agents_[best];
+      const Step step = a.steps[a.next++];
+      const slam::ScanRecord& record = a.records[step.record];
+      geometry::LaserScan scan = record.scan;
+      scan.stamp_ns = static_cast<geometry::StampNs>(std::llround((step.clock_s + 1.0) * 1e9));
+      const slam::StepResult result =
+          a.agent->process(scan, record.has_odom ? std::optional<Pose2>(record.odom_pose) : std::nullopt);
+      if (result.status == slam::StepStatus::kSkipped) continue;
+      a.trajectory.push_back({record.scan.stamp_ns, result.pose});
+      a.last = &record;
+    }
+  }
+
+  void deliver(const Message& m, Instant now) {
+    if (m.kind == Message::Kind::kRendezvous) {
+      for (AgentState& a : agents_) perform(a, a.exchange->on_rendezvous(m.agent_a, m.agent_b, m.source, now), now, &m);
+      return;
+    }
+    const auto to = index_.find(m.to);
+    if (to == index_.end()) return;
+    AgentState& a = agents_[to->second];
+    const auto actions = m.kind == Message::Kind::kOffer ? a.exchange->on_offer(m.from, m.session, now)
+                                                         : a.exchange->on_reply(m.from, m.session, now);
+    perform(a, actions, now, &m);
+  }
+
+  void perform(AgentState& a, const std::vector<Action>& actions, Instant now, const Message* m) {
+    for (const Action& action : actions) {
+      switch (action.kind) {
+        case Action::Kind::kAnnounce: {
+          Message r = Message::make(Message::Kind::kRendezvous, a.part.name, "", 0);
+          r.agent_a = action.agent_a;
+          r.agent_b = action.agent_b;
+          r.source = action.source;
+          inbox_.push_back(std::move(r));
+          break;
+        }
+        case Action::Kind::kSendOffer:
+          send_offer(a, action, now);
+          break;
+        case Action::Kind::kCompute:
+          compute(a, *m, now);
+          break;
+        case Action::Kind::kMergeReply:
+          merge_reply(a, *m, now);
+          break;
+        case Action::Kind::kAbandoned: {
+          json r = report_base(now, action.waited_for_offer ? action.peer : a.part.name,
+                               action.waited_for_offer ? a.part.name : action.peer, action.source);
+          r["reason"] = std::string("no ") + (action.waited_for_offer ? "offer" : "reply") + " from '" + action.peer +
+                        "': exchange abandoned";
+          add_report(std::move(r), false);
+          break;
+        }
+      }
+    }
+  }
+
+  void send_offer(AgentState& a, const Action& action, Instant now) {
+    Message offer = Message::make(Message::Kind::kOffer, a.part.name, action.peer, action.session);
+    offer.source = action.source;
+    if (!a.last) {
+      offer.note = "no map yet";
+    } else {
+      offer.map = std::make_shared<const TbmGrid>(copy_map(*std::as_const(*a.agent).tbm_map()));
+      offer.scan = std::make_shared<const geometry::LaserScan>(a.last->scan);
+      offer.pose = a.agent->pose();
+    }
+    a.exchange->offer_sent(action.peer, action.session, now);
+    inbox_.push_back(std::move(offer));
+  }
+
+  void compute(AgentState& b, const Message& offer, Instant now) {
+    AgentState* a = &agents_[index_.at(offer.from)];
+    json r = report_base(now, offer.from, b.part.name, offer.source);
+    Alignment alignment;
+    MergeStats merged;
+    Message reply = Message::make(Message::Kind::kReply, b.part.name, offer.from, offer.session);
+    std::size_t bytes = 0;
+    if (!offer.note.empty()) {
+      alignment.reason = "peer '" + offer.from + "' sent no map: " + offer.note;
+    } else if (!b.last) {
+      alignment.reason = "no map yet here: nothing merged";
+    } else {
+      // Read-only until a merge is accepted: the writable map tells the agent
+      // it holds what its stored scans do not (no re-render after).
+      const TbmGrid& own = *std::as_const(*b.agent).tbm_map();
+      alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose},
+                             scenario_.flock);
+      // What would cross the link: the peer's scan and map, this map back.
+      bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64;
+      if (alignment.accepted) {
+        bytes += map::encoded_size(own);
+        reply.conflicts = alignment.conflicts.cells();
+        reply.map = std::make_shared<const TbmGrid>(copy_map(own));  // the peer merges this map as it was before
+        reply.pose = alignment.peer_map_in_this_map;
+        reply.accepted = true;
+        merged = merge_maps(b.agent->tbm_map(), *offer.map, alignment.peer_map_in_this_map, scenario_.flock.merge,
+                            reply.conflicts);
+        link(*a, b, alignment.peer_map_in_this_map);
+      }
+    }
+    const Outcome outcome = alignment.accepted ? Outcome::kMerged
+                            : retryable(alignment.verdict) ? Outcome::kRetryable
+                                                           : Outcome::kRejected;
+    const Finished f = b.exchange->finished(offer.from, outcome, now);
+    fill(&r, alignment, merged, bytes);
+    if (f.retry) r["reason"] = alignment.reason + " (tried again in " + io::format_number(scenario_.flock.protocol.retry_period_s) + " s)";
+    reply.report = add_report(std::move(r), alignment.accepted);
+    inbox_.push_back(std::move(reply));
+    std::fprintf(stderr, "flock_offline: %.1f s: %s -> %s: %s (score %.3f, ambiguity %.3f, %.0f ms)\n", now.steady_s,
+                 offer.from.c_str(), b.part.name.c_str(), alignment.reason.c_str(), alignment.match.score,
+                 alignment.match.ambiguity, alignment.match.cpu_ms);
+  }
+
+  void merge_reply(AgentState& a, const Message& reply, Instant now) {
+    bool merged = false;
+    if (reply.accepted && scenario_.merge_both) {
+      const MergeStats stats =
+          merge_maps(a.agent->tbm_map(), *reply.map, reply.pose.inverse(), scenario_.flock.merge, {}, reply.conflicts);
+      merged = true;
+      if (reply.report < reports_.size()) {
+        json& r = reports_[reply.report];
+        r["merged_by_" + a.part.name] = true;
+        r["merge_ms"] = r["merge_ms"].get<double>() + stats.cpu_ms;
+      }
+    }
+    a.exchange->finished(reply.from, merged ? Outcome::kMerged : Outcome::kRejected, now);
+  }
+
+  // The link to the first agent's frame, when one side has it.
+  static void link(AgentState& a, AgentState& b, const Pose2& a_map_in_b_map) {
+    if (a.linked && !b.linked) {
+      b.map_in_root = a.map_in_root * a_map_in_b_map.inverse();
+      b.linked = true;
+    } else if (b.linked && !a.linked) {
+      a.map_in_root = b.map_in_root * a_map_in_b_map;
+      a.linked = true;
+    }
+  }
+
+  static json report_base(Instant now, const std::string& sender, const std::string& computing, Source source) {
+    json r;
+    r["time_s"] = std::round(now.steady_s * 1e3) / 1e3;
+    r["agent_a"] = sender;
+    r["agent_b"] = computing;
+    r["computed_by"] = computing;
+    r["source"] = to_string(source);
+    r["accepted"] = false;
+    return r;
+  }
+
+  static void fill(json* r, const Alignment& alignment, const MergeStats& merged, std::size_t bytes) {
+    const Pose2& rel = alignment.peer_map_in_this_map;
+    const RelativePoseResult& m = alignment.match;
+    const Pose2 runner_up = m.pose.between(m.runner_up);
+    const std::size_t offered = merged.cells_combined + merged.cells_added + merged.cells_excluded;
+    json& j = *r;
+    j["accepted"] = alignment.accepted;
+    j["verdict"] = to_string(alignment.verdict);
+    j["reason"] = alignment.reason;
+    j["relative_pose"] = {rel.x(), rel.y(), rel.theta()};
+    j["score"] = m.score;
+    j["coarse_score"] = m.coarse_score;
+    j["runner_up_score"] = m.runner_up_score;
+    j["ambiguity"] = m.ambiguity;
+    j["runner_up_from_best"] = {runner_up.x(), runner_up.y(), runner_up.theta()};
+    j["conflict_regions"] = alignment.conflicts.regions.size();
+    j["flagged_share"] = alignment.conflicts.flagged_share;
+    j["excluded_fraction"] = offered ? static_cast<double>(merged.cells_excluded) / offered : 0.0;
+    j["cells_combined"] = merged.cells_combined;
+    j["cells_added"] = merged.cells_added;
+    j["grid_ms"] = alignment.grid_ms;
+    j["match_ms"] = m.cpu_ms;
+    j["conflict_ms"] = alignment.conflict_ms;
+    j["merge_ms"] = merged.cpu_ms;
+    j["estimated_bytes_exchanged"] = bytes;  // encoded sizes, not a measured transfer
+  }
+
+  std::size_t add_report(json r, bool accepted) {
+    accepted ? ++summary_.merges_accepted : ++summary_.merges_rejected;
+    reports_.push_back(std::move(r));
+    return reports_.size() - 1;
+  }
+
+  const FlockScenario& scenario_;
+  std::vector<AgentState> agents_;
+  std::map<std::string, std::size_t> index_;
+  std::vector<Unknown> unknown_;
+  std::deque<Message> inbox_;
+  std::vector<json> reports_;
+  FlockRunSummary summary_;
+};
+
+// ---- write --------------------------------------------------------------------
+
+void write_json(const std::string& path, const json& value) {
+  std::ofstream file(path);
+  file << value.dump(1) << "\n";
+  if (!file) throw std::runtime_error("cannot write '" + path + "'");
+}
+
+void Run::write(const std::string& out) const {
+  write_json(out + "/merge_reports.json", json(reports_));
+  io::Trajectory merged;
+  io::make_dirs(out + "/merged");
+  json agents = json::array();
+  for (const AgentState& a : agents_) {
+    const std::string dir = out + "/" + a.part.name;
+    io::make_dirs(dir);
+    io::Trajectory trajectory = a.trajectory;
+    std::sort(trajectory.begin(), trajectory.end(),
+              [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns < y.stamp_ns; });
+    io::write_tum(dir + "/trajectory.tum", trajectory);
+    io::write_map_image(dir + "/map.yaml", dir + "/map.pgm", a.agent->occupancy_image());
+    a.agent->save_map(dir + "/map.tbm");
+    if (a.linked) {
+      io::Trajectory in_root;
+      for (const io::StampedPose& p : trajectory) in_root.push_back({p.stamp_ns, a.map_in_root * p.pose});
+      io::write_tum(out + "/merged/" + a.part.name + ".tum", in_root);
+      merged.insert(merged.end(), in_root.begin(), in_root.end());
+    }
+    agents.push_back({{"name", a.part.name},
+                      {"scans", a.records.size()},
+                      {"linked_to_first", a.linked},
+                      {"map_in_first", {a.map_in_root.x(), a.map_in_root.y(), a.map_in_root.theta()}}});
+  }
+  std::stable_sort(merged.begin(), merged.end(),
+                   [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns < y.stamp_ns; });
+  // One pose per stamp (two agents may share a scan of the same log, or
+  // simulated robots a stamp): the earlier agent's.
+  merged.erase(std::unique(merged.begin(), merged.end(),
+                           [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns == y.stamp_ns; }),
+               merged.end());
+  io::write_tum(out + "/merged/trajectory.tum", merged);
+  io::write_map_image(out + "/merged/map.yaml", out + "/merged/map.pgm", agents_[0].agent->occupancy_image());
+  write_json(out + "/summary.json", {{"scenario", scenario_.path},
+                                     {"agents", agents},
+                                     {"merges_accepted", summary_.merges_accepted},
+                                     {"merges_rejected", summary_.merges_rejected}});
+}
+
+}  // namespace
+
+FlockScenario load_flock_scenario(const std::string& path) {
+  const io::ConfigReader r(path);
+  const YAML::Node root = r.load("flock scenario");
+  FlockScenario s;
+  s.path = path;
+  if (!root.IsMap()) r.fail("scenario", "must be a mapping with 'agents'");
+  r.check_keys(root, "scenario", {"slam_config", "flock_config", "agents", "rendezvous", "rendezvous_file", "merge_both",
+                                  "retry_period_s", "retry_window_s"});
+  if (root["slam_config"]) {
+    s.slam = slam::load_slam_config(io::resolve_beside(path, root["slam_config"].as<std::string>()));
+  }
+  if (root["flock_config"]) {
+    s.flock = load_flock_config(io::resolve_beside(path, root["flock_config"].as<std::string>()));
+  }
+  r.get(root, "merge_both", "scenario", &s.merge_both);
+  ProtocolConfig& protocol = s.flock.protocol;
+  protocol.retry_period_s = r.positive(root, "retry_period_s", "scenario", protocol.retry_period_s);
+  protocol.retry_window_s = r.non_negative(root, "retry_window_s", "scenario", protocol.retry_window_s);
+  const YAML::Node agents = root["agents"];
+  if (!agents || !agents.IsSequence() || agents.size() == 0) r.fail("scenario.agents", "needs at least one agent");
+  for (std::size_t i = 0; i < agents.size(); ++i) {
+    const YAML::Node n = agents[i];
+    const std::string w = "agents[" + std::to_string(i) + "]";
+    r.check_keys(n, w, {"name", "bag", "scan_topic", "begin_s", "end_s", "reverse", "delay_s"});
+    AgentPart a;
+    r.get(n, "name", w, &a.name);
+    if (a.name.empty()) r.fail(w + ".name", "is required");
+    for (const AgentPart& other : s.agents) {
+      if (other.name == a.name) r.fail(w + ".name", "'" + a.name + "' is used twice");
+    }
+    r.get(n, "bag", w, &a.bag);
+    if (a.bag.empty()) r.fail(w + ".bag", "is required");
+    a.bag = io::resolve_beside(path, a.bag);
+    if (!exists(a.bag)) r.fail(w + ".bag", "'" + a.bag + "' does not exist");
+    r.get(n, "scan_topic", w, &a.scan_topic);
+    a.begin_s = r.non_negative(n, "begin_s", w, a.begin_s);
+    if (n["end_s"]) a.end_s = r.positive(n, "end_s", w, 1.0);
+    if (a.end_s <= a.begin_s) r.fail(w, "end_s must be after begin_s");
+    r.get(n, "reverse", w, &a.reverse);
+    a.delay_s = r.non_negative(n, "delay_s", w, a.delay_s);
+    s.agents.push_back(a);
+  }
+  if (const YAML::Node events = root["rendezvous"]) {
+    if (!events.IsSequence()) r.fail("scenario.rendezvous", "must be a list");
+    for (std::size_t i = 0; i < events.size(); ++i) {
+      const YAML::Node n = events[i];
+      const std::string w = "rendezvous[" + std::to_string(i) + "]";
+      r.check_keys(n, w, {"time_s", "agents", "source", "together_s"});
+      RendezvousEvent e;
+      e.time_s = r.non_negative(n, "time_s", w, 0.0);
+      if (!n["time_s"]) r.fail(w + ".time_s", "is required");
+      std::vector<std::string> pair;
+      r.get(n, "agents", w, &pair);
+      if (pair.size() != 2 || pair[0] == pair[1]) r.fail(w + ".agents", "must name two different agents");
+      e.agent_a = pair[0];
+      e.agent_b = pair[1];
+      e.source = parse_source(r.choice(n, "source", w, "schedule", {"schedule", "command"})).value();
+      if (n["together_s"]) e.together_s = r.non_negative(n, "together_s", w, 0.0);
+      s.events.push_back(e);
+    }
+  }
+  if (root["rendezvous_file"]) {
+    // The simulator's file, read as the node reads it: bag times of the
+    // closest approach, converted with the first robot's part.
+    const std::string file = io::resolve_beside(path, root["rendezvous_file"].as<std::string>());
+    for (const Meeting& m : read_rendezvous_file(file)) {
+      RendezvousEvent e;
+      e.time_s = m.at_s;
+      e.bag_time = true;
+      e.together_s = m.end_s - m.at_s;
+      e.agent_a = m.agent_a;
+      e.agent_b = m.agent_b;
+      s.events.push_back(e);
+    }
+  }
+  return s;
+}
+
+FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const ScanSourceFactory& open,
+                                   const std::string& out, long long seed) {
+  std::vector<AgentState> agents;
+  for (std::size_t k = 0; k < scenario.agents.size(); ++k) {
+    agents.push_back(load_agent(scenario.agents[k], scenario.slam, open, k, seed));
+  }
+  Run run(scenario, std::move(agents));
+  run.schedule();
+  run.meet();
+  io::make_dirs(out);
+  run.write(out);
+  return run.summary();
+}
+
+}  // namespace flock_slam::flock

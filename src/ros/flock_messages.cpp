@@ -1,0 +1,297 @@
+#include "flock_slam/ros/flock_messages.h"
+
+#include <ros/serialization.h>
+
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+#include "flock_slam/ros/conversions.h"
+#include "flock_slam/ros/param_reader.h"
+
+namespace flock_slam::ros_bridge {
+namespace {
+
+constexpr double kMaxCoordinate_m = 1e5;  // a pose from a peer beyond this is nonsense
+constexpr std::size_t kMaxConflictBoxes = 1000;
+
+template <typename M>
+std::uint64_t wire_bytes(const M& msg) {
+  return ros::serialization::serializationLength(msg);
+}
+
+bool within_reach(const geometry_msgs::Pose2D& p) {
+  return std::abs(p.x) < kMaxCoordinate_m && std::abs(p.y) < kMaxCoordinate_m && std::isfinite(p.theta);
+}
+
+}  // namespace
+
+geometry::Pose2 from_pose2d(const geometry_msgs::Pose2D& p) { return geometry::Pose2(p.x, p.y, p.theta); }
+
+geometry_msgs::Pose2D to_pose2d(const geometry::Pose2& p) {
+  geometry_msgs::Pose2D out;
+  out.x = p.x();
+  out.y = p.y();
+  out.theta = p.theta();
+  return out;
+}
+
+FlockNodeParams read_flock_params(const ros::NodeHandle& pnh, const std::string& map_frame) {
+  FlockNodeParams p;
+  p.map_frame = map_frame;
+  ParamReader r(pnh);
+  r.param("agent_id", &p.agent_id);
+  r.param("flock_config", &p.flock_config);
+  r.param("flock/exchange_topic", &p.exchange_topic);
+  r.param("flock/rendezvous_topic", &p.rendezvous_topic);
+  r.param("flock/reports_topic", &p.reports_topic);
+  r.param("flock/rendezvous_file", &p.rendezvous_file);
+  r.param("flock/max_peer_map_mb", &p.max_peer_map_mb);
+  r.param("flock/presence_topic", &p.presence_topic);
+  r.param("flock/presence_period_s", &p.presence_period_s);
+  if (p.agent_id.find_first_of(" /\t\n") != std::string::npos) {
+    throw std::runtime_error("~agent_id '" + p.agent_id + "' must be one name (no '/' or spaces)");
+  }
+  if (!p.flock_config.empty()) p.flock = flock::load_flock_config(p.flock_config);
+  // The protocol's timings come from the flock config; a ~flock/ parameter of
+  // the same name overrides one (a launch file, a test).
+  flock::ProtocolConfig& t = p.flock.protocol;
+  r.param("flock/exchange_timeout_s", &t.exchange_timeout_s);
+  r.param("flock/proximity_max_distance_m", &t.proximity_max_distance_m);
+  r.param("flock/proximity_min_signal_dbm", &t.proximity_min_signal_dbm);
+  r.param("flock/proximity_fresh_s", &t.proximity_fresh_s);
+  r.param("flock/cooldown_s", &t.cooldown_s);
+  r.param("flock/retry_period_s", &t.retry_period_s);
+  r.param("flock/retry_window_s", &t.retry_window_s);
+  r.param("flock/schedule_grace_s", &t.schedule_grace_s);
+  r.param("flock/tick_period_s", &t.tick_period_s);
+  r.param("flock/offer_wait_s", &t.offer_wait_s);
+  r.param("flock/hold_max_s", &t.hold_max_s);
+  try {
+    flock::validate(t);
+  } catch (const std::invalid_argument& error) {
+    throw std::runtime_error(std::string("~flock/ or ~flock_config ") + error.what());
+  }
+  if (!p.rendezvous_file.empty()) {
+    try {
+      p.schedule = flock::read_rendezvous_file(p.rendezvous_file);
+    } catch (const std::exception& error) {
+      throw std::runtime_error(std::string("~flock/rendezvous_file: ") + error.what());
+    }
+  }
+  if (!(p.max_peer_map_mb > 0.0)) throw std::runtime_error("~flock/max_peer_map_mb must be positive");
+  if (!(p.presence_period_s > 0.0)) throw std::runtime_error("~flock/presence_period_s must be positive");
+  if (p.exchange_topic.empty() || p.rendezvous_topic.empty() || p.reports_topic.empty() || p.presence_topic.empty()) {
+    throw std::runtime_error("~flock/*_topic must not be empty");
+  }
+  return p;
+}
+
+PeerOffer decode_offer(const flock_slam::FlockExchange& offer, const MapMsgLimits& limits) {
+  if (!within_reach(offer.scan.pose) || !within_reach(offer.scan.mount)) {
+    throw std::runtime_error("its pose or laser mount is not finite or beyond " +
+                             std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+  }
+  return {from_map_msg(offer.map, limits), from_msg(offer.scan.scan, from_pose2d(offer.scan.mount)),
+          from_pose2d(offer.scan.pose)};
+}
+
+PeerReply decode_reply(const flock_slam::FlockExchange& reply, const MapMsgLimits& limits) {
+  const auto& c = reply.conflict_boxes;
+  if (c.size() % 4 != 0 || c.size() > 4 * kMaxConflictBoxes) {
+    throw std::runtime_error(std::to_string(c.size()) + " conflict box numbers (4 a box, at most " +
+                             std::to_string(kMaxConflictBoxes) + " boxes)");
+  }
+  if (!within_reach(reply.report.relative_pose)) {
+    throw std::runtime_error("its relative pose is not finite or beyond " +
+                             std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+  }
+  PeerReply out{from_map_msg(reply.map, limits), {}, from_pose2d(reply.report.relative_pose).inverse()};
+  for (std::size_t i = 0; i < c.size(); i += 4) {
+    if (c[i] > c[i + 2] || c[i + 1] > c[i + 3]) throw std::runtime_error("a conflict box with min > max");
+    out.conflicts.boxes.push_back({c[i], c[i + 1], c[i + 2], c[i + 3]});
+  }
+  return out;
+}
+
+void fill_report(const flock::Alignment& alignment, flock_slam::MergeReport* report) {
+  report->reason = alignment.reason;
+  report->relative_pose = to_pose2d(alignment.peer_map_in_this_map);
+  report->score = alignment.match.score;
+  report->runner_up_score = alignment.match.runner_up_score;
+  report->ambiguity = alignment.match.ambiguity;
+  report->match_ms = alignment.grid_ms + alignment.match.cpu_ms + alignment.conflict_ms;
+  report->conflict_regions = static_cast<std::uint32_t>(alignment.conflicts.regions.size());
+}
+
+double excluded_fraction(const flock::MergeStats& stats) {
+  const std::size_t offered = stats.cells_combined + stats.cells_added + stats.cells_excluded;
+  return offered ? static_cast<double>(stats.cells_excluded) / offered : 0.0;
+}
+
+flock_slam::Rendezvous rendezvous_msg(const flock::Action& announce, double stamp_s) {
+  flock_slam::Rendezvous r;
+  r.stamp = std::isfinite(stamp_s) ? ros::Time(stamp_s) : ros::Time::now();
+  r.agent_a = announce.agent_a;
+  r.agent_b = announce.agent_b;
+  r.source = flock::to_string(announce.source);
+  r.distance_m = std::numeric_limits<double>::quiet_NaN();
+  return r;
+}
+
+flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams& params, const std::string& peer,
+                                     std::uint32_t session) {
+  flock_slam::FlockExchange offer;
+  offer.kind = flock_slam::FlockExchange::OFFER;
+  offer.from_agent = params.agent_id;
+  offer.to_agent = peer;
+  offer.session = session;
+  FlockMapOwner::Snapshot own;
+  if (!owner->snapshot(&own)) {
+    offer.note = "no map yet";
+    return offer;
+  }
+  offer.map = to_map_msg(*own.map, params.agent_id, own.map_version, params.map_frame, own.scan_msg.header.stamp);
+  offer.scan.agent_id = params.agent_id;
+  offer.scan.seq = own.map_version;
+  offer.scan.scan = own.scan_msg;
+  offer.scan.pose = to_pose2d(own.pose);
+  offer.scan.mount = to_pose2d(own.mount);
+  return offer;
+}
+
+flock_slam::MergeReport abandoned_report(const FlockNodeParams& params, const flock::Action& abandoned) {
+  flock_slam::MergeReport r = blank_report(params, abandoned.peer);
+  r.reason = std::string("no ") + (abandoned.waited_for_offer ? "offer" : "reply") + " from '" + abandoned.peer +
+             "' within " + std::to_string(params.flock.protocol.exchange_timeout_s).substr(0, 4) + " s (" +
+             flock::to_string(abandoned.source) + " rendezvous): exchange abandoned";
+  r.exchange_ms = abandoned.elapsed_s * 1e3;
+  return r;
+}
+
+flock_slam::MergeReport blank_report(const FlockNodeParams& params, const std::string& peer) {
+  flock_slam::MergeReport r;
+  r.header.stamp = ros::Time::now();
+  r.header.frame_id = params.map_frame;
+  r.agent_id = params.agent_id;
+  r.peer_id = peer;
+  return r;
+}
+
+Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
+                    const MapMsgLimits& peer_limits) {
+  const flock_slam::FlockExchange* offer = &offer_msg;
+  const std::string& me = params.agent_id;
+  const std::string peer = offer->from_agent;
+  Answer out;
+  flock_slam::MergeReport& report = out.report;
+  flock_slam::FlockExchange& reply = out.reply;
+  report = blank_report(params, peer);
+  report.peer_map_version = offer->map.map_version;
+  report.bytes_received = wire_bytes(*offer);
+  std::optional<PeerOffer> theirs;
+  FlockMapOwner::Snapshot own;
+  flock::Alignment alignment;
+  if (!offer->note.empty()) {
+    report.reason = "peer '" + peer + "' sent no map: " + offer->note;
+  } else if (!owner->snapshot(&own)) {
+    report.reason = "no map yet here: nothing merged";
+  } else {
+    try {
+      theirs.emplace(decode_offer(*offer, peer_limits));
+    } catch (const std::exception& error) {
+      report.reason = std::string("bad data from '") + peer + "': " + error.what();
+    }
+  }
+  if (theirs) {
+    alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose}, params.flock);
+    fill_report(alignment, &report);
+  }
+  reply.kind = flock_slam::FlockExchange::REPLY;
+  reply.from_agent = me;
+  reply.to_agent = peer;
+  reply.session = offer->session;
+  if (alignment.accepted) {
+    const flock::CellRegions conflicts = alignment.conflicts.cells();
+    flock::MergeStats stats;
+    owner->change_map([&](flock::TbmGrid* map) {
+      stats = flock::merge_maps(map, theirs->map, alignment.peer_map_in_this_map, params.flock.merge, conflicts);
+    });
+    report.excluded_fraction = excluded_fraction(stats);
+    report.merge_ms = stats.cpu_ms;
+    report.accepted = true;
+    // tf between the two map frames, always from the smaller name's to the
+    // greater's, so that the flock's frames form a tree whoever computes.
+    const std::string peer_frame = offer->map.header.frame_id.empty() ? peer + "/map" : offer->map.header.frame_id;
+    geometry_msgs::TransformStamped t;
+    t.header.stamp = ros::Time::now();
+    const bool me_parent = me < peer;
+    t.header.frame_id = me_parent ? params.map_frame : peer_frame;
+    t.child_frame_id = me_parent ? peer_frame : params.map_frame;
+    t.transform = to_transform(me_parent ? alignment.peer_map_in_this_map : alignment.peer_map_in_this_map.inverse());
+    out.tf = t;
+    // The peer merges this map as it was before: the same evidence both ways.
+    reply.map = to_map_msg(*own.map, me, own.map_version, params.map_frame, report.header.stamp);
+    for (const map::CellBounds& box : conflicts.boxes) {
+      reply.conflict_boxes.insert(reply.conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
+    }
+  }
+  reply.report = report;
+  report.bytes_sent = reply.report.bytes_sent = wire_bytes(reply);
+  out.outcome = alignment.accepted                     ? flock::Outcome::kMerged
+                : flock::retryable(alignment.verdict) ? flock::Outcome::kRetryable
+                                                      : flock::Outcome::kRejected;
+  return out;
+}
+
+Answer take_reply(const flock_slam::FlockExchange& reply_msg, FlockMapOwner* owner, const FlockNodeParams& params,
+                  const MapMsgLimits& peer_limits) {
+  const flock_slam::FlockExchange* reply = &reply_msg;
+  const std::string peer = reply->from_agent;
+  const flock_slam::MergeReport& theirs = reply->report;
+  Answer out;
+  flock_slam::MergeReport& report = out.report;
+  report = theirs;
+  report.header = blank_report(params, peer).header;
+  report.agent_id = params.agent_id;
+  report.peer_id = peer;
+  report.peer_map_version = reply->map.map_version;
+  report.relative_pose = to_pose2d(from_pose2d(theirs.relative_pose).inverse());
+  report.bytes_received = wire_bytes(*reply);
+  report.bytes_sent = theirs.bytes_received;
+  report.merge_ms = 0.0;
+  report.accepted = false;
+  if (!theirs.accepted) {
+    report.reason = "not merged by '" + peer + "': " + theirs.reason;
+  } else {
+    try {
+      const PeerReply decoded = decode_reply(*reply, peer_limits);
+      flock::MergeStats stats;
+      owner->change_map([&](flock::TbmGrid* map) {
+        stats = flock::merge_maps(map, decoded.map, decoded.peer_in_this_map, params.flock.merge, {}, decoded.conflicts);
+      });
+      report.excluded_fraction = excluded_fraction(stats);
+      report.merge_ms = stats.cpu_ms;
+      report.accepted = true;
+      report.reason = "merged (relative pose by '" + peer + "')";
+    } catch (const std::exception& error) {
+      report.reason = std::string("bad data from '") + peer + "': " + error.what();
+    }
+  }
+  out.outcome = report.accepted ? flock::Outcome::kMerged : flock::Outcome::kRejected;
+  return out;
+}
+
+void log_report(const flock_slam::MergeReport& report) {
+  if (report.accepted) {
+    ROS_INFO("flock: %s <- %s: %s (score %.3f, ambiguity %.3f, match %.0f ms, merge %.0f ms, exchange %.0f ms, %.0f%% "
+             "excluded, %.2f MB in, %.2f MB out)",
+             report.agent_id.c_str(), report.peer_id.c_str(), report.reason.c_str(), report.score, report.ambiguity,
+             report.match_ms, report.merge_ms, report.exchange_ms, 100.0 * report.excluded_fraction,
+             report.bytes_received / 1e6, report.bytes_sent / 1e6);
+  } else {
+    ROS_WARN("flock: %s <- %s: not merged: %s", report.agent_id.c_str(), report.peer_id.c_str(), report.reason.c_str());
+  }
+}
+
+}  // namespace flock_slam::ros_bridge
