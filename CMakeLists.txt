@@ -19,6 +19,9 @@ find_package(Eigen3 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc features2d)
 
+# The Python tools (setup.py: src/flock_slam_tools), before the messages as catkin wants.
+catkin_python_setup()
+
 add_message_files(FILES AgentScan.msg TbmMap.msg Rendezvous.msg MergeReport.msg FlockExchange.msg Proximity.msg
   MapSaved.msg Presence.msg LinkStats.msg NodeStatistics.msg)
 add_service_files(FILES SaveMap.srv Meet.srv)

@@ -62,5 +62,5 @@ protocol:                     # the rendezvous protocol (include/flock_slam/floc
   schedule_grace_s: 1.0       # a scheduled meeting is still announced this long after its end (s of bag time)
   tick_period_s: 0.1          # how often a node checks timeouts, retries and the schedule
   offer_wait_s: 0.5           # a node's offer waits at most this long for its map to reach the rendezvous' stamp
-  hold_max_s: 3.0             # while exchanging, a node holds scans after that stamp at most this long (wall):
-                              # the meeting is atomic for its map, as offline (0: no hold)
+  hold_max_s: 1.0             # from sending its offer (or taking one) to the merge, a node holds newer scans at
+                              # most this long (wall): the meeting is atomic for its map, as offline (0: no hold)

@@ -5,6 +5,7 @@
 # simulated bags. JSON reports land in out/bench/odometry/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}"  # flock_slam_tools
 out=out/bench/odometry
 mkdir -p "$out"
 datasets=${FLOCK_DATASETS:-../shared/datasets}
@@ -20,13 +21,7 @@ for log in aces intel mit-csail fr079; do
   ./flock odom --bag "$bag" --out "$out/$log.tum" >/dev/null 2>&1
   ./flock eval relations --relations "$datasets/freiburg/$log.relations" --est "$out/$log.tum" \
     --label "$log" --json "$out/$log.relations.json" --plots "$out/$log" >/dev/null
-  /usr/bin/python3 - "$out/$log.relations.json" <<'PY'
-import json, sys
-r = json.load(open(sys.argv[1]))
-print("| %s | %d (%d unmatched) | %.3f ± %.3f | %.2f ± %.2f |" % (
-    r["label"], r["relations"], r["unmatched"], r["trans_m"]["mean"], r["trans_m"]["std"],
-    r["rot_deg"]["mean"], r["rot_deg"]["std"]))
-PY
+  /usr/bin/python3 -m flock_slam_tools.bench_tables odometry_relations "$out/$log.relations.json"
 done
 
 echo
@@ -40,11 +35,6 @@ for bag in bags/sim_single.bag bags/sim_two.bag bags/sim_three.bag; do
     ./flock odom --bag "$bag" --scan-topic "/$robot/scan" --out "$out/$name.$robot.tum" >/dev/null 2>&1
     ./flock eval ate --gt "$gt" --est "$out/$name.$robot.tum" --label "$name/$robot" \
       --json "$out/$name.$robot.ate.json" >/dev/null
-    /usr/bin/python3 - "$out/$name.$robot.ate.json" "$name" "$robot" <<'PY'
-import json, sys
-r = json.load(open(sys.argv[1]))
-print("| %s | %s | %d | %.1f | %.3f | %.4f / %.3f |" % (sys.argv[2], sys.argv[3], r["poses"], r["length_m"],
-      r["ate_m"]["rmse"], r["rpe"]["trans_m"]["rmse"], r["rpe"]["rot_deg"]["rmse"]))
-PY
+    /usr/bin/python3 -m flock_slam_tools.bench_tables odometry_ate "$out/$name.$robot.ate.json" "$name" "$robot"
   done
 done

@@ -5,6 +5,7 @@
 #   scripts/bench_slam.sh [SEEDS] [MODELS]    (default "1 2 3 4 5" "tbm bayes")
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}"  # flock_slam_tools
 seeds=${1:-1 2 3 4 5}
 models=${2:-tbm bayes}
 datasets=${FLOCK_DATASETS:-../shared/datasets}
@@ -25,24 +26,4 @@ for model in $models; do
     done
   done
 done
-/usr/bin/python3 - "$out" "$models" "$seeds" <<'PY'
-import json, os, sys
-import numpy as np
-out, models, seeds = sys.argv[1], sys.argv[2].split(), sys.argv[3].split()
-print("| cell | log | seeds | translational error [m], mean over seeds ± std across seeds | rotational error [deg] | per-scan CPU median [ms] | peak RSS [MB] |")
-print("|---|---|---|---|---|---|---|")
-for model in models:
-    for log in ["aces", "intel", "fr079", "mit-csail"]:
-        t, r, ms, rss = [], [], [], []
-        for seed in seeds:
-            d = os.path.join(out, model, log, "seed" + seed)
-            if not os.path.exists(d + "/relations.json"):
-                continue
-            rel = json.load(open(d + "/relations.json"))
-            s = json.load(open(d + "/summary.json"))
-            t.append(rel["trans_m"]["mean"]); r.append(rel["rot_deg"]["mean"])
-            ms.append(s["per_scan_ms_median"]); rss.append(s["peak_rss_mb"])
-        if t:
-            print("| %s | %s | %d | %.3f ± %.3f | %.2f ± %.2f | %.2f | %.0f |" % (
-                model, log, len(t), np.mean(t), np.std(t), np.mean(r), np.std(r), np.median(ms), max(rss)))
-PY
+/usr/bin/python3 -m flock_slam_tools.bench_tables slam "$out" "$models" "$seeds"

@@ -5,6 +5,7 @@
 # Results in out/demo/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export PYTHONPATH="$PWD/src${PYTHONPATH:+:$PYTHONPATH}"  # flock_slam_tools
 out=out/demo
 rm -rf "$out"
 mkdir -p "$out"
@@ -21,15 +22,5 @@ echo "== single-agent SLAM (TBM grid + Monte-Carlo matcher) on $bag"
 ./flock eval ate --gt "$gt" --est "$out/slam/trajectory.tum" --label slam \
   --json "$out/slam_ate.json" --plots "$out/slam/plots"
 
-/usr/bin/python3 - "$out" <<'PY'
-import json, sys
-out = sys.argv[1]
-odom = json.load(open(out + "/odometry_ate.json"))
-slam = json.load(open(out + "/slam_ate.json"))
-summary = json.load(open(out + "/slam/summary.json"))
-print("== summary (SE(2)-aligned ATE against ground truth)")
-print("  odometry  ATE RMSE %.3f m" % odom["ate_m"]["rmse"])
-print("  SLAM      ATE RMSE %.3f m, %.2f ms/scan median CPU (p99 %.2f), peak RSS %.0f MB" % (
-    slam["ate_m"]["rmse"], summary["per_scan_ms_median"], summary["per_scan_ms_p99"], summary["peak_rss_mb"]))
-PY
+/usr/bin/python3 -m flock_slam_tools.bench_tables demo "$out"
 echo "demo results are in $(pwd)/$out/ (odometry*, slam/ with trajectory.tum, map.yaml/pgm, map.tbm, timings.csv, summary.json)"

@@ -21,6 +21,16 @@ constexpr SourceName kSourceNames[] = {{Source::kCommand, "command"},     {Sourc
                                        {Source::kSchedule, "schedule"},   {Source::kRetry, "retry"},
                                        {Source::kOffer, "offer"},         {Source::kLateReply, "late reply"}};
 
+Action announcement(const std::string& peer, const std::string& agent_a, const std::string& agent_b, Source source) {
+  Action a;
+  a.kind = Action::Kind::kAnnounce;
+  a.peer = peer;
+  a.agent_a = agent_a;
+  a.agent_b = agent_b;
+  a.source = source;
+  return a;
+}
+
 }  // namespace
 
 const char* to_string(Source source) {
@@ -99,13 +109,7 @@ Exchange::Exchange(std::string me, ProtocolConfig config, std::vector<Meeting> s
 }
 
 std::vector<Action> Exchange::command(const std::string& peer) const {
-  Action a;
-  a.kind = Action::Kind::kAnnounce;
-  a.peer = peer;
-  a.agent_a = peer;
-  a.agent_b = me_;
-  a.source = Source::kCommand;
-  return {a};
+  return {announcement(peer, peer, me_, Source::kCommand)};
 }
 
 bool Exchange::cooling(const std::string& peer, double now_s) const {
@@ -122,13 +126,7 @@ std::vector<Action> Exchange::on_proximity(const std::string& peer, double dista
   if (!near || sessions_.count(peer) || cooling(peer, now.steady_s)) return {};
   // Both robots may measure each other: the second announcement finds the
   // session open and is a duplicate (roles come from the names).
-  Action a;
-  a.kind = Action::Kind::kAnnounce;
-  a.peer = peer;
-  a.agent_a = me_;
-  a.agent_b = peer;
-  a.source = Source::kProximity;
-  return {a};
+  return {announcement(peer, me_, peer, Source::kProximity)};
 }
 
 std::vector<Action> Exchange::on_rendezvous(const std::string& agent_a, const std::string& agent_b, Source source,
@@ -292,13 +290,7 @@ std::vector<Action> Exchange::tick(Instant now) {
       ++it;
       continue;
     }
-    Action a;
-    a.kind = Action::Kind::kAnnounce;
-    a.peer = it->peer;
-    a.agent_a = it->peer;
-    a.agent_b = me_;
-    a.source = Source::kRetry;
-    out.push_back(a);
+    out.push_back(announcement(it->peer, it->peer, me_, Source::kRetry));
     it = retries_.erase(it);
   }
   // The schedule's meetings at the stamp of the closest approach; the
@@ -310,13 +302,7 @@ std::vector<Action> Exchange::tick(Instant now) {
       if (s.done || now.stamp_s + kStampTolerance_s < m.at_s) continue;  // a stamp in ns against a time in s
       s.done = true;
       if (computing_agent(m.agent_a, m.agent_b) != me_ || now.stamp_s > m.end_s + config_.schedule_grace_s) continue;
-      Action a;
-      a.kind = Action::Kind::kAnnounce;
-      a.peer = m.agent_a == me_ ? m.agent_b : m.agent_a;
-      a.agent_a = m.agent_a;
-      a.agent_b = m.agent_b;
-      a.source = m.source;
-      out.push_back(a);
+      out.push_back(announcement(m.agent_a == me_ ? m.agent_b : m.agent_a, m.agent_a, m.agent_b, m.source));
     }
   }
   return out;

@@ -108,8 +108,11 @@ void MultiAgentHandler::perform(const std::vector<flock::Action>& actions, const
           });
         });
         break;
-      case flock::Action::Kind::kCompute:
+      case flock::Action::Kind::kCompute: {
+        std::lock_guard<std::mutex> lock(mutex_);
+        hold(a.peer, scan_stamp_s_.load());  // the map matched is the map merged into
         post([this, a, msg] { guarded(a.peer, [&] { compute(msg); }); });
+      }
         break;
       case flock::Action::Kind::kMergeReply:
         post([this, a, msg] { guarded(a.peer, [&] { merge_reply(msg); }); });
@@ -153,11 +156,8 @@ void MultiAgentHandler::on_rendezvous(const flock_slam::Rendezvous::ConstPtr& ms
              source ? "an agent with itself" : "unknown source");
     return;
   }
-  const std::string& peer = msg->agent_a == params_.agent_id ? msg->agent_b : msg->agent_a;
   std::unique_lock<std::mutex> lock(mutex_);
-  const bool was = exchange_.in_session(peer);
   const auto actions = exchange_.on_rendezvous(msg->agent_a, msg->agent_b, *source, now());
-  if (!was && exchange_.in_session(peer)) hold(peer, msg->stamp.toSec());
   lock.unlock();
   perform(actions, nullptr, msg->stamp.toSec());
 }
@@ -178,10 +178,17 @@ void MultiAgentHandler::on_exchange(const flock_slam::FlockExchange::ConstPtr& m
 }
 
 void MultiAgentHandler::hold(const std::string& peer, double stamp_s) {
-  std::isfinite(stamp_s) ? void(holds_[peer] = stamp_s) : void(holds_.erase(peer));
-  double earliest = std::numeric_limits<double>::quiet_NaN();
-  for (const auto& [who, stamp] : holds_) earliest = std::isfinite(earliest) ? std::min(earliest, stamp) : stamp;
-  owner_->hold_scans_after(earliest, exchange_.config().hold_max_s);
+  const double wall = ros::WallTime::now().toSec();
+  if (std::isfinite(stamp_s)) {
+    holds_[peer] = {stamp_s, wall + exchange_.config().hold_max_s};  // each exchange holds at most hold_max_s
+  } else {
+    holds_.erase(peer);
+  }
+  double stamp = std::numeric_limits<double>::infinity(), until = stamp;
+  for (const auto& [who, h] : holds_) {
+    if (h.second > wall) stamp = std::min(stamp, h.first), until = std::min(until, h.second);
+  }
+  owner_->hold_scans_after(std::isfinite(stamp) ? stamp : std::numeric_limits<double>::quiet_NaN(), until - wall);
 }
 
 void MultiAgentHandler::tick() {
@@ -199,6 +206,7 @@ void MultiAgentHandler::send_offer(const std::string& peer, std::uint32_t sessio
   {
     std::lock_guard<std::mutex> lock(mutex_);
     exchange_.offer_sent(peer, session, now());
+    hold(peer, scan_stamp_s_.load());  // the reply merges into the map offered
   }
   exchange_pub_.publish(offer);
 }

@@ -1,21 +1,18 @@
 """Tests of scripts/flock_eval: the relations metric, ATE/RPE, alignment,
 stamp handling and bad input."""
-import importlib.machinery
-import importlib.util
 import json
 import math
 import os
 import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 SCRIPT = os.path.join(ROOT, "scripts", "flock_eval")
-_loader = importlib.machinery.SourceFileLoader("flock_eval", SCRIPT)
-_spec = importlib.util.spec_from_loader("flock_eval", _loader)
-fe = importlib.util.module_from_spec(_spec)
-_loader.exec_module(fe)
+sys.path.insert(0, os.path.join(ROOT, "src"))
+from flock_slam_tools import evaluation as fe  # noqa: E402
 
 
 def write_tum(path, stamps_ns, xy, yaw):

@@ -2,6 +2,7 @@
 config/slam.yaml that flock_offline loads; the first definition of a key
 wins (across files and across an include); every key without a counterpart
 is listed; malformed input is an error naming the file and line."""
+import json
 import os
 import subprocess
 
@@ -89,7 +90,7 @@ def test_the_config_written_runs_flock_offline(properties, tmp_path):
     done = run("offline", "--bag", os.path.join(ROOT, "bags", "sim_single.bag"), "--config", config,
                "--out", tmp_path / "out", "--max-scans", 5)
     assert done.returncode == 0, done.stderr
-    assert '"cell_size_m": 0.1000' in (tmp_path / "out" / "summary.json").read_text()
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["cell_size_m"] == pytest.approx(0.1)
 
 
 def test_bad_input_names_file_and_line(tmp_path):

@@ -108,12 +108,10 @@ def test_freiburg_replay_ends_cleanly_and_rviz_follows_the_robot():
 
 
 def test_flock_rviz_fits_the_config_to_the_replay():
-    import importlib.machinery
-    import importlib.util
+    import sys
     import yaml
-    loader = importlib.machinery.SourceFileLoader("flock_rviz", os.path.join(ROOT, "scripts", "flock_rviz"))
-    module = importlib.util.module_from_spec(importlib.util.spec_from_loader("flock_rviz", loader))
-    loader.exec_module(module)
+    sys.path.insert(0, os.path.join(ROOT, "src"))
+    from flock_slam_tools import rviz_config as module
     with open(os.path.join(ROOT, "rviz", "flock_slam.rviz")) as f:
         config = module.fit(yaml.safe_load(f), "/robot1/scan", "robot1/base_link", "map")
     manager = config["Visualization Manager"]

@@ -48,8 +48,8 @@ struct ProtocolConfig {
   double tick_period_s = 0.1;              // how often the node calls tick() (the offline flock: exactly when due)
   double offer_wait_s = 0.5;               // the node's offer waits at most this long (wall) for its map to reach
                                            // the rendezvous' stamp (offline every map has: one clock)
-  double hold_max_s = 3.0;                 // a node holds its scans after the rendezvous' stamp while the exchange
-                                           // runs, at most this long (wall): the meeting is atomic for its map, as offline
+  double hold_max_s = 1.0;                 // from sending its offer (or taking one) to the merge, a node holds newer
+                                           // scans at most this long (wall): the meeting is atomic for its map, as offline
 };
 void validate(const ProtocolConfig& config);  // throws std::invalid_argument naming the key
 

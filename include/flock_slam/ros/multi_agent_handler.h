@@ -91,8 +91,11 @@ class MultiAgentHandler {
 
   std::mutex mutex_;  // guards exchange_ and holds_
   flock::Exchange exchange_;
-  std::map<std::string, double> holds_;  // by peer: the rendezvous' stamp, while its session runs
-  // Holds the owner's scans after the earliest stamp of holds_ (holds mutex_); NaN ends `peer`'s.
+  // By peer, while an exchange step with it runs (from the offer sent, or the
+  // offer taken, to the merge): the map's stamp then and the wall time the
+  // hold ends at the latest (protocol.hold_max_s: a silent peer stalls nothing longer).
+  std::map<std::string, std::pair<double, double>> holds_;
+  // Holds the owner's scans after the earliest live stamp of holds_ (holds mutex_); NaN ends `peer`'s.
   void hold(const std::string& peer, double stamp_s);
   std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
 
