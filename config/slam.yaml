@@ -26,6 +26,7 @@ correlation_filter:      # used when filter: correlation (presets: config/filter
   max_travel_m: 0.0      # > 0: keep a scan once odometry moved this far since the last kept one
   max_turn_rad: 0.0      # > 0: the same once odometry turned this far (sum of |dtheta|)
   max_range_m: 0.0       # range bins up to this (0: the scan's range_max)
+  travel_smoothing: 0.1  # window 0: each scan's travel enters the moving average with this weight
   corridor: true         # never drop a scan the corridor detector flags [§4.4]
   corridor_range_accuracy_m: 0.03   # the lidar's range error, for the alpha spacing
   corridor_threshold: 0.5
@@ -46,6 +47,10 @@ map_update:              # [§2.1] how one scan is added to the grid
 
 scan_points:             # [§2.2] the points the matcher scores
   weighted: true         # favour points straight ahead, times sqrt(range)
+  ahead_cos: 0.9         # |cos(beam angle)| above this: straight ahead, angular weight ahead_weight
+  ahead_weight: 3.0
+  near_ahead_cos: 0.8    # above this: near_ahead_weight; else |sin| + |cos|
+  near_ahead_weight: 2.0
   min_spacing_m: 0.0     # thin consecutive points closer than this
   max_range_m: 0.0       # > 0: ignore returns beyond
 

@@ -114,7 +114,26 @@ double pearson(const std::vector<double>& a, const std::vector<double>& b) {
   return cov / std::sqrt(var_a * var_b);
 }
 
+const std::uint16_t* CorridorTable::beams_for(double increment_rad, double range_accuracy_m) {
+  if (increment_rad != increment_rad_ || range_accuracy_m != range_accuracy_m_) {
+    increment_rad_ = increment_rad;
+    range_accuracy_m_ = range_accuracy_m;
+    beams_.resize(kSteps + 1);
+    for (int b = 0; b <= kSteps; ++b) {
+      const double r = b * kStep_m;
+      const double alpha = std::acos(r / (r + 2.0 * range_accuracy_m));
+      beams_[b] = static_cast<std::uint16_t>(std::clamp(std::ceil(alpha / increment_rad - 1e-9), 1.0, 65535.0));
+    }
+  }
+  return beams_.data();
+}
+
 double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) {
+  CorridorTable table;
+  return corridor_score(scan, range_accuracy_m, &table);
+}
+
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* corridor_table) {
   const std::size_t n = scan.beams.size();
   if (n < 8) return 0.0;
   const double increment = std::abs(scan.beams[1].angle_rad - scan.beams[0].angle_rad);
@@ -122,26 +141,14 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) 
   // eq. 4.9: r_next is k beams on, the smallest k with k·increment >= α(r),
   // cos α = r / (r + 2Δ). k comes from a table over 1 cm range steps, each
   // entry taken at the step's lower end where α is largest, so the spacing
-  // is never less than α. Kept while the scan geometry stays the same.
-  constexpr double kStep = 0.01;
-  constexpr int kSteps = 8000;  // 80 m
-  thread_local double cached_increment = -1.0, cached_accuracy = -1.0;
-  thread_local std::vector<std::uint16_t> beams_for_range;
-  if (increment != cached_increment || range_accuracy_m != cached_accuracy) {
-    cached_increment = increment;
-    cached_accuracy = range_accuracy_m;
-    beams_for_range.resize(kSteps + 1);
-    for (int b = 0; b <= kSteps; ++b) {
-      const double r = b * kStep;
-      const double alpha = std::acos(r / (r + 2.0 * range_accuracy_m));
-      beams_for_range[b] = static_cast<std::uint16_t>(std::clamp(std::ceil(alpha / increment - 1e-9), 1.0, 65535.0));
-    }
-  }
+  // is never less than α (CorridorTable: kept while the geometry stays).
+  constexpr double kStep = CorridorTable::kStep_m;
+  constexpr int kSteps = CorridorTable::kSteps;
+  const std::uint16_t* table = corridor_table->beams_for(increment, range_accuracy_m);
   // Quarters 1 and 3 (the even ones counting from 0) add, 2 and 4 subtract:
   // one loop per quarter, no branch on the sign.
   const std::size_t bounds[5] = {0, n / 4, n / 2, 3 * n / 4, n};
   const Beam* beams = scan.beams.data();
-  const std::uint16_t* table = beams_for_range.data();
   // A sign per beam: some 500 of them decide the score as well as 1000 do.
   const std::size_t stride = std::max<std::size_t>(1, n / 512);
   int total = 0;
@@ -198,9 +205,9 @@ double corridor_width(const geometry::LaserScan& scan, double* along_m) {
   return best;
 }
 
-CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config) {
+CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config, CorridorTable* table) {
   CorridorVerdict v;
-  v.score = corridor_score(scan, config.range_accuracy_m);
+  v.score = table ? corridor_score(scan, config.range_accuracy_m, table) : corridor_score(scan, config.range_accuracy_m);
   if (std::abs(v.score) > config.threshold) {
     v.corridor = true;
     v.by = "score";
@@ -249,7 +256,8 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
   if (std::isfinite(turn_rad)) turn_since_kept_rad_ += std::abs(turn_rad);
   if (travel_m >= 0.0) {
     travel_since_kept_m_ += travel_m;
-    travel_per_scan_m_ = travel_per_scan_m_ < 0.0 ? travel_m : 0.9 * travel_per_scan_m_ + 0.1 * travel_m;
+    const double a = config_.travel_smoothing;
+    travel_per_scan_m_ = travel_per_scan_m_ < 0.0 ? travel_m : (1.0 - a) * travel_per_scan_m_ + a * travel_m;
   }
   decision.window = window_size();
   int valid_returns = 0;
@@ -283,7 +291,7 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
   // Only a scan about to be dropped needs the corridor detector: a corridor
   // scan is never dropped.
   if (config_.corridor.enabled) {
-    const CorridorVerdict corridor = check_corridor(scan, config_.corridor);
+    const CorridorVerdict corridor = check_corridor(scan, config_.corridor, &corridor_table_);
     decision.corridor = corridor.score;
     if (corridor.corridor) return accept(corridor.by[0] == 's' ? "corridor" : "corridor (width)");
   }

@@ -26,7 +26,9 @@ ScanPoints make_scan_points(const geometry::LaserScan& scan, const ScanPointsCon
     if (config.weighted) {
       // method.md §2.2: favour beams straight ahead (|cos φ| near 1).
       const double c = std::abs(std::cos(beam.angle_rad));
-      const double angular = c > 0.9 ? 3.0 : c > 0.8 ? 2.0 : std::abs(std::sin(beam.angle_rad)) + c;
+      const double angular = c > config.ahead_cos        ? config.ahead_weight
+                             : c > config.near_ahead_cos ? config.near_ahead_weight
+                                                         : std::abs(std::sin(beam.angle_rad)) + c;
       weight = angular * std::sqrt(beam.range_m);
     }
     out.points.push_back(p);

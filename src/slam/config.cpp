@@ -41,7 +41,7 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "correlation_filter";
     r.check_keys(n, w,
                  {"histogram", "bins", "window", "max_window", "p_pair", "p_common", "max_consecutive_drops",
-                  "max_travel_m", "max_turn_rad", "max_range_m", "corridor", "corridor_range_accuracy_m",
+                  "max_travel_m", "max_turn_rad", "max_range_m", "travel_smoothing", "corridor", "corridor_range_accuracy_m",
                   "corridor_threshold", "corridor_max_width_m", "corridor_min_length_m"});
     auto& f = c.correlation_filter;
     const std::string kind = r.choice(n, "histogram", w, filter::to_string(f.kind),
@@ -60,6 +60,7 @@ SlamConfig load_slam_config(const std::string& path) {
     f.max_travel_m = r.non_negative(n, "max_travel_m", w, f.max_travel_m);
     f.max_turn_rad = r.non_negative(n, "max_turn_rad", w, f.max_turn_rad);
     f.max_range_m = r.non_negative(n, "max_range_m", w, f.max_range_m);
+    f.travel_smoothing = r.in_range(n, "travel_smoothing", w, f.travel_smoothing, 0.0, 1.0);
     r.get(n, "corridor", w, &f.corridor.enabled);
     f.corridor.range_accuracy_m = r.positive(n, "corridor_range_accuracy_m", w, f.corridor.range_accuracy_m);
     f.corridor.threshold = r.in_range(n, "corridor_threshold", w, f.corridor.threshold, 0.0, 1.0);
@@ -85,8 +86,15 @@ SlamConfig load_slam_config(const std::string& path) {
   }
   if (const YAML::Node n = root["scan_points"]) {
     const std::string w = "scan_points";
-    r.check_keys(n, w, {"weighted", "min_spacing_m", "max_range_m"});
+    r.check_keys(n, w, {"weighted", "ahead_cos", "ahead_weight", "near_ahead_cos", "near_ahead_weight", "min_spacing_m",
+                        "max_range_m"});
     r.get(n, "weighted", w, &c.scan_points.weighted);
+    auto& p = c.scan_points;
+    p.ahead_cos = r.in_range(n, "ahead_cos", w, p.ahead_cos, 0.0, 1.0);
+    p.ahead_weight = r.positive(n, "ahead_weight", w, p.ahead_weight);
+    p.near_ahead_cos = r.in_range(n, "near_ahead_cos", w, p.near_ahead_cos, 0.0, 1.0);
+    p.near_ahead_weight = r.positive(n, "near_ahead_weight", w, p.near_ahead_weight);
+    if (p.near_ahead_cos > p.ahead_cos) r.fail(w + ".near_ahead_cos", "must not be above ahead_cos");
     c.scan_points.min_spacing_m = r.non_negative(n, "min_spacing_m", w, c.scan_points.min_spacing_m);
     c.scan_points.max_range_m = r.non_negative(n, "max_range_m", w, c.scan_points.max_range_m);
   }

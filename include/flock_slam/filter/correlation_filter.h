@@ -6,6 +6,7 @@
 // scan_filter_node. Every decision carries the rule and the numbers behind it.
 #pragma once
 
+#include <cstdint>
 #include <deque>
 #include <string>
 #include <vector>
@@ -58,13 +59,29 @@ struct CorridorVerdict {
   bool corridor = false;
   const char* by = "";  // "score" | "width"
 };
-CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config);
+// What corridor_score works out once per scan geometry: for each 1 cm range
+// step up to 80 m, how many beams on r_next lies. The filter keeps one and
+// rebuilds it only when the angular increment or the range accuracy changes.
+class CorridorTable {
+ public:
+  const std::uint16_t* beams_for(double increment_rad, double range_accuracy_m);
+  static constexpr double kStep_m = 0.01;
+  static constexpr int kSteps = 8000;
+
+ private:
+  double increment_rad_ = -1.0, range_accuracy_m_ = -1.0;
+  std::vector<std::uint16_t> beams_;
+};
+CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config,
+                               CorridorTable* table = nullptr);  // null: a table of its own
 
 // The corridor score of §4.4 in [-1, 1]: over the four angular quarters,
 // sign(r_i − r_next) added in quarters 1 and 3 and subtracted in 2 and 4,
 // divided by the number of points; r_next is the first beam at least α away,
 // cos α = r / (r + 2Δ), so that sensor noise cannot flip the sign.
 double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m);
+
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* table);
 
 struct FilterConfig {
   HistogramKind kind = HistogramKind::kAngleMean;
@@ -82,6 +99,9 @@ struct FilterConfig {
   // many radians (summed |Δθ|) since the last kept one.
   double max_turn_rad = 0.0;
   double max_range_m = 0.0;     // range bins up to this (<= 0: the scan's range_max)
+  // The automatic window follows the travel per scan, smoothed: each scan's
+  // travel enters the moving average with this weight.
+  double travel_smoothing = 0.1;
   CorridorConfig corridor;
 };
 
@@ -110,6 +130,7 @@ class CorrelationFilter {
 
  private:
   FilterConfig config_;
+  CorridorTable corridor_table_;
   std::deque<std::vector<double>> window_;
   int consecutive_drops_ = 0;
   double travel_since_kept_m_ = 0.0;

@@ -11,7 +11,11 @@
 namespace flock_slam::matching {
 
 struct ScanPointsConfig {
-  bool weighted = true;         // vinySLAM's angle and range weights
+  bool weighted = true;         // vinySLAM's angle and range weights (method.md §2.2): w = angular · sqrt(range)
+  double ahead_cos = 0.9;       // a beam with |cos φ| above this is "straight ahead": angular weight ahead_weight
+  double ahead_weight = 3.0;
+  double near_ahead_cos = 0.8;  // above this (and not ahead): near_ahead_weight; else |sin φ| + |cos φ|
+  double near_ahead_weight = 2.0;
   double min_spacing_m = 0.0;   // drop a point closer than this to the last kept one
   double max_range_m = 0.0;     // > 0: ignore returns beyond
 };
