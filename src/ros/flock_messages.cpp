@@ -160,6 +160,17 @@ flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams
   return offer;
 }
 
+flock_slam::Presence presence_msg(FlockMapOwner* owner, const FlockNodeParams& params) {
+  flock_slam::Presence presence;
+  geometry::Pose2 pose;
+  presence.has_map = owner->state(&pose, &presence.map_version);
+  presence.header.stamp = ros::Time::now();
+  presence.header.frame_id = params.map_frame;
+  presence.agent_id = params.agent_id;
+  presence.pose = to_pose2d(pose);
+  return presence;
+}
+
 flock_slam::MergeReport abandoned_report(const FlockNodeParams& params, const flock::Action& abandoned) {
   flock_slam::MergeReport r = blank_report(params, abandoned.peer);
   r.reason = std::string("no ") + (abandoned.waited_for_offer ? "offer" : "reply") + " from '" + abandoned.peer +

@@ -4,15 +4,11 @@
 #include <limits>
 #include <stdexcept>
 
-
 namespace flock_slam::ros_bridge {
 
 MultiAgentHandler::MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private_nh, FlockNodeParams params,
                                      FlockMapOwner* owner, double cell_size_m)
-    : nh_(nh),
-      private_nh_(private_nh),
-      params_(std::move(params)),
-      owner_(owner),
+    : nh_(nh), private_nh_(private_nh), params_(std::move(params)), owner_(owner),
       exchange_(params_.agent_id, params_.flock.protocol, params_.schedule) {
   peer_limits_.resolution_m = cell_size_m;
   peer_limits_.max_bytes = static_cast<std::size_t>(params_.max_peer_map_mb * (1u << 20));
@@ -54,16 +50,7 @@ void MultiAgentHandler::scan_processed(double stamp_s) {
   tick();
 }
 
-void MultiAgentHandler::publish_presence() {
-  flock_slam::Presence presence;
-  geometry::Pose2 pose;
-  presence.has_map = owner_->state(&pose, &presence.map_version);
-  presence.header.stamp = ros::Time::now();
-  presence.header.frame_id = params_.map_frame;
-  presence.agent_id = params_.agent_id;
-  presence.pose = to_pose2d(pose);
-  presence_pub_.publish(presence);
-}
+void MultiAgentHandler::publish_presence() { presence_pub_.publish(presence_msg(owner_, params_)); }
 
 void MultiAgentHandler::post(std::function<void()> job) {
   {

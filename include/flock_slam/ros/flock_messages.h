@@ -14,6 +14,7 @@
 
 #include "flock_slam/FlockExchange.h"
 #include "flock_slam/MergeReport.h"
+#include "flock_slam/Presence.h"
 #include "flock_slam/Rendezvous.h"
 #include <geometry_msgs/TransformStamped.h>
 #include <sensor_msgs/LaserScan.h>
@@ -103,6 +104,8 @@ flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams
 // A kAnnounce as a message, stamped with the announcer's latest scan (now without one).
 flock_slam::Rendezvous rendezvous_msg(const flock::Action& announce, double stamp_s);
 flock_slam::MergeReport abandoned_report(const FlockNodeParams& params, const flock::Action& abandoned);
+// The heartbeat: agent, map version, pose (has_map false before the first scan).
+flock_slam::Presence presence_msg(FlockMapOwner* owner, const FlockNodeParams& params);
 void log_report(const flock_slam::MergeReport& report);  // ROS_INFO a merge, ROS_WARN the rest
 
 // The match figures of `alignment` into `report`.
