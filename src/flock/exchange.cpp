@@ -222,22 +222,25 @@ std::vector<Action> Exchange::on_reply(const std::string& peer, std::uint32_t se
 }
 
 bool Exchange::still_together(const std::string& peer, const Session& session, Instant now) const {
+  // A meeting of the schedule with this peer bounds its retries: the retry
+  // must come before the meeting ends (whatever its source: a scenario's
+  // "command" meeting says how long the two are together too).
+  bool scheduled = false;
+  for (const Scheduled& s : schedule_) {
+    const Meeting& m = s.meeting;
+    if (!s.done || (m.agent_a != peer && m.agent_b != peer)) continue;
+    scheduled = true;
+    if (now.stamp_s + config_.retry_period_s <= m.end_s + 1e-9) return true;
+  }
   switch (session.origin) {
     case Source::kProximity: {
       const auto it = proximity_.find(peer);
       return it != proximity_.end() && it->second.near && now.steady_s - it->second.at_s <= config_.proximity_fresh_s;
     }
     case Source::kSchedule:
-      for (const Scheduled& s : schedule_) {
-        const Meeting& m = s.meeting;
-        // The retry must come before the meeting ends.
-        if ((m.agent_a == peer || m.agent_b == peer) && s.done && now.stamp_s + config_.retry_period_s <= m.end_s + 1e-9) {
-          return true;
-        }
-      }
-      return false;
+      return false;  // its meeting is over
     default:
-      return true;  // told to meet: the window alone limits the retries
+      return !scheduled;  // told to meet: the window alone limits the retries
   }
 }
 

@@ -208,6 +208,14 @@ TEST(Exchange, TheScheduleIsAnnouncedByTheComputingAgentAtItsStamp) {
   r3.on_rendezvous("robot2", "robot3", Source::kRetry, {1.2, 101.2});
   r3.on_offer("robot2", 1, {1.2, 101.2});
   EXPECT_FALSE(r3.finished("robot2", Outcome::kRetryable, {1.3, 102.5}).retry) << "past its end (102 s)";
+  // A scheduled meeting told as a command (an offline scenario's): its end bounds the retries too.
+  Exchange told("b", config(), {{10.0, 10.5, "a", "b", Source::kCommand}});
+  const auto announced = told.tick({0, 10.0});
+  ASSERT_EQ(announced.size(), 1u);
+  EXPECT_EQ(announced[0].source, Source::kCommand);
+  told.on_rendezvous("a", "b", Source::kCommand, {0, 10.0});
+  told.on_offer("a", 1, {0, 10.0});
+  EXPECT_FALSE(told.finished("a", Outcome::kRetryable, {0.1, 10.0}).retry) << "10 + 1 s is past its end (10.5 s)";
 }
 
 TEST(Exchange, SourcesRoundTripAndBadConfigsAreRefused) {
