@@ -11,7 +11,6 @@ namespace flock_slam::flock {
 namespace {
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-constexpr double kStampTolerance_s = 1e-6;
 
 struct SourceName {
   Source source;
@@ -27,6 +26,16 @@ Action announcement(const std::string& peer, const std::string& agent_a, const s
   a.peer = peer;
   a.agent_a = agent_a;
   a.agent_b = agent_b;
+  a.source = source;
+  return a;
+}
+
+// A step for the caller on an open session (compute, merge a reply).
+Action step(Action::Kind kind, const std::string& peer, std::uint32_t session, Source source) {
+  Action a;
+  a.kind = kind;
+  a.peer = peer;
+  a.session = session;
   a.source = source;
   return a;
 }
@@ -155,12 +164,7 @@ std::vector<Action> Exchange::on_rendezvous(const std::string& agent_a, const st
   if (!computing) s.id = next_session_++;
   sessions_[peer] = s;
   if (computing) return {};  // waits for the offer
-  Action a;
-  a.kind = Action::Kind::kSendOffer;
-  a.peer = peer;
-  a.session = s.id;
-  a.source = source;
-  return {a};
+  return {step(Action::Kind::kSendOffer, peer, s.id, source)};
 }
 
 void Exchange::offer_sent(const std::string& peer, std::uint32_t session, Instant now) {
@@ -191,12 +195,7 @@ std::vector<Action> Exchange::on_offer(const std::string& peer, std::uint32_t se
   if (it->second.busy) return {};  // a duplicate
   it->second.busy = true;
   it->second.id = session;
-  Action a;
-  a.kind = Action::Kind::kCompute;
-  a.peer = peer;
-  a.session = session;
-  a.source = it->second.source;
-  return {a};
+  return {step(Action::Kind::kCompute, peer, session, it->second.source)};
 }
 
 std::vector<Action> Exchange::on_reply(const std::string& peer, std::uint32_t session, Instant now) {
@@ -213,12 +212,7 @@ std::vector<Action> Exchange::on_reply(const std::string& peer, std::uint32_t se
   }
   if (it == sessions_.end() || it->second.computing || it->second.id != session || it->second.busy) return {};  // stale
   it->second.busy = true;
-  Action a;
-  a.kind = Action::Kind::kMergeReply;
-  a.peer = peer;
-  a.session = session;
-  a.source = it->second.source;
-  return {a};
+  return {step(Action::Kind::kMergeReply, peer, session, it->second.source)};
 }
 
 bool Exchange::still_together(const std::string& peer, const Session& session, Instant now) const {

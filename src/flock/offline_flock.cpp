@@ -28,7 +28,6 @@ using geometry::Pose2;
 using nlohmann::json;
 
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
-constexpr double kStampTolerance_s = 1e-6;
 
 bool exists(const std::string& path) {
   struct stat st;

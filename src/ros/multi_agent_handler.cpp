@@ -88,7 +88,7 @@ void MultiAgentHandler::perform(const std::vector<flock::Action>& actions, const
           guarded(a.peer, [&] {
             // The map offered has reached the meeting (flock offline: one clock, every map has).
             const ros::WallTime give_up = ros::WallTime::now() + ros::WallDuration(exchange_.config().offer_wait_s);
-            while (scan_stamp_s_.load() < meeting_stamp_s - 1e-6 && ros::WallTime::now() < give_up) {
+            while (scan_stamp_s_.load() < meeting_stamp_s - flock::kStampTolerance_s && ros::WallTime::now() < give_up) {
               ros::WallDuration(0.002).sleep();
             }
             send_offer(a.peer, a.session);

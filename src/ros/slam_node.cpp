@@ -474,7 +474,7 @@ void SlamNode::send_map_to_odom(geometry_msgs::TransformStamped t, bool from_sca
 }
 
 bool SlamNode::held(double stamp_s) const {
-  return std::isfinite(hold_after_s_) && stamp_s > hold_after_s_ + 1e-6 && ros::WallTime::now() < hold_until_;
+  return std::isfinite(hold_after_s_) && stamp_s > hold_after_s_ + flock::kStampTolerance_s && ros::WallTime::now() < hold_until_;
 }
 
 void SlamNode::hold_scans_after(double stamp_s, double max_s) {

@@ -65,6 +65,10 @@ struct Meeting {
 // std::runtime_error naming the file and the event on a bad entry.
 std::vector<Meeting> read_rendezvous_file(const std::string& path);
 
+// A scan's stamp (ns, read as s) and a time given in s may differ in the last
+// bit: within this, a scan "at" a meeting's time is at it (node and offline alike).
+constexpr double kStampTolerance_s = 1e-6;
+
 // An instant on the caller's two clocks: a steady one for timeouts, retries
 // and cooldowns (wall time on a robot), and the stamp clock of the scans for
 // the schedule (ROS time; NaN while there is none yet).
