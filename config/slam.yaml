@@ -44,6 +44,7 @@ map_update:              # [§2.1] how one scan is added to the grid
   blur_strength: 0.6     # the blur's peak as a share of the hit's occupancy
   no_return_free_m: 3.0  # beams with no return free space this far
   max_range_m: 0.0       # > 0: returns beyond are treated as no return
+  free_once_per_scan: false # true: a scan frees a cell once, however many of its beams cross it (config/fast.yaml)
 
 scan_points:             # [§2.2] the points the matcher scores
   weighted: true         # favour points straight ahead, times sqrt(range)
@@ -53,6 +54,7 @@ scan_points:             # [§2.2] the points the matcher scores
   near_ahead_weight: 2.0
   min_spacing_m: 0.0     # thin consecutive points closer than this
   max_range_m: 0.0       # > 0: ignore returns beyond
+  merge_within_m: 0.0    # > 0: consecutive points this close become one (weighted centroid, summed weight)
 
 matcher:                 # [§2.3] Monte-Carlo scan matcher
   budget_evaluations: 400
@@ -69,6 +71,7 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   far_restarts: 3                 # > 0: a match this far from the prior is searched again this many times (best kept)
   far_translation_m: 0.3
   far_rotation_rad: 0.15
+  refine_iterations: 0            # > 0: below one cell of spread, at most this many Newton steps instead of samples
 
 odometry_gate:           # a match further from odometry's prior than both allow is disputed: the next scan is also matched from odometry's pose for it
   enabled: true

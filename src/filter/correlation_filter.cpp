@@ -44,15 +44,29 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
   const double bins_per_metre = bins / max_range;
   if (kind == HistogramKind::kRangeCount) {
     // Two interleaved tallies: neighbouring beams mostly share a bin, and one
-    // tally would make each increment wait for the previous one.
-    thread_local std::vector<int> tally;
-    tally.assign(2 * static_cast<std::size_t>(bins), 0);
-    for (std::size_t i = 0; i < n; ++i) {
-      const Beam& beam = scan.beams[i];
-      if (!valid(beam) || beam.range_m >= max_range) continue;
-      const int bin = std::min(bins - 1, static_cast<int>(beam.range_m * bins_per_metre));
-      ++tally[2 * bin + (i & 1)];
+    // tally would make each increment wait for the previous one. On the
+    // stack for the usual few dozen bins.
+    constexpr int kStackBins = 128;
+    int stack_tally[2 * kStackBins];
+    std::vector<int> heap_tally;
+    int* tally = stack_tally;
+    if (bins > kStackBins) {
+      heap_tally.assign(2 * static_cast<std::size_t>(bins), 0);
+      tally = heap_tally.data();
+    } else {
+      std::fill(stack_tally, stack_tally + 2 * bins, 0);
     }
+    const Beam* beams = scan.beams.data();
+    const auto count = [&](const Beam& beam, int* into) {
+      if (!valid(beam) || beam.range_m >= max_range) return;
+      ++into[2 * static_cast<unsigned>(std::min(bins - 1, static_cast<int>(beam.range_m * bins_per_metre)))];
+    };
+    std::size_t i = 0;
+    for (; i + 1 < n; i += 2) {  // even beams into the first tally, odd into the second
+      count(beams[i], tally);
+      count(beams[i + 1], tally + 1);
+    }
+    if (i < n) count(beams[i], tally);
     for (int b = 0; b < bins; ++b) histogram[b] = tally[2 * b] + tally[2 * b + 1];
     return histogram;
   }
@@ -112,6 +126,28 @@ double pearson(const std::vector<double>& a, const std::vector<double>& b) {
   }
   if (var_a <= 0.0 || var_b <= 0.0) return a == b ? 1.0 : 0.0;
   return cov / std::sqrt(var_a * var_b);
+}
+
+CentredHistogram::CentredHistogram(std::vector<double> histogram) : values(std::move(histogram)) {
+  // The same operations in the same order as pearson(): the same bits.
+  const std::size_t n = values.size();
+  double mean = 0.0;
+  for (std::size_t i = 0; i < n; ++i) mean += values[i];
+  if (n > 0) mean /= n;
+  deviations.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    deviations[i] = values[i] - mean;
+    sum_sq += deviations[i] * deviations[i];
+  }
+}
+
+double pearson(const CentredHistogram& a, const CentredHistogram& b) {
+  if (a.values.size() != b.values.size()) throw std::invalid_argument("pearson: vectors of different sizes");
+  if (a.values.empty()) return 0.0;
+  double cov = 0.0;
+  for (std::size_t i = 0; i < a.deviations.size(); ++i) cov += a.deviations[i] * b.deviations[i];
+  if (a.sum_sq <= 0.0 || b.sum_sq <= 0.0) return a.values == b.values ? 1.0 : 0.0;
+  return cov / std::sqrt(a.sum_sq * b.sum_sq);
 }
 
 const std::uint16_t* CorridorTable::beams_for(double increment_rad, double range_accuracy_m) {
@@ -268,7 +304,7 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     decision.rule = "too few valid returns: passed through unfiltered";
     return decision;
   }
-  std::vector<double> histogram = make_histogram(scan, config_.kind, config_.bins, config_.max_range_m);
+  CentredHistogram histogram(make_histogram(scan, config_.kind, config_.bins, config_.max_range_m));
   const auto accept = [&](const char* rule) {
     decision.keep = true;
     decision.rule = rule;

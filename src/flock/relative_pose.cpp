@@ -148,6 +148,7 @@ QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::
   if (scan) {
     matching::ScanPointsConfig all;
     all.weighted = false;
+    all.merge_within_m = 0.0;  // every return: the grid search's own thinning decides
     points = matching::make_scan_points(*scan, all).points;
   }
   if (own_map && config.map_query_radius_m > 0.0) {
@@ -253,6 +254,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     polish.levels = config_.polish_levels;
     polish.prior_translation_weight = 0.0;
     polish.prior_rotation_weight = 0.0;
+    polish.refine_iterations = 0;  // sampled to its budget, as measured in docs/benchmarks.md
     common::Random random(config_.polish_seed);
     const matching::MatchResult m = matching::monte_carlo_match(*map_, refine_points, best.pose, polish, &random);
     const geometry::Pose2 step = best.pose.between(m.pose);

@@ -22,6 +22,39 @@ Masses combine(const Masses& a, const Masses& b) {
   return m;
 }
 
+PreparedObservation::PreparedObservation(const Masses& m)
+    : masses(m), keep_occupied(m.occupied + m.unknown), keep_empty(m.empty + m.unknown) {
+  // Repeated observation drives a cell to a raw state it no longer leaves:
+  // found once here, so that the scan update can skip such cells (the
+  // cells near the robot, crossed by every scan's beams).
+  TbmCell cell;
+  constexpr int kMaxIterations = 1 << 16;
+  for (int i = 0; i < kMaxIterations; ++i) {
+    const std::uint16_t o = cell.raw_occupied(), e = cell.raw_empty();
+    cell.combine_prepared(*this);
+    if (cell.raw_occupied() == o && cell.raw_empty() == e) {
+      settled_occupied = o;
+      settled_empty = e;
+      return;
+    }
+  }
+}
+
+void TbmCell::combine_prepared(const PreparedObservation& b) {
+  const double o = occupied_ * kScale, e = empty_ * kScale;
+  const double u = std::max(0.0, 1.0 - o - e);
+  const double normaliser = 1.0 - (o * b.masses.empty + e * b.masses.occupied);
+  if (normaliser <= 1e-12) return;  // total conflict: the cell stays (as combine())
+  const double inverse = 1.0 / normaliser;
+  const std::uint16_t occupied = to_fixed((o * b.keep_occupied + u * b.masses.occupied) * inverse);
+  const std::uint16_t empty = std::min<std::uint16_t>(to_fixed((e * b.keep_empty + u * b.masses.empty) * inverse),
+                                                      static_cast<std::uint16_t>(65535 - occupied));
+  if (occupied == occupied_ && empty == empty_) return;
+  occupied_ = occupied;
+  empty_ = empty;
+  update_probability();
+}
+
 void TbmCell::set(const Masses& m) {
   occupied_ = to_fixed(m.occupied);
   // Rounding must not push o + e above 1.

@@ -71,7 +71,8 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "map_update";
     r.check_keys(n, w,
                  {"hit_probability", "hit_quality", "free_probability", "free_quality", "beam_split",
-                  "min_hit_fraction", "blur_m", "blur_strength", "no_return_free_m", "max_range_m"});
+                  "min_hit_fraction", "blur_m", "blur_strength", "no_return_free_m", "max_range_m",
+                  "free_once_per_scan"});
     auto& m = c.map_update;
     m.hit_probability = r.in_range(n, "hit_probability", w, m.hit_probability, 0.5, 1.0);
     m.hit_quality = r.in_range(n, "hit_quality", w, m.hit_quality, 0.0, 1.0);
@@ -83,11 +84,12 @@ SlamConfig load_slam_config(const std::string& path) {
     m.blur_strength = r.in_range(n, "blur_strength", w, m.blur_strength, 0.0, 1.0);
     m.no_return_free_m = r.non_negative(n, "no_return_free_m", w, m.no_return_free_m);
     m.max_range_m = r.non_negative(n, "max_range_m", w, m.max_range_m);
+    r.get(n, "free_once_per_scan", w, &m.free_once_per_scan);
   }
   if (const YAML::Node n = root["scan_points"]) {
     const std::string w = "scan_points";
     r.check_keys(n, w, {"weighted", "ahead_cos", "ahead_weight", "near_ahead_cos", "near_ahead_weight", "min_spacing_m",
-                        "max_range_m"});
+                        "max_range_m", "merge_within_m"});
     r.get(n, "weighted", w, &c.scan_points.weighted);
     auto& p = c.scan_points;
     p.ahead_cos = r.in_range(n, "ahead_cos", w, p.ahead_cos, 0.0, 1.0);
@@ -97,6 +99,7 @@ SlamConfig load_slam_config(const std::string& path) {
     if (p.near_ahead_cos > p.ahead_cos) r.fail(w + ".near_ahead_cos", "must not be above ahead_cos");
     c.scan_points.min_spacing_m = r.non_negative(n, "min_spacing_m", w, c.scan_points.min_spacing_m);
     c.scan_points.max_range_m = r.non_negative(n, "max_range_m", w, c.scan_points.max_range_m);
+    p.merge_within_m = r.non_negative(n, "merge_within_m", w, p.merge_within_m);
   }
   if (const YAML::Node n = root["matcher"]) {
     const std::string w = "matcher";
@@ -104,7 +107,7 @@ SlamConfig load_slam_config(const std::string& path) {
                  {"budget_evaluations", "sigma_translation_m", "sigma_rotation_rad", "failures_per_level", "levels",
                   "bilinear", "prior_translation_weight", "prior_rotation_weight", "prior_translation_scale_m",
                   "prior_rotation_scale_rad", "prior_min_share", "far_restarts", "far_translation_m",
-                  "far_rotation_rad"});
+                  "far_rotation_rad", "refine_iterations"});
     auto& m = c.matcher;
     r.get(n, "budget_evaluations", w, &m.budget_evaluations);
     if (m.budget_evaluations < 1) r.fail(w + ".budget_evaluations", "is " + std::to_string(m.budget_evaluations) + ", must be >= 1");
@@ -125,6 +128,8 @@ SlamConfig load_slam_config(const std::string& path) {
     if (m.far_restarts < 0) r.fail(w + ".far_restarts", "is " + std::to_string(m.far_restarts) + ", must be >= 0");
     m.far_translation_m = r.positive(n, "far_translation_m", w, m.far_translation_m);
     m.far_rotation_rad = r.positive(n, "far_rotation_rad", w, m.far_rotation_rad);
+    r.get(n, "refine_iterations", w, &m.refine_iterations);
+    if (m.refine_iterations < 0) r.fail(w + ".refine_iterations", "is " + std::to_string(m.refine_iterations) + ", must be >= 0");
   }
   if (const YAML::Node n = root["odometry_gate"]) {
     const std::string w = "odometry_gate";

@@ -90,6 +90,39 @@ TEST(Tbm, FixedPointCellStaysADistribution) {
   EXPECT_EQ(sizeof(BayesCell), 4u);
 }
 
+// The prepared combination (the scan update's free observation) is
+// Dempster's rule: the same 16-bit cell as combine() to the last bit of
+// storage, from any state; and the settled state it skips is one it leaves
+// unchanged.
+TEST(Tbm, PreparedObservationCombinesAsDempstersRule) {
+  std::mt19937 rng(11);
+  for (const Masses& obs : {Masses::from_probability(0.01, 0.003), Masses::from_probability(0.95, 0.04),
+                            Masses{0.2, 0.5, 0.3}}) {
+    const PreparedObservation prepared(obs);
+    ASSERT_GE(prepared.settled_occupied, 0) << "repeated observation settles";
+    for (int i = 0; i < 500; ++i) {
+      TbmCell plain, fast;
+      const Masses start = random_masses(&rng);
+      plain.set(start);
+      fast.set(start);
+      for (int k = 0; k < 1 + i % 7; ++k) {
+        plain.observe(obs);
+        fast.observe(prepared);
+      }
+      EXPECT_LE(std::abs(plain.raw_occupied() - fast.raw_occupied()), 1);
+      EXPECT_LE(std::abs(plain.raw_empty() - fast.raw_empty()), 1);
+      EXPECT_LE(std::abs(plain.raw_probability() - fast.raw_probability()), 2);
+    }
+    TbmCell settled;
+    settled.set_raw(static_cast<std::uint16_t>(prepared.settled_occupied),
+                    static_cast<std::uint16_t>(prepared.settled_empty));
+    TbmCell combined = settled;
+    combined.observe(obs);
+    EXPECT_EQ(combined.raw_occupied(), settled.raw_occupied());
+    EXPECT_EQ(combined.raw_empty(), settled.raw_empty());
+  }
+}
+
 TEST(Bayes, RunningMean) {
   BayesCell cell;
   EXPECT_FALSE(cell.known());
@@ -149,6 +182,33 @@ TEST(ScanUpdate, HitsAreOccupiedAndTheWayThereIsFree) {
     EXPECT_FALSE(map.at(beyond.x, beyond.y).known()) << a;
   }
   EXPECT_GE(occupied, samples * 9 / 10);
+}
+
+// A scan frees a cell once however many of its beams cross it: near the
+// robot a dense scan's cells get what a sparse one's get, and far away
+// (one beam a cell) nothing changes.
+TEST(ScanUpdate, AScanFreesACellOnce) {
+  ScanUpdateConfig once, each;
+  once.free_once_per_scan = true;
+  each.free_once_per_scan = false;
+  GridMap<TbmCell> dense_once(0.05), sparse_once(0.05), dense_each(0.05);
+  add_scan(&dense_once, ring_scan(3.0, 1440), geometry::Pose2(), once);
+  add_scan(&sparse_once, ring_scan(3.0, 90), geometry::Pose2(), once);
+  add_scan(&dense_each, ring_scan(3.0, 1440), geometry::Pose2(), each);
+  const CellIndex near = dense_once.index({0.3, 0.02});
+  // One free observation (a single beam would give the same).
+  GridMap<TbmCell> single(0.05);
+  TbmCell one;
+  one.observe(Masses::from_probability(once.free_probability, once.free_quality));
+  EXPECT_EQ(dense_once.at(near.x, near.y).raw_empty(), one.raw_empty());
+  const CellIndex sparse_near = sparse_once.index({0.3, 0.0});
+  EXPECT_EQ(sparse_once.at(sparse_near.x, sparse_near.y).raw_empty(), one.raw_empty());
+  // Per beam, ~1440 * 0.05 / (2 pi 0.3) = 38 beams cross it: far more free mass.
+  EXPECT_GT(dense_each.at(near.x, near.y).raw_empty(), 20 * one.raw_empty());
+  // The walls are the same occupied ring either way.
+  const CellIndex wall = dense_once.index({2.999, 0.0});
+  EXPECT_GT(dense_once.at(wall.x, wall.y).probability(), 0.65);
+  EXPECT_GT(dense_each.at(wall.x, wall.y).probability(), 0.65);
 }
 
 TEST(ScanUpdate, NoReturnBeamsDoNotInflateTheMap) {

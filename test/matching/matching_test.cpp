@@ -88,6 +88,84 @@ TEST_F(OfficeMatch, LargerBudgetNeverScoresLower) {
   }
 }
 
+// The slope the Newton steps follow is the score's: finite differences of
+// score() agree with score_gradient() (away from cell edges, where the
+// bilinear score has kinks).
+TEST_F(OfficeMatch, ScoreGradientIsTheScoresSlope) {
+  // Off the maximum (at it the score is a ridge of kinks).
+  for (const Pose2& offset : {Pose2(0.013, -0.021, 0.004), Pose2(-0.031, 0.017, -0.011), Pose2(0.04, 0.03, 0.02)}) {
+    const Pose2 at = truth_ * offset;
+    const ScoreGradient g = score_gradient(map_, points_, at);
+    // score() interpolates in 1/256 of a cell: compare over steps well above that.
+    EXPECT_NEAR(g.score, score(map_, points_, at, true), 5e-4);
+    const double h = 2e-3, h_rad = 2e-4;  // a far point moves ~2 mm in h_rad
+    const double dx = (score(map_, points_, Pose2(at.x() + h, at.y(), at.theta()), true) -
+                       score(map_, points_, Pose2(at.x() - h, at.y(), at.theta()), true)) / (2 * h);
+    const double dy = (score(map_, points_, Pose2(at.x(), at.y() + h, at.theta()), true) -
+                       score(map_, points_, Pose2(at.x(), at.y() - h, at.theta()), true)) / (2 * h);
+    const double dt = (score(map_, points_, Pose2(at.x(), at.y(), at.theta() + h_rad), true) -
+                       score(map_, points_, Pose2(at.x(), at.y(), at.theta() - h_rad), true)) / (2 * h_rad);
+    EXPECT_NEAR(g.gradient[0], dx, 0.1 * std::abs(dx) + 0.02) << offset;
+    EXPECT_NEAR(g.gradient[1], dy, 0.1 * std::abs(dy) + 0.02) << offset;
+    EXPECT_NEAR(g.gradient[2], dt, 0.1 * std::abs(dt) + 0.02) << offset;
+    EXPECT_GE(g.gauss_newton[0], 0.0);
+    EXPECT_GE(g.gauss_newton[3], 0.0);
+    EXPECT_GE(g.gauss_newton[5], 0.0);
+  }
+}
+
+// Handing over to Newton steps below a cell of spread ends at least as
+// high as sampling to the whole budget, as close to the truth, for about
+// half the evaluations; and the steps never lower the objective.
+TEST_F(OfficeMatch, RefinementMatchesTheSampledSearchForFewerEvaluations) {
+  MonteCarloConfig sampled, refined;
+  sampled.refine_iterations = 0;
+  refined.refine_iterations = 30;  // config/fast.yaml
+  int sampled_evaluations = 0, refined_evaluations = 0, refined_not_lower = 0;
+  double sampled_error = 0.0, refined_error = 0.0;
+  const int trials = 12;
+  for (int trial = 0; trial < trials; ++trial) {
+    const double angle = trial * 2 * M_PI / trials;
+    const Pose2 prior(truth_.x() + 0.08 * std::cos(angle), truth_.y() + 0.08 * std::sin(angle),
+                      truth_.theta() + (trial % 2 ? 0.03 : -0.03));
+    common::Random a(trial + 7), b(trial + 7);
+    const MatchResult s = monte_carlo_match(map_, points_, prior, sampled, &a);
+    const MatchResult r = monte_carlo_match(map_, points_, prior, refined, &b);
+    sampled_evaluations += s.evaluations;
+    refined_evaluations += r.evaluations;
+    sampled_error += truth_.between(s.pose).translation_norm();
+    refined_error += truth_.between(r.pose).translation_norm();
+    if (r.objective >= s.objective - 1e-3) ++refined_not_lower;
+    EXPECT_LE(r.evaluations, refined.budget_evaluations);
+    EXPECT_GE(r.objective, r.score - refined.prior_translation_weight - refined.prior_rotation_weight);  // sane
+  }
+  EXPECT_LT(refined_evaluations, 0.8 * sampled_evaluations);
+  EXPECT_LT(refined_error / trials, map_.cell_size_m()) << "mean error of the refined matches; sampled "
+                                                        << sampled_error / trials;
+  EXPECT_LT(refined_error, 1.5 * sampled_error + 0.005 * trials);
+  EXPECT_GE(refined_not_lower, trials - 2);
+}
+
+// The refinement takes only steps that raise the objective.
+TEST_F(OfficeMatch, RefinementNeverLowersTheObjective) {
+  for (int trial = 0; trial < 6; ++trial) {
+    MatchResult start;
+    start.pose = truth_ * Pose2(0.02 * (trial - 3), 0.015 * (trial % 3 - 1), 0.01 * (trial % 2 ? 1 : -1));
+    MonteCarloConfig config;
+    config.refine_iterations = 30;
+    const Pose2 prior = truth_ * Pose2(0.03, -0.02, 0.01);
+    start.score = score(map_, points_, start.pose, true);
+    start.objective = start.score - config.prior_translation_weight * (std::pow(start.pose.x() - prior.x(), 2) +
+                                                                      std::pow(start.pose.y() - prior.y(), 2)) -
+                      config.prior_rotation_weight * std::pow(geometry::normalize_angle(start.pose.theta() - prior.theta()), 2);
+    MatchResult refined = start;
+    refine_match(map_, points_, prior, config, map_.cell_size_m(), 0.025, &refined);
+    EXPECT_GE(refined.objective, start.objective);
+    EXPECT_GT(refined.evaluations, start.evaluations);
+    EXPECT_NEAR(refined.score, score(map_, points_, refined.pose, true), 1e-12);
+  }
+}
+
 TEST(MonteCarloConfig, PriorLoosensWithTheOdometryStepDownToAFloor) {
   MonteCarloConfig config;
   config.prior_translation_weight = 2.0;
@@ -162,6 +240,29 @@ TEST(ScanPoints, WeightsAndSpacing) {
   ScanPointsConfig sparse;
   sparse.min_spacing_m = 10.0;
   EXPECT_EQ(make_scan_points(scan, sparse).size(), 1u);
+}
+
+// Merging consecutive close points keeps the total weight and the weighted
+// centroid of each run; far points stay as they are.
+TEST(ScanPoints, CloseRunsBecomeOneWeightedPoint) {
+  std::vector<float> ranges(181, 1.0f);
+  ranges[90] = 8.0f;  // alone: 8 m away, far from its neighbours
+  const geometry::LaserScan scan = geometry::make_scan(0, "laser", -M_PI / 2, M_PI / 180, 0.1, 30.0, ranges, Pose2());
+  ScanPointsConfig every, merged;
+  every.merge_within_m = 0.0;
+  merged.merge_within_m = 0.05;  // ~3 neighbours 1.7 cm apart at 1 m
+  const ScanPoints all = make_scan_points(scan, every), few = make_scan_points(scan, merged);
+  EXPECT_EQ(all.size(), 181u);
+  EXPECT_LT(few.size(), all.size() / 2);
+  EXPECT_NEAR(few.weight_sum, all.weight_sum, 1e-9 * all.weight_sum);
+  double wsum = 0.0, wx = 0.0, wy = 0.0, asum = 0.0, ax = 0.0, ay = 0.0;
+  for (std::size_t i = 0; i < few.size(); ++i) wsum += few.weights[i], wx += few.weights[i] * few.points[i].x, wy += few.weights[i] * few.points[i].y;
+  for (std::size_t i = 0; i < all.size(); ++i) asum += all.weights[i], ax += all.weights[i] * all.points[i].x, ay += all.weights[i] * all.points[i].y;
+  EXPECT_NEAR(wx / wsum, ax / asum, 1e-6);
+  EXPECT_NEAR(wy / wsum, ay / asum, 1e-6);
+  bool far_kept = false;
+  for (const geometry::Point2& p : few.points) far_kept |= std::abs(p.x - 8.0) < 1e-9 && std::abs(p.y) < 1e-9;
+  EXPECT_TRUE(far_kept);
 }
 
 }  // namespace

@@ -116,7 +116,12 @@ TEST_F(AgentInOffice, AScanStampedAtTheWrongTimeDoesNotTurnTheRobot) {
 // reports 10 cm forward. Its step disputes the motion the robot kept, so
 // each scan is also matched from that motion, which wins.
 TEST_F(AgentInOffice, OdometryCountingReverseAsForwardIsOverruledByTheKeptMotion) {
-  std::unique_ptr<Agent> agent = make_agent(SlamConfig());
+  // The default search and config/fast.yaml's (Newton steps, merged points,
+  // a cell freed once a scan): the first reversing scan has no dispute yet,
+  // so the search from odometry's prior must reach 20 cm by itself.
+  for (const std::string& preset : {std::string(), flock_slam::testing::source_dir() + "/config/fast.yaml"}) {
+  SCOPED_TRACE(preset.empty() ? "defaults" : preset);
+  std::unique_ptr<Agent> agent = make_agent(preset.empty() ? SlamConfig() : load_slam_config(preset));
   const Pose2 start(2.0, 2.0, 0.0);
   Pose2 truth = start, odom;
   int kept = 0;
@@ -135,6 +140,7 @@ TEST_F(AgentInOffice, OdometryCountingReverseAsForwardIsOverruledByTheKeptMotion
   EXPECT_LT(std::abs(error.theta()), 0.02);
   EXPECT_GE(kept, 10) << "of 20 reversing scans";
   EXPECT_GE(agent->global_stats().alternatives_taken, kept);
+  }
 }
 
 TEST_F(AgentInOffice, BadInputGivesAReasonAndNoCrash) {

@@ -35,6 +35,18 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
 // and 0 otherwise; vectors of different sizes throw std::invalid_argument.
 double pearson(const std::vector<double>& a, const std::vector<double>& b);
 
+// A histogram with what pearson() works out of it alone (its deviations from
+// its mean and their sum of squares), so that a window of k histograms costs
+// k dot products per scan instead of k means and deviations again.
+struct CentredHistogram {
+  std::vector<double> values;
+  std::vector<double> deviations;
+  double sum_sq = 0.0;
+  explicit CentredHistogram(std::vector<double> histogram);
+};
+// pearson(a.values, b.values), to the last bit.
+double pearson(const CentredHistogram& a, const CentredHistogram& b);
+
 struct CorridorConfig {
   bool enabled = true;
   double range_accuracy_m = 0.03;  // Δ, the lidar's maximum range error (eq. 4.9)
@@ -131,7 +143,7 @@ class CorrelationFilter {
  private:
   FilterConfig config_;
   CorridorTable corridor_table_;
-  std::deque<std::vector<double>> window_;
+  std::deque<CentredHistogram> window_;
   int consecutive_drops_ = 0;
   double travel_since_kept_m_ = 0.0;
   double turn_since_kept_rad_ = 0.0;

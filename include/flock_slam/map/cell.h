@@ -35,9 +35,28 @@ struct Masses {
 // When the two are in total conflict (K = 1) the first is returned.
 Masses combine(const Masses& a, const Masses& b);
 
+// An observation made ready to be combined with many cells (the scan
+// update's free observation is the same for every cell a scan's beams
+// cross): eq. 3.2-3.4 with b fixed are o' = (o(b_o + b_u) + u b_o) / N and
+// e' = (e(b_e + b_u) + u b_e) / N with N = 1 - o b_e - e b_o.
+struct PreparedObservation {
+  Masses masses;
+  double keep_occupied = 1.0;  // b_o + b_u
+  double keep_empty = 1.0;     // b_e + b_u
+  // The TBM cell's raw state that combining with this observation leaves
+  // unchanged (a cell saturated by it), found by iterating from the empty
+  // cell; -1 when the fixed-point iteration does not settle.
+  std::int32_t settled_occupied = -1;
+  std::int32_t settled_empty = -1;
+
+  explicit PreparedObservation(const Masses& m);
+};
+
 // TBM cell: 6 bytes, masses as 16-bit fixed point (unknown = 1 − o − e)
 // and the occupancy probability they imply, kept up to date for the scorer.
 class TbmCell {
+  friend struct PreparedObservation;
+
  public:
   static constexpr const char* kName = "tbm";
 
@@ -50,7 +69,16 @@ class TbmCell {
   }
   void set(const Masses& m);
   void observe(const Masses& observation) { set(combine(masses(), observation)); }
+  // The same combination (to rounding in the last bit of a double, far
+  // below the 16-bit storage), without recomputing the cell when it is
+  // already saturated by the observation.
+  void observe(const PreparedObservation& observation) {
+    if (occupied_ == observation.settled_occupied && empty_ == observation.settled_empty) return;
+    combine_prepared(observation);
+  }
   double probability() const { return probability_ * kScale; }
+  // The occupancy probability in 16-bit fixed point (65535 = 1), for the scorer.
+  std::uint16_t raw_probability() const { return probability_; }
   bool known() const { return occupied_ != 0 || empty_ != 0; }
 
   std::uint16_t raw_occupied() const { return occupied_; }
@@ -67,6 +95,7 @@ class TbmCell {
 
  private:
   void update_probability();
+  void combine_prepared(const PreparedObservation& observation);
 
   static constexpr double kScale = 1.0 / 65535.0;
   std::uint16_t occupied_ = 0;
@@ -82,7 +111,9 @@ class BayesCell {
   static constexpr const char* kName = "bayes";
 
   void observe(const Masses& observation);
+  void observe(const PreparedObservation& observation) { observe(observation.masses); }
   double probability() const { return count_ == 0 ? 0.5 : probability_ * kScale; }
+  std::uint16_t raw_probability() const { return probability_; }  // 32768 until observed
   bool known() const { return count_ != 0; }
   Masses masses() const;
 

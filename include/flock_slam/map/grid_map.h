@@ -56,6 +56,46 @@ class GridMap {
     return tile->cells[((y & (kTileSize - 1)) << kTileBits) | (x & (kTileSize - 1))];
   }
 
+  // The tile holding cell (x, y), or null where nothing was ever written.
+  const Tile* tile_of(int x, int y) const {
+    const int tx = (x >> kTileBits) - tile_x0_;
+    const int ty = (y >> kTileBits) - tile_y0_;
+    if (static_cast<unsigned>(tx) >= static_cast<unsigned>(tiles_w_) ||
+        static_cast<unsigned>(ty) >= static_cast<unsigned>(tiles_h_)) {
+      return nullptr;
+    }
+    return tiles_[static_cast<std::size_t>(ty) * tiles_w_ + tx].get();
+  }
+  // A read-only view of the tile directory held in locals: the scorer's
+  // inner loop reads through it (no member reloads, no calls).
+  class Reader {
+   public:
+    explicit Reader(const GridMap& map)
+        : tiles_(map.tiles_.data()), default_(&map.default_cell_), x0_(map.tile_x0_), y0_(map.tile_y0_),
+          w_(map.tiles_w_), h_(map.tiles_h_) {}
+    const Tile* tile_of(int x, int y) const {
+      const int tx = (x >> kTileBits) - x0_, ty = (y >> kTileBits) - y0_;
+      if (static_cast<unsigned>(tx) >= static_cast<unsigned>(w_) || static_cast<unsigned>(ty) >= static_cast<unsigned>(h_)) {
+        return nullptr;
+      }
+      return tiles_[static_cast<std::size_t>(ty) * w_ + tx].get();
+    }
+    const Cell& at(int x, int y) const {
+      const Tile* tile = tile_of(x, y);
+      return tile ? tile->cells[((y & (kTileSize - 1)) << kTileBits) | (x & (kTileSize - 1))] : *default_;
+    }
+    const Cell& default_cell() const { return *default_; }
+
+   private:
+    const std::unique_ptr<Tile>* tiles_;
+    const Cell* default_;
+    int x0_, y0_, w_, h_;
+  };
+  Reader reader() const { return Reader(*this); }
+
+  // The cell every unwritten place holds (unknown).
+  const Cell& default_cell() const { return default_cell_; }
+
   // The 2x2 block of cells (x, y), (x+1, y), (x, y+1), (x+1, y+1): one tile
   // lookup when the block lies inside a tile (31 times in 32 per axis).
   void quad(int x, int y, const Cell* out[4]) const {
@@ -98,6 +138,12 @@ class GridMap {
       ++allocated_tiles_;
     }
     return tile->cells[((y & (kTileSize - 1)) << kTileBits) | (x & (kTileSize - 1))];
+  }
+
+  // The tile holding cell (x, y) for writing; allocates it (and grows the directory).
+  Tile& mutable_tile_of(int x, int y) {
+    mutable_at(x, y);
+    return *tiles_[static_cast<std::size_t>((y >> kTileBits) - tile_y0_) * tiles_w_ + ((x >> kTileBits) - tile_x0_)];
   }
 
   std::size_t allocated_tiles() const { return allocated_tiles_; }

@@ -7,7 +7,12 @@
 #pragma once
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstdint>
+#include <deque>
+#include <unordered_map>
+#include <vector>
 
 #include "flock_slam/geometry/laser_scan.h"
 #include "flock_slam/map/cell.h"
@@ -26,9 +31,77 @@ struct ScanUpdateConfig {
   double blur_strength = 0.6;     // the blur's peak, as a share of the hit's occupancy
   double no_return_free_m = 3.0;  // how far a beam with no return frees space
   double max_range_m = 0.0;       // > 0: longer returns are treated as no return
+  // A scan frees a cell once however many of its beams cross it: the beams
+  // of one scan are one look from one pose, not independent sources, and
+  // counting each would make the free belief near the robot depend on the
+  // lidar's beam density (a 1040-beam scan crosses a cell 1 m away ~11
+  // times, a 180-beam one ~3 times). Hits and blur count per beam.
+  bool free_once_per_scan = false;
 };
 
 namespace detail {
+
+// The prepared form of an observation used over and over (the free
+// observation of every scan with one configuration): a few kept per thread.
+inline const PreparedObservation& prepared_observation(const Masses& m) {
+  thread_local std::vector<PreparedObservation> cache;
+  for (const PreparedObservation& p : cache) {
+    if (p.masses.occupied == m.occupied && p.masses.empty == m.empty && p.masses.unknown == m.unknown) return p;
+  }
+  constexpr std::size_t kKept = 4;
+  if (cache.size() >= kKept) cache.erase(cache.begin());
+  cache.emplace_back(m);
+  return cache.back();
+}
+
+// Writes cells one after the other along a beam: the tile of the last cell
+// is kept, so that only a step into another tile looks one up (a beam of
+// 5 cm cells crosses a 32-cell tile in 32 steps or more). With `marks`, it
+// also remembers which cells this scan has freed already, a bit per cell
+// in each tile the scan touches (ScanUpdateConfig::free_once_per_scan).
+template <typename Cell>
+class CellCursor {
+ public:
+  using Grid = GridMap<Cell>;
+  static constexpr int kWords = Grid::kTileSize * Grid::kTileSize / 64;
+  CellCursor(Grid* map, bool marks) : map_(map), marks_enabled_(marks) {}
+  Cell& at(int x, int y) {
+    const int tx = x >> Grid::kTileBits, ty = y >> Grid::kTileBits;
+    if (!tile_ || tx != tile_x_ || ty != tile_y_) enter(x, y, tx, ty);
+    constexpr int kMask = Grid::kTileSize - 1;
+    index_ = ((y & kMask) << Grid::kTileBits) | (x & kMask);
+    return tile_->cells[index_];
+  }
+  // Whether the cell at() returned last is freed for the first time by this
+  // scan (always true without marks); marks it.
+  bool first_free() {
+    if (!marks_enabled_) return true;
+    std::uint64_t& word = (*marks_)[index_ >> 6];
+    const std::uint64_t bit = std::uint64_t{1} << (index_ & 63);
+    const bool first = !(word & bit);
+    word |= bit;
+    return first;
+  }
+
+ private:
+  void enter(int x, int y, int tx, int ty) {
+    tile_ = &map_->mutable_tile_of(x, y);
+    tile_x_ = tx;
+    tile_y_ = ty;
+    if (!marks_enabled_) return;
+    const auto [it, added] = mark_index_.emplace(tile_, tile_marks_.size());
+    if (added) tile_marks_.emplace_back();
+    marks_ = &tile_marks_[it->second];
+  }
+
+  Grid* map_;
+  bool marks_enabled_;
+  typename Grid::Tile* tile_ = nullptr;
+  int tile_x_ = 0, tile_y_ = 0, index_ = 0;
+  std::unordered_map<const typename Grid::Tile*, std::size_t> mark_index_;
+  std::deque<std::array<std::uint64_t, kWords>> tile_marks_;  // a deque: growing keeps marks_ valid
+  std::array<std::uint64_t, kWords>* marks_ = nullptr;
+};
 
 // Walks the cells of the segment from (x0, y0) to (x1, y1), in cell units,
 // calling visit(ix, iy, t_enter, t_exit) with chord parameters in cells;
@@ -80,9 +153,11 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
   const geometry::Pose2 laser = pose * scan.mount;
   const double x0 = map->to_cells(laser.x()), y0 = map->to_cells(laser.y());
   const double blur_cells = map->to_cells(config.blur_m);
-  const Masses free_obs = Masses::from_probability(config.free_probability, config.free_quality * strength);
+  const PreparedObservation& free_obs =
+      detail::prepared_observation(Masses::from_probability(config.free_probability, config.free_quality * strength));
   const double hit_quality = config.hit_quality * strength;
   const double max_range = config.max_range_m > 0.0 ? config.max_range_m : scan.range_max_m;
+  detail::CellCursor<Cell> cursor(map, config.free_once_per_scan);
   for (const geometry::Beam& beam : scan.beams) {
     if (beam.status == BeamStatus::kTooClose || beam.status == BeamStatus::kInvalid) continue;
     // Returns beyond max_range count as "no return": they free space only.
@@ -115,7 +190,7 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
       hit_p = 0.5 + (config.hit_probability - 0.5) * fraction;
     }
     detail::walk_cells(x0, y0, x1, y1, [&](int ix, int iy, double t_enter, double t_exit, bool last) {
-      Cell& cell = map->mutable_at(ix, iy);
+      Cell& cell = cursor.at(ix, iy);
       if (last && hit) {
         cell.observe(Masses::from_probability(hit_p, hit_quality));
         return;
@@ -124,7 +199,7 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
       if (hit && distance_to_hit < blur_cells) {
         const double weight = config.blur_strength * (1.0 - distance_to_hit / blur_cells);
         cell.observe(Masses::from_probability(0.5 + (hit_p - 0.5) * weight, hit_quality * weight));
-      } else {
+      } else if (cursor.first_free()) {
         cell.observe(free_obs);
       }
     });

@@ -43,6 +43,12 @@ struct MonteCarloConfig {
   int far_restarts = 3;
   double far_translation_m = 0.3;
   double far_rotation_rad = 0.15;
+  // > 0: once the sampled search's spread is below the map's cell (where
+  // the bilinear score is smooth and its slope points to the maximum), it
+  // hands over to at most this many Gauss-Newton steps on the objective,
+  // each kept only when the objective rises (0: sample to the budget, as
+  // the thesis; config/fast.yaml: 30).
+  int refine_iterations = 0;
 };
 
 // The prior's weights for an odometry step of `translation_m` and
@@ -69,6 +75,99 @@ struct MatchResult {
   int improvements = 0;
 };
 
+// Newton-type steps on objective = score - prior cost from result->pose
+// (MonteCarloConfig::refine_iterations). The direction solves (H + P) d = g,
+// g the objective's gradient, H the points' Gauss-Newton matrix (the
+// curvature the slopes imply) and P the prior's; the step along it comes
+// from the parabola through the objective here, its slope g.d and its value
+// at d, so the scale of H does not matter. A step is taken only when the
+// objective rises: the refinement never ends below where it started, and it
+// maximises the same objective as the sampled search.
+// The slopes are those of one cell's interpolation, so steps stay within a
+// trust region: it starts at a quarter of `cell_m` and of `spread_rad` (the
+// sampled search's rotation spread at the handover), doubles (up to a cell)
+// after a full step, and shrinks after a failed one; the refinement ends when
+// it is below a millimetre and a milliradian, or after the iterations. Each
+// gradient and each trial counts as an evaluation.
+template <typename Cell>
+void refine_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
+                  const MonteCarloConfig& config, double cell_m, double spread_rad, MatchResult* result) {
+  constexpr double kDamping = 1e-3;  // Levenberg's share of the diagonal: H may be singular along a corridor
+  constexpr double kSmallest_m = 1e-3, kSmallest_rad = 1e-3;
+  constexpr double kMinStep = 0.05;  // the parabola's shortest step, in units of d
+  const double wt = config.prior_translation_weight, wr = config.prior_rotation_weight;
+  double radius = 0.25;  // the trust region, in units of (cell_m, spread_rad)
+  const auto objective_at = [&](const geometry::Pose2& pose, double* raw) {
+    *raw = score(map, points, pose, true);
+    ++result->evaluations;
+    const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
+    const double dtheta = geometry::normalize_angle(pose.theta() - prior.theta());
+    return *raw - wt * (dx * dx + dy * dy) - wr * dtheta * dtheta;
+  };
+  bool have_gradient = false;
+  ScoreGradient g;
+  for (int k = 0; k < config.refine_iterations && result->evaluations + 2 <= config.budget_evaluations; ++k) {
+    if (radius * cell_m < kSmallest_m && radius * spread_rad < kSmallest_rad) return;
+    const geometry::Pose2 at = result->pose;
+    if (!have_gradient) {
+      g = score_gradient(map, points, at);
+      ++result->evaluations;
+      have_gradient = true;
+    }
+    const double ox = at.x() - prior.x(), oy = at.y() - prior.y();
+    const double ot = geometry::normalize_angle(at.theta() - prior.theta());
+    const double b[3] = {g.gradient[0] - 2 * wt * ox, g.gradient[1] - 2 * wt * oy, g.gradient[2] - 2 * wr * ot};
+    double a[6];
+    for (int j = 0; j < 6; ++j) a[j] = g.gauss_newton[j];
+    a[0] = (a[0] + 2 * wt) * (1 + kDamping);
+    a[3] = (a[3] + 2 * wt) * (1 + kDamping);
+    a[5] = (a[5] + 2 * wr) * (1 + kDamping);
+    // The 3x3 symmetric system by its adjugate.
+    const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5], c02 = a[1] * a[4] - a[2] * a[3];
+    const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
+    if (!(det > 0.0)) return;
+    const double c11 = a[0] * a[5] - a[2] * a[2], c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
+    double d[3] = {(c00 * b[0] + c01 * b[1] + c02 * b[2]) / det, (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det,
+                   (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det};
+    const double over = std::max(std::hypot(d[0], d[1]) / (radius * cell_m), std::abs(d[2]) / (radius * spread_rad));
+    if (over > 1.0) {
+      for (double& v : d) v /= over;
+    }
+    const auto along = [&](double alpha) {
+      return geometry::Pose2(at.x() + alpha * d[0], at.y() + alpha * d[1], at.theta() + alpha * d[2]);
+    };
+    double best_alpha = 0.0;
+    const auto keep = [&](double alpha, double value, double raw) {
+      if (value <= result->objective) return;
+      result->objective = value;
+      result->score = raw;
+      best_alpha = alpha;
+    };
+    const double f0 = result->objective;
+    const double slope = b[0] * d[0] + b[1] * d[1] + b[2] * d[2];
+    double raw = 0.0;
+    const double f1 = objective_at(along(1.0), &raw);
+    keep(1.0, f1, raw);
+    const double curvature = f1 - f0 - slope;
+    if (curvature < 0.0) {
+      const double alpha = std::clamp(-slope / (2.0 * curvature), kMinStep, 1.0);
+      if (alpha < 1.0 - kMinStep) {
+        const double value = objective_at(along(alpha), &raw);
+        keep(alpha, value, raw);
+      }
+    }
+    if (best_alpha == 0.0) {
+      radius *= 0.25;  // the model did not hold this far: look closer, from the same gradient
+      continue;
+    }
+    result->pose = along(best_alpha);
+    ++result->improvements;
+    have_gradient = false;
+    if (best_alpha == 1.0 && over > 1.0) radius = std::min(1.0, 2 * radius);  // the region held back a good step
+    else if (best_alpha < 0.5) radius *= 0.5;
+  }
+}
+
 // `start`, when given, is where the search begins instead of the prior (a
 // second hypothesis of where the robot is); the cost is still that of
 // leaving the prior.
@@ -91,6 +190,7 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
   result.evaluations = 1;
   double sigma_t = config.sigma_translation_m;
   double sigma_r = config.sigma_rotation_rad;
+  const bool refine = config.refine_iterations > 0 && config.bilinear;
   int level = 0;
   int failures = 0;
   while (result.evaluations < config.budget_evaluations) {
@@ -116,8 +216,10 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
       sigma_r *= 0.5;
       ++level;
       failures = 0;
+      if (refine && sigma_t < map.cell_size_m()) break;
     }
   }
+  if (refine) refine_match(map, points, prior, config, map.cell_size_m(), sigma_r, &result);
   return result;
 }
 

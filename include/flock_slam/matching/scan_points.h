@@ -17,6 +17,12 @@ struct ScanPointsConfig {
   double near_ahead_cos = 0.8;  // above this (and not ahead): near_ahead_weight; else |sin φ| + |cos φ|
   double near_ahead_weight = 2.0;
   double min_spacing_m = 0.0;   // drop a point closer than this to the last kept one
+  // > 0: consecutive points within this distance of the first of their run
+  // become one point, at their weighted centroid with the sum of their
+  // weights: the score changes only by the interpolation's curvature over
+  // that distance, while a dense lidar's near returns cost one evaluation
+  // each instead of many (docs/benchmarks.md, "Speed").
+  double merge_within_m = 0.0;
   double max_range_m = 0.0;     // > 0: ignore returns beyond
 };
 
