@@ -1,7 +1,7 @@
 # flock_slam: one Makefile for a fresh Debian 12 machine.
 #   make demo   - install, build, run the main job on the shipped data (out/demo/)
 #   make test   - install, build, run every test (GoogleTest, rostest, pytest)
-# Other targets: deps, build, test-arm64, bench, bench-pi, bench-robust, bench-live, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
+# Other targets: deps, build, test-arm64, bench, bench-pi, bench-speed, bench-robust, bench-live, bags, bench-odom, bench-slam, bench-filter, bench-relpose,
 #   bench-flock-sim, bench-flock-online, bench-flock-masters, bench-experiments, soak, fuzz, fuzz-corpus,
 #   screenshot, clean.
 
@@ -27,7 +27,7 @@ DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest procps iproute2 ethtool file
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)
 
-.PHONY: deps build test demo bench bench-pi bench-robust bench-live bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
+.PHONY: deps build test demo bench bench-pi bench-speed bench-robust bench-live bags bench-odom bench-slam bench-filter bench-relpose bench-flock-sim bench-flock-online bench-experiments \
   bench-flock-masters soak fuzz fuzz-corpus screenshot clean test-arm64
 
 deps:
@@ -61,6 +61,11 @@ bags: build
 bench: build
 	@scripts/install_deps.sh valgrind
 	@BENCH_SEEDS="$(or $(BENCH_SEEDS),1 2 3 4 5)" scripts/bench_all
+
+# Speed against accuracy: the default step against config/fast.yaml
+# (callgrind instructions, per-scan CPU, relations error; seeds 1-5, ~25 min).
+bench-speed: build
+	@BENCH_SEEDS="$(or $(BENCH_SEEDS),1 2 3 4 5)" scripts/bench_all speed
 
 # The Raspberry Pi budget alone (callgrind; ~30 min) into docs/benchmarks.md.
 bench-pi: build
