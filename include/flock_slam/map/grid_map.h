@@ -46,26 +46,6 @@ class GridMap {
   // Continuous cell coordinates: the point's position in cell units.
   double to_cells(double metres) const { return metres * inverse_cell_; }
 
-  // The cell, or a default (unknown) cell where nothing was ever written.
-  const Cell& at(int x, int y) const {
-    const int tx = (x >> kTileBits) - tile_x0_;
-    const int ty = (y >> kTileBits) - tile_y0_;
-    if (tx < 0 || ty < 0 || tx >= tiles_w_ || ty >= tiles_h_) return default_cell_;
-    const Tile* tile = tiles_[static_cast<std::size_t>(ty) * tiles_w_ + tx].get();
-    if (!tile) return default_cell_;
-    return tile->cells[((y & (kTileSize - 1)) << kTileBits) | (x & (kTileSize - 1))];
-  }
-
-  // The tile holding cell (x, y), or null where nothing was ever written.
-  const Tile* tile_of(int x, int y) const {
-    const int tx = (x >> kTileBits) - tile_x0_;
-    const int ty = (y >> kTileBits) - tile_y0_;
-    if (static_cast<unsigned>(tx) >= static_cast<unsigned>(tiles_w_) ||
-        static_cast<unsigned>(ty) >= static_cast<unsigned>(tiles_h_)) {
-      return nullptr;
-    }
-    return tiles_[static_cast<std::size_t>(ty) * tiles_w_ + tx].get();
-  }
   // A read-only view of the tile directory held in locals: the scorer's
   // inner loop reads through it (no member reloads, no calls).
   class Reader {
@@ -93,35 +73,8 @@ class GridMap {
   };
   Reader reader() const { return Reader(*this); }
 
-  // The cell every unwritten place holds (unknown).
-  const Cell& default_cell() const { return default_cell_; }
-
-  // The 2x2 block of cells (x, y), (x+1, y), (x, y+1), (x+1, y+1): one tile
-  // lookup when the block lies inside a tile (31 times in 32 per axis).
-  void quad(int x, int y, const Cell* out[4]) const {
-    constexpr int kMask = kTileSize - 1;
-    if ((x & kMask) != kMask && (y & kMask) != kMask) {
-      const int tx = (x >> kTileBits) - tile_x0_;
-      const int ty = (y >> kTileBits) - tile_y0_;
-      const Tile* tile = (tx < 0 || ty < 0 || tx >= tiles_w_ || ty >= tiles_h_)
-                             ? nullptr
-                             : tiles_[static_cast<std::size_t>(ty) * tiles_w_ + tx].get();
-      if (!tile) {
-        out[0] = out[1] = out[2] = out[3] = &default_cell_;
-        return;
-      }
-      const Cell* base = &tile->cells[((y & kMask) << kTileBits) | (x & kMask)];
-      out[0] = base;
-      out[1] = base + 1;
-      out[2] = base + kTileSize;
-      out[3] = base + kTileSize + 1;
-      return;
-    }
-    out[0] = &at(x, y);
-    out[1] = &at(x + 1, y);
-    out[2] = &at(x, y + 1);
-    out[3] = &at(x + 1, y + 1);
-  }
+  // The cell, or a default (unknown) cell where nothing was ever written.
+  const Cell& at(int x, int y) const { return reader().at(x, y); }
 
   // The cell for writing; allocates its tile (and grows the directory).
   Cell& mutable_at(int x, int y) {

@@ -52,25 +52,6 @@ inline bool read_block(const typename map::GridMap<Cell>::Reader& grid, int x, i
   return true;
 }
 
-// The fixed-point occupancy probability at (gx, gy) in cell units shifted by
-// half a cell (cell centres at integers), bilinearly interpolated.
-template <typename Cell>
-inline double bilinear_raw(const typename map::GridMap<Cell>::Reader& map, double gx, double gy) {
-  const int ix = fast_floor(gx), iy = fast_floor(gy);
-  const double fx = gx - ix, fy = gy - iy;
-  int r[4];
-  if (!read_block<Cell>(map, ix, iy, r)) return map.default_cell().raw_probability();
-  const double bottom = r[0] + (r[1] - r[0]) * fx;
-  const double top = r[2] + (r[3] - r[2]) * fx;
-  return bottom + (top - bottom) * fy;
-}
-
-template <typename Cell>
-inline double cell_probability(const map::GridMap<Cell>& map, double cx, double cy, bool bilinear) {
-  if (!bilinear) return map.at(fast_floor(cx), fast_floor(cy)).probability();
-  return bilinear_raw<Cell>(map.reader(), cx - 0.5, cy - 0.5) * kRawProbabilityScale;
-}
-
 template <typename Cell>
 double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear) {
   if (points.weight_sum <= 0.0) return 0.0;
