@@ -72,6 +72,7 @@ target_link_libraries(flock_slam_ros PUBLIC flock_slam_bag ${catkin_LIBRARIES})
 find_package(fastrtps REQUIRED)
 find_package(fastcdr REQUIRED)
 find_program(FASTDDSGEN fastddsgen REQUIRED)
+find_package(OpenSSL REQUIRED)  # a robot's certificate: whose it is (DDS Security)
 set(FLOCK_DDS_GEN ${CMAKE_CURRENT_BINARY_DIR}/dds_gen)
 set(FLOCK_DDS_GENERATED ${FLOCK_DDS_GEN}/FlockWire.cxx ${FLOCK_DDS_GEN}/FlockWire.h
   ${FLOCK_DDS_GEN}/FlockWirePubSubTypes.cxx ${FLOCK_DDS_GEN}/FlockWirePubSubTypes.h)
@@ -85,7 +86,7 @@ add_library(flock_slam_dds ${FLOCK_DDS_GENERATED} src/ros/dds/wire.cpp src/ros/d
 set_source_files_properties(${FLOCK_DDS_GEN}/FlockWire.cxx ${FLOCK_DDS_GEN}/FlockWirePubSubTypes.cxx
   PROPERTIES COMPILE_OPTIONS "-w")
 target_include_directories(flock_slam_dds PUBLIC ${FLOCK_DDS_GEN})
-target_link_libraries(flock_slam_dds PUBLIC flock_slam_ros fastrtps fastcdr)
+target_link_libraries(flock_slam_dds PUBLIC flock_slam_ros fastrtps fastcdr OpenSSL::Crypto)
 
 # --- Executables: one thin main each -----------------------------------------
 foreach(tool sim odom offline)
@@ -107,17 +108,20 @@ add_executable(flock_bench_relpose bench/relpose_bench.cpp)
 target_link_libraries(flock_bench_relpose flock_slam_ros)
 target_compile_definitions(flock_bench_relpose PRIVATE FLOCK_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# Nodes bind their TCP sockets to loopback when ROS_IP is (src/ros/loopback_only.cpp).
 foreach(node flock_slam_node scan_filter_node)
-  add_executable(${node} src/nodes/${node}.cpp)
+  add_executable(${node} src/nodes/${node}.cpp src/ros/loopback_only.cpp)
   target_link_libraries(${node} flock_slam_ros)
   install(TARGETS ${node} RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 endforeach()
 
 add_executable(flock_bench_dds bench/dds_exchange_bench.cpp)
 target_link_libraries(flock_bench_dds flock_slam_dds)
+add_executable(flock_dds_intruder bench/dds_intruder.cpp)  # a stranger on the flock's network (./flock masters --intruder)
+target_link_libraries(flock_dds_intruder flock_slam_dds)
 add_executable(flock_fuzz_corpus bench/fuzz/make_corpus.cpp)
 target_link_libraries(flock_fuzz_corpus flock_slam_dds)
-add_executable(flock_dds_link src/nodes/flock_dds_link.cpp)
+add_executable(flock_dds_link src/nodes/flock_dds_link.cpp src/ros/loopback_only.cpp)
 target_link_libraries(flock_dds_link flock_slam_dds)
 install(TARGETS flock_dds_link RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
@@ -167,6 +171,7 @@ if(CATKIN_ENABLE_TESTING)
   flock_gtest(fuzz_corpus_test test/ros/fuzz_corpus_test.cpp flock_slam_dds)
   flock_rostest(mit_stata flock_slam_ros flock_slam_node)
   flock_rostest(dds_link flock_slam_dds flock_dds_link)
+  flock_gtest(dds_security_test test/ros/dds_security_test.cpp flock_slam_dds)
   flock_rostest(live_replay flock_slam_ros flock_slam_node)
   add_dependencies(live_replay_test flock_offline)
   target_compile_definitions(live_replay_test PRIVATE ${FLOCK_TEST_DEFINITIONS} FLOCK_OFFLINE_EXE="$<TARGET_FILE:flock_offline>")

@@ -37,12 +37,14 @@
   <depend>fastcdr</depend>
   <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>fastddsgen</build_depend>
+  <depend>libssl-dev</depend>  <!-- a robot's certificate (DDS Security) -->
 
   <exec_depend>roscore</exec_depend>
   <exec_depend>roslaunch</exec_depend>
   <exec_depend>rospy</exec_depend>
   <exec_depend>rosnode</exec_depend>
   <exec_depend>rosbash</exec_depend>
+  <exec_depend>openssl</exec_depend>  <!-- ./flock keys -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

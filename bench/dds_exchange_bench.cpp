@@ -5,7 +5,9 @@
 // as flock_dds_link. scripts/flock_dds_bench runs the two in network
 // namespaces behind the delaying, lossy switch.
 //   flock_bench_dds --role echo|send --address IP --peer IP [--sizes-mb 0.25,0.5,1,2,4] [--repeats 5]
-//                   [--max-message-bytes 1400]
+//                   [--max-message-bytes 1400] [--security-dir DIR] [--domain D]
+// --security-dir: DDS Security on, with the flock folder of a robot named as
+// the role (./flock keys add FLOCK send / echo); off without it.
 
 #include <algorithm>
 #include <chrono>
@@ -29,7 +31,7 @@ using Clock = std::chrono::steady_clock;
 // A participant whose inbox collects what the other sends.
 struct Endpoint {
   explicit Endpoint(const flock_slam::ros_bridge::DdsLinkParams& p)
-      : me(p.agent_id), participant(p, [this](const flock_dds::Envelope& e) {
+      : me(p.agent_id), participant(p, [this](const flock_dds::Envelope& e, const std::string&) {
           if (e.sender() == me) return;
           std::lock_guard<std::mutex> lock(mutex);
           inbox.push_back(e);
@@ -60,7 +62,9 @@ int main(int argc, char** argv) {
   }
   flock_slam::ros_bridge::DdsLinkParams p;
   p.agent_id = role;
-  p.domain_id = 78;
+  p.domain_id = std::stoi(arg(argc, argv, "--domain", "78"));
+  p.security_dir = arg(argc, argv, "--security-dir", "");
+  p.security = !p.security_dir.empty();
   p.address = arg(argc, argv, "--address", "127.0.0.1");
   p.participant_index = role == "send" ? 0 : 1;
   p.peers = {arg(argc, argv, "--peer", "127.0.0.1")};

@@ -13,3 +13,5 @@ rendezvous_topic: /flock/rendezvous
 exchange_topic: /flock/exchange
 reports_topic: /flock/merge_reports
 presence_topic: /flock/presence
+security: "on"               # DDS Security (authentication, access control, AES-GCM); "off" only for loopback tests
+security_dir: ""             # the robot's flock folder (./flock keys add DIR ROBOT writes DIR/robots/ROBOT); required when on

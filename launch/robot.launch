@@ -8,7 +8,13 @@
        autosave_prefix and a restart resumes from it.
          ROS_MASTER_URI=http://127.0.0.1:11311 roslaunch -p 11311 flock_slam robot.launch agent:=robot1 participant_index:=0
          ROS_MASTER_URI=http://127.0.0.1:11312 roslaunch -p 11312 flock_slam robot.launch agent:=robot2 participant_index:=1
-       (docs/flock_dds.md: N robots on one machine or on N hosts). -->
+       (docs/flock_dds.md: N robots on one machine or on N hosts).
+       Security (a real flock): the link authenticates, checks permissions and
+       encrypts with the robot's flock folder (./flock keys add DIR NAME):
+         roslaunch flock_slam robot.launch agent:=robot1 security_dir:=/etc/flock/robot1 ...
+       security:=off (loopback tests only) runs unauthenticated, with a warning.
+       Every node of this file listens on ros_ip (127.0.0.1: only DDS crosses
+       hosts); start the master with ROS_IP=127.0.0.1 too (./flock does). -->
   <arg name="agent" default=""/>
   <arg name="scan_topic" default="scan"/>
   <arg name="base_frame" default="$(eval arg('agent') + '/base_link' if arg('agent') else 'base_link')"/>
@@ -34,7 +40,13 @@
   <arg name="participant_index" default="0"/>
   <arg name="peers" default="[127.0.0.1]"/>
   <arg name="max_message_bytes" default="65500"/>
+  <arg name="security" default="on"/>  <!-- on: security_dir required; off: no authentication, no encryption -->
+  <arg name="security_dir" default=""/>
+  <arg name="ros_ip" default="127.0.0.1"/>  <!-- what the nodes listen on and advertise -->
   <arg name="output" default="screen"/>
+
+  <env name="ROS_IP" value="$(arg ros_ip)"/>
+  <env name="ROS_HOSTNAME" value="$(arg ros_ip)"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
   <include unless="$(eval arg('agent') != '')" file="$(find flock_slam)/launch/slam.launch">
@@ -74,6 +86,8 @@
       <param name="participant_index" value="$(arg participant_index)"/>
       <rosparam param="peers" subst_value="true">$(arg peers)</rosparam>
       <param name="max_message_bytes" value="$(arg max_message_bytes)"/>
+      <param name="security" value="$(arg security)"/>
+      <param name="security_dir" value="$(arg security_dir)"/>
     </node>
   </group>
 </launch>

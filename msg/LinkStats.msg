@@ -10,6 +10,11 @@ uint64 rejected_oversized      # declared or actual payload above ~max_payload_m
 uint64 rejected_version        # wrong magic or wire version
 uint64 rejected_corrupted      # checksum mismatch, or a payload that does not decode as its kind
 uint64 rejected_unknown_kind
+uint64 rejected_sender         # sender is not the robot the DDS writer's partition (its permissions) names
+uint64 unauthenticated_participants  # DDS participants refused by authentication (no or a foreign certificate)
 uint64 send_failures           # DDS refused a write (e.g. history full)
+bool secure                    # DDS Security on (authentication, access control, encryption)
+string[] accepted_from         # senders whose envelopes were accepted ...
+uint64[] accepted_counts       # ... and how many of each
 string[] peers                 # agents whose heartbeats arrive
 string[] lost_peers            # agents whose heartbeats stopped (~presence_timeout_s)

@@ -19,6 +19,20 @@ OUT/masters.json.
                  drops it with probability --loss: robots "on separate
                  hosts" over a faulty network (needs root; made and removed
                  here). DDS then uses the veth address, 1400-byte datagrams.
+--secure         DDS Security on every link: a flock made in OUT/keys
+                 (scripts/flock_keys init + add robotK), each robot started
+                 with security_dir:= its folder. Without it: security:=off.
+--intruder       strangers on the flock's DDS domain for the whole run
+                 (flock_dds_intruder): one with no certificate, one with a
+                 certificate of another flock's CA, one with the folder of a
+                 robot revoked before the start, all listening and
+                 injecting heartbeats, rendezvous and merge reports (some
+                 under robot1's name), and a "forger", an enrolled robot
+                 (robot9) that sends under robot1's name. masters.json says
+                 what each received and what the robots accepted of it.
+--tamper P       --netns: the switch flips a bit in a fraction P of the
+                 datagrams (UDP checksum zeroed): only DDS Security or the
+                 envelope's CRC can tell.
 --kill robotK@exchange  the same, the moment robotK's first rendezvous is
                  announced on its master: its offer is on its way, the
                  peer computes and replies to a robot that is gone
@@ -110,7 +124,7 @@ class Robot:
         self.address = "10.77.0.%d" % (index + 1) if args.netns else "127.0.0.1"
         self.wrap = ["ip", "netns", "exec", self.netns] if self.netns else []
         self.env = dict(os.environ, ROS_MASTER_URI="http://127.0.0.1:%d" % self.port, ROS_IP="127.0.0.1",
-                        ROS_HOME=os.path.join(out, name + ".ros"))
+                        ROS_HOSTNAME="127.0.0.1", ROS_HOME=os.path.join(out, name + ".ros"))
         self.args, self.bag, self.rendezvous, self.out = args, bag, rendezvous, out
         self.prefix = os.path.join(out, name, "map")
         self.procs = {}
@@ -152,12 +166,14 @@ class Robot:
              "address:=" + self.address, "peers:=" + peers, "domain_id:=%d" % self.args.domain_id,
              "participant_index:=%d" % self.index, "use_sim_time:=true", "rendezvous_file:=" + self.rendezvous,
              "seed:=%d" % seed, "autosave_prefix:=" + self.prefix, "autosave_period_s:=%g" % self.args.autosave_s,
-             "max_message_bytes:=%d" % (1400 if self.netns else self.args.max_message_bytes),
-             "node_config:=" + self.args.node_config],
+             "max_message_bytes:=%d" % (lossy_datagram(self.args) if self.netns else self.args.max_message_bytes),
+             "node_config:=" + self.args.node_config] +
+            (["security_dir:=" + os.path.join(self.args.keys, "robots", self.name)] if self.args.secure
+             else ["security:=off"]),
             env=self.env, stdout=self._log("robot"), stderr=subprocess.STDOUT, start_new_session=True)
 
     def record_topics(self):
-        return ["/flock/merge_reports", "/flock/presence", "/%s/flock_slam/saved" % self.name,
+        return ["/flock/merge_reports", "/flock/presence", "/flock/rendezvous", "/%s/flock_slam/saved" % self.name,
                 "/%s/flock_dds_link/stats" % self.name, "/%s/flock_slam/pose" % self.name]
 
     def start_record(self):
@@ -201,7 +217,7 @@ def summarise(robots, out):
     summary = {}
     for r in robots:
         path = os.path.join(out, r.name + ".record.bag")
-        info = {"reports": [], "saves": [], "stats": None, "poses": 0, "presence_from": {}}
+        info = {"reports": [], "saves": [], "stats": None, "poses": 0, "presence_from": {}, "rendezvous_sources": {}}
         if os.path.exists(path):
             with rosbag.Bag(path) as bag:
                 for topic, m, t in bag.read_messages():
@@ -221,6 +237,8 @@ def summarise(robots, out):
                         info["poses"] += 1
                     elif topic == "/flock/presence":
                         info["presence_from"][m.agent_id] = info["presence_from"].get(m.agent_id, 0) + 1
+                    elif topic == "/flock/rendezvous":
+                        info["rendezvous_sources"][m.source] = info["rendezvous_sources"].get(m.source, 0) + 1
         summary[r.name] = info
     return summary
 
@@ -243,6 +261,11 @@ def main():
     ap.add_argument("--loss", type=float, default=0.1, help="--netns: probability a frame is dropped")
     ap.add_argument("--domain-id", type=int, default=-1,
                     help="the DDS domain (default: a random one in 1..200, away from other runs and real flocks)")
+    ap.add_argument("--secure", action="store_true", help="DDS Security on every link (a flock made in OUT/keys)")
+    ap.add_argument("--keys", help="--secure: an existing flock folder (./flock keys) with robot1..robotN enrolled")
+    ap.add_argument("--intruder", action="store_true",
+                    help="strangers (no certificate, another flock's CA, a revoked robot) and a forging robot on the domain")
+    ap.add_argument("--tamper", type=float, default=0.0, help="--netns: fraction of datagrams with a bit flipped")
     ap.add_argument("--check", action="store_true",
                     help="exit 1 unless every pair of the schedule merged on both sides and no link rejected anything")
     ap.add_argument("--ready-timeout", type=float, default=180.0,
@@ -273,7 +296,14 @@ def main():
         yaml.safe_dump(node_config, f)
     if args.domain_id < 0:
         args.domain_id = random.SystemRandom().randint(1, 200)
+    if args.tamper and not args.netns:
+        sys.exit("flock_masters: --tamper needs --netns (the switch tampers)")
+    names = ["robot%d" % (k + 1) for k in range(args.agents)]
+    if args.secure or args.intruder:
+        make_keys(args, out, names)
     args.peer_addresses = ["10.77.0.%d" % (k + 1) for k in range(args.agents)] if args.netns else ["127.0.0.1"]
+    strangers = intruders(args, out) if args.intruder else []
+    hosts = args.agents + len(strangers)
     robots = [Robot("robot%d" % (k + 1), k, args, bag, rendezvous, out) for k in range(args.agents)]
     for r in robots:  # a fresh run: no map saved by an earlier one to resume from
         shutil.rmtree(os.path.dirname(r.prefix), ignore_errors=True)
@@ -289,11 +319,11 @@ def main():
     if args.netns:
         if os.geteuid() != 0:
             sys.exit("flock_masters: --netns needs root (network namespaces)")
-        teardown_netns(args.agents)
-        switch = setup_netns(args.agents, args, out)
+        teardown_netns(hosts)
+        switch = setup_netns(hosts, args, out)
         time.sleep(0.5)
         if switch.poll() is not None:
-            teardown_netns(args.agents)
+            teardown_netns(hosts)
             sys.exit("flock_masters: the switch did not start")
     try:
         for r in robots:
@@ -328,6 +358,8 @@ def main():
                     fired.set()
             threading.Thread(target=trigger, daemon=True).start()
         wait_ready(robots, watch and victim, args.ready_timeout)
+        for x in strangers:
+            x.start()
         for r in robots:
             r.start_play()
         bag_start = read_bag_start(bag)
@@ -366,6 +398,8 @@ def main():
     finally:
         if watch and watch.poll() is None:
             watch.kill()
+        for x in strangers:  # first: what they received is theirs to write
+            x.stop()
         # Recorders first, while every link still hears every peer; then the
         # robots (they save on exit), then the masters.
         for what in ["play", "record", "robot", "core"]:
@@ -374,13 +408,16 @@ def main():
         if switch:
             switch.send_signal(signal.SIGTERM)
             switch.wait(timeout=10)
-            teardown_netns(args.agents)
+            teardown_netns(hosts)
     summary = {"bag": bag, "agents": args.agents, "seed": args.seed, "events": events,
                "robots": summarise(robots, out)}
     if args.netns and os.path.exists(os.path.join(out, "switch.json")):
         summary["switch"] = json.load(open(os.path.join(out, "switch.json")))
     for r in robots:  # saved on exit: whole
         summary["robots"][r.name]["map_file_at_exit"] = check_map_file(r.prefix + ".tbm")
+    summary["secure"] = args.secure
+    if strangers:
+        summary.update(intruder_summary(strangers, summary["robots"]))
     json.dump(summary, open(os.path.join(out, "masters.json"), "w"), indent=1)
     for name, info in summary["robots"].items():
         merged = sorted({tuple(sorted((x["agent"], x["peer"]))) for x in info["reports"] if x["accepted"]})
@@ -392,13 +429,18 @@ def main():
     for x in sorted(exchanges, key=lambda x: x["stamp"]):
         print("exchange %s <- %s: %.0f ms, %.2f MB in, %.2f MB out" % (x["agent"], x["peer"], x["exchange_ms"],
                                                                      x["bytes_received"] / 1e6, x["bytes_sent"] / 1e6))
+    if strangers:
+        print("intruders: %s" % json.dumps({k: summary["intruder"][k] for k in
+                                            ("received", "received_map_bytes", "accepted_by_robots")}))
+        print("forger: %s" % json.dumps({k: v for k, v in summary["forger"].items() if k != "by_robot"}))
     failures = verdict(summary, rendezvous)
     for f in failures:
         print("flock_masters: FAILED: " + f)
     if "switch" in summary:
         sw = summary["switch"]
-        print("switch: %d frames, %d dropped (%.1f %%), delay %.0f ms" %
-              (sw["received"], sw["dropped"], 100.0 * sw["dropped"] / max(1, sw["received"]), sw["delay_ms"]))
+        print("switch: %d frames, %d dropped (%.1f %%), %d tampered, delay %.0f ms" %
+              (sw["received"], sw["dropped"], 100.0 * sw["dropped"] / max(1, sw["received"]), sw.get("tampered", 0),
+               sw["delay_ms"]))
     return 1 if args.check and failures else 0
 
 
@@ -409,14 +451,136 @@ def verdict(summary, rendezvous_file):
     merged = {(x["agent"], x["peer"]) for info in summary["robots"].values() for x in info["reports"] if x["accepted"]}
     out = ["%s never merged %s" % (a, b) for p in sorted(pairs) for a, b in [p, p[::-1]] if (a, b) not in merged
            and a in summary["robots"] and b in summary["robots"]]
+    if "intruder" in summary:
+        x, f = summary["intruder"], summary["forger"]
+        if x["accepted_by_robots"] or f["accepted_by_robots"]:
+            out.append("the robots accepted %d messages of the strangers and %d forged ones" %
+                       (x["accepted_by_robots"], f["accepted_by_robots"]))
+        if x["received"] or x["received_map_bytes"]:
+            out.append("the strangers received %d envelopes, %d bytes of maps" % (x["received"], x["received_map_bytes"]))
+        for name in summary["robots"]:
+            if not f["rejected_sender"].get(name):
+                out.append("%s's link never refused the forger's envelopes" % name)
     for name, info in summary["robots"].items():
         stats = info["stats"] or {}
-        bad = {k: v for k, v in stats.items() if (k.startswith("rejected_") or k == "send_failures") and v}
+        expected = {"rejected_sender"} if "forger" in summary else set()  # the forger's: refused, as they must be
+        bad = {k: v for k, v in stats.items() if (k.startswith("rejected_") or k == "send_failures") and v
+               and k not in expected}
         if bad:
             out.append("%s's link: %s" % (name, bad))
         if not info["map_file_at_exit"]["loads"]:
             out.append("%s's map file at exit: %s" % (name, info["map_file_at_exit"]["why"]))
     return out
+
+
+KEYS = os.path.join(ROOT, "scripts", "flock_keys")
+FORGER = "robot9"
+
+
+def keys(*cmd):
+    subprocess.run([sys.executable, KEYS] + list(cmd), check=True, stdout=subprocess.DEVNULL)
+
+
+def make_keys(args, out, names):
+    """--secure: a flock in OUT/keys with the robots enrolled (or --keys). --intruder: another flock's robot
+    (OUT/keys_other), a robot enrolled and revoked before the start (its old folder in OUT/revoked_robot), and the
+    forger, enrolled."""
+    if args.keys:
+        args.keys = os.path.abspath(args.keys)
+        missing = [n for n in names if not os.path.isdir(os.path.join(args.keys, "robots", n))]
+        if missing:
+            sys.exit("flock_masters: --keys %s has no folder for %s" % (args.keys, " ".join(missing)))
+        if args.intruder:
+            sys.exit("flock_masters: --intruder makes its own flock: leave out --keys")
+        return
+    args.keys = os.path.join(out, "keys")
+    for d in ["keys", "keys_other", "revoked_robot"]:
+        shutil.rmtree(os.path.join(out, d), ignore_errors=True)
+    keys("init", args.keys, "--flock", "masters")
+    for n in names + ([FORGER, "robot8"] if args.intruder else []):
+        keys("add", args.keys, n)
+    if args.intruder:
+        shutil.copytree(os.path.join(args.keys, "robots", "robot8"), os.path.join(out, "revoked_robot"))
+        keys("revoke", args.keys, "robot8")
+        keys("init", os.path.join(out, "keys_other"), "--flock", "strangers")
+        keys("add", os.path.join(out, "keys_other"), "intruder_ca")
+
+
+def lossy_datagram(args):
+    """Datagram size behind the lossy switch: one frame each (1400), or with security the least that holds a DDS
+    Security handshake message (8192: six frames)."""
+    return 8192 if args.secure else 1400
+
+
+class Stranger:
+    """A flock_dds_intruder on the flock's domain (its own namespace with --netns)."""
+
+    def __init__(self, name, index, security_dir, forger, args, out):
+        self.name, self.forger, self.out = name, forger, out
+        host = args.agents + index
+        self.netns = "flr%d" % (host + 1) if args.netns else None
+        address = "10.77.0.%d" % (host + 1) if args.netns else "127.0.0.1"
+        exe = os.path.join(ROOT, ".ws", "devel", "lib", "flock_slam", "flock_dds_intruder")
+        self.json = os.path.join(out, "intruder_%s.json" % name)
+        self.cmd = (["ip", "netns", "exec", self.netns] if self.netns else []) + [
+            exe, "--agent", name, "--address", address, "--peers", ",".join(args.peer_addresses), "--domain",
+            str(args.domain_id), "--index", str(host), "--forge", "robot1", "--out", self.json,
+            "--max-message-bytes", str(lossy_datagram(args) if args.netns else 65500)] + (
+            ["--security-dir", security_dir] if security_dir else []) + (["--forger"] if forger else [])
+        self.proc = None
+
+    def start(self):
+        if os.path.exists(self.json):
+            os.remove(self.json)
+        self.proc = subprocess.Popen(self.cmd, stdout=subprocess.DEVNULL,
+                                     stderr=open(os.path.join(self.out, "intruder_%s.log" % self.name), "w"))
+
+    def stop(self):
+        if self.proc and self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+            try:
+                self.proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+    def report(self):
+        try:
+            return json.load(open(self.json))
+        except (OSError, ValueError) as error:
+            return {"error": "no report: %s" % error}
+
+
+def intruders(args, out):
+    """Three strangers and a forger (--intruder)."""
+    return [Stranger("intruder", 0, "", False, args, out),
+            Stranger("intruder_ca", 1, os.path.join(out, "keys_other", "robots", "intruder_ca"), False, args, out),
+            Stranger("robot8", 2, os.path.join(out, "revoked_robot"), False, args, out),
+            Stranger(FORGER, 3, os.path.join(args.keys, "robots", FORGER), True, args, out)]
+
+
+def intruder_summary(strangers, robots):
+    """What the strangers received and what of theirs the robots published on their masters (each injected
+    message names its stranger: heartbeat agent, rendezvous source "intruder:NAME", merge report agent)."""
+    def accepted(name, info):
+        return (info["presence_from"].get(name, 0) * (name != FORGER) + info["rendezvous_sources"].get("intruder:" + name, 0)
+                + sum(1 for x in info["reports"] if x["agent"] == name))
+    by = {}
+    for x in strangers:
+        report = x.report()
+        report["accepted_by_robot"] = {r: accepted(x.name, info) for r, info in robots.items()}
+        by[x.name] = report
+    others = [x.name for x in strangers if not x.forger]
+    forger = by[FORGER]
+    return {"intruder": {"received": sum(by[n].get("received", 0) for n in others),
+                         "received_map_bytes": sum(by[n].get("received_map_bytes", 0) for n in others),
+                         "accepted_by_robots": sum(sum(by[n]["accepted_by_robot"].values()) for n in others),
+                         "by_stranger": {n: by[n] for n in others}},
+            "forger": {"agent": FORGER, "sent": forger.get("sent", 0), "received": forger.get("received", 0),
+                       "accepted_by_robots": sum(forger["accepted_by_robot"].values()),
+                       "rejected_sender": {r: (info["stats"] or {}).get("rejected_sender", 0)
+                                           for r, info in robots.items()},
+                       "by_robot": forger["accepted_by_robot"]}}
 
 
 def sh(*cmd):
@@ -444,6 +608,7 @@ def setup_netns(agents, args, out):
                                                                          "flock_netem_switch"),
                              "--ports"] + ["flsw%d" % k for k in range(1, agents + 1)] +
                             ["--delay-ms", str(args.delay_ms), "--loss", str(args.loss), "--seed", str(args.seed),
+                             "--tamper", str(getattr(args, "tamper", 0.0)),
                              "--stats", os.path.join(out, "switch.json")])
 
 

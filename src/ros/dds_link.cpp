@@ -14,7 +14,13 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <openssl/pem.h>
+#include <openssl/x509.h>
+#include <sys/stat.h>
 
+#include <chrono>
+#include <cstdio>
+#include <memory>
 #include <random>
 #include <stdexcept>
 
@@ -45,7 +51,16 @@ DdsLinkParams read_dds_link_params(const ros::NodeHandle& pnh) {
   r.param("exchange_topic", &p.exchange_topic);
   r.param("reports_topic", &p.reports_topic);
   r.param("presence_topic", &p.presence_topic);
+  std::string security = p.security ? "on" : "off";
+  r.param("security", &security);
+  r.param("security_dir", &p.security_dir);
   r.refuse_unknown();
+  if (security != "on" && security != "off") throw std::runtime_error("~security must be \"on\" or \"off\", not '" + security + "'");
+  p.security = security == "on";
+  if (p.security && p.security_dir.empty()) {
+    throw std::runtime_error("~security_dir is required: the robot's flock folder (./flock keys add DIR " + p.agent_id +
+                             " writes DIR/robots/" + p.agent_id + "); security: off runs unauthenticated and unencrypted");
+  }
   if (p.agent_id.empty()) throw std::runtime_error("~agent_id is required (this robot's name in the flock)");
   if (p.domain_id < 0 || p.domain_id > 232) throw std::runtime_error("~domain_id must be in 0 .. 232");
   if (p.participant_index < 0 || p.participant_index > 119) throw std::runtime_error("~participant_index must be in 0 .. 119");
@@ -56,7 +71,40 @@ DdsLinkParams read_dds_link_params(const ros::NodeHandle& pnh) {
   Locator_t probe;
   if (!IPLocator::setIPv4(probe, p.address)) throw std::runtime_error("~address '" + p.address + "' is not an IPv4 address");
   if (p.peers.empty()) throw std::runtime_error("~peers must list at least one address (discovery is unicast only)");
+  if (p.security) {
+    const std::string robot = certificate_robot(p.security_dir);
+    if (robot != p.agent_id) {
+      throw std::runtime_error("~security_dir " + p.security_dir + " holds the certificate of '" + robot + "', not of '" +
+                               p.agent_id + "': the flock would refuse everything this robot sends");
+    }
+  }
   return p;
+}
+
+const char* const kSecurityFiles[6] = {"identity_ca.pem", "permissions_ca.pem", "governance.p7s",
+                                       "cert.pem",        "key.pem",            "permissions.p7s"};
+
+std::string certificate_robot(const std::string& dir) {
+  for (const char* name : kSecurityFiles) {
+    const std::string path = dir + "/" + name;
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) {
+      throw std::runtime_error("~security_dir: " + path + " is missing (a robot's folder from ./flock keys add has six files)");
+    }
+    if (std::string(name) == "key.pem" && (st.st_mode & 077) != 0) {
+      throw std::runtime_error("~security_dir: " + path + " is readable by others (chmod 600 it)");
+    }
+  }
+  const std::string cert_path = dir + "/cert.pem";
+  std::unique_ptr<FILE, int (*)(FILE*)> file(std::fopen(cert_path.c_str(), "r"), &std::fclose);
+  if (!file) throw std::runtime_error("~security_dir: cannot read " + cert_path);
+  std::unique_ptr<X509, void (*)(X509*)> cert(PEM_read_X509(file.get(), nullptr, nullptr, nullptr), &X509_free);
+  if (!cert) throw std::runtime_error("~security_dir: " + cert_path + " is not a PEM certificate");
+  char cn[256] = {0};
+  if (X509_NAME_get_text_by_NID(X509_get_subject_name(cert.get()), NID_commonName, cn, sizeof(cn)) <= 0) {
+    throw std::runtime_error("~security_dir: " + cert_path + " has no CN in its subject");
+  }
+  return cn;
 }
 
 namespace {
@@ -91,6 +139,14 @@ std::vector<Locator_t> peer_locators(const DdsLinkParams& p) {
 }  // namespace
 
 fdds::DomainParticipantQos participant_qos(const DdsLinkParams& params) {
+  if (params.security && params.max_message_bytes < kSecureMinMessageBytes) {
+    // Fast DDS sends each handshake message in one datagram, unfragmented.
+    throw std::runtime_error("with security on, ~max_message_bytes must be at least " +
+                             std::to_string(kSecureMinMessageBytes) + " (not " +
+                             std::to_string(params.max_message_bytes) +
+                             "): DDS Security's handshake (certificate, permissions, DH key, signature: ~5.2 kB) "
+                             "travels in one datagram");
+  }
   fdds::DomainParticipantQos pqos;
   pqos.name("flock_slam/" + params.agent_id);
   // Only UDP on ~address: no shared memory, no other interface, no multicast.
@@ -113,6 +169,20 @@ fdds::DomainParticipantQos participant_qos(const DdsLinkParams& params) {
   // A robot that vanishes is dropped by its peers within the lease.
   pqos.wire_protocol().builtin.discovery_config.leaseDuration = eprosima::fastrtps::Duration_t(10, 0);
   pqos.wire_protocol().builtin.discovery_config.leaseDuration_announcementperiod = eprosima::fastrtps::Duration_t(1, 0);
+  if (params.security) {
+    // DDS Security's builtin plugins with the robot's flock folder (./flock keys add).
+    const std::string file = "file://" + params.security_dir + "/";
+    auto& props = pqos.properties().properties();
+    props.emplace_back("dds.sec.auth.plugin", "builtin.PKI-DH");
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_ca", file + "identity_ca.pem");
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.identity_certificate", file + "cert.pem");
+    props.emplace_back("dds.sec.auth.builtin.PKI-DH.private_key", file + "key.pem");
+    props.emplace_back("dds.sec.access.plugin", "builtin.Access-Permissions");
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions_ca", file + "permissions_ca.pem");
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + "governance.p7s");
+    props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
+    props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+  }
   return pqos;
 }
 
@@ -153,23 +223,80 @@ fdds::DataReaderQos data_reader_qos(bool reliable) {
   return q;
 }
 
+void FlockParticipant::Discovery::on_publisher_discovery(fdds::DomainParticipant*,
+                                                         eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) {
+  using eprosima::fastrtps::rtps::WriterDiscoveryInfo;
+  std::lock_guard<std::mutex> lock(mutex);
+  if (info.status == WriterDiscoveryInfo::REMOVED_WRITER) {
+    partitions.erase(info.info.guid());
+    return;
+  }
+  // A flock writer has one partition, its robot's name (a wildcard or several: no robot's).
+  const auto names = info.info.m_qos.m_partition.getNames();
+  std::string name = names.size() == 1 ? names.front() : std::string();
+  if (name.find_first_of("*?[]") != std::string::npos) name.clear();
+  partitions[info.info.guid()] = name;
+  changed.notify_all();
+}
+
+void FlockParticipant::Discovery::onParticipantAuthentication(
+    fdds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) {
+  if (info.status == eprosima::fastrtps::rtps::ParticipantAuthenticationInfo::UNAUTHORIZED_PARTICIPANT) {
+    ++unauthenticated;
+  }
+}
+
+std::string FlockParticipant::Discovery::writer_partition(const eprosima::fastrtps::rtps::GUID_t& writer) {
+  std::unique_lock<std::mutex> lock(mutex);
+  // Discovery reports a writer on another thread; in the rare case a sample overtakes the report, wait for it.
+  changed.wait_for(lock, std::chrono::seconds(1), [&] { return partitions.count(writer) > 0; });
+  const auto it = partitions.find(writer);
+  return it == partitions.end() ? std::string() : it->second;
+}
+
 FlockParticipant::FlockParticipant(const DdsLinkParams& params, Handler on_data, Handler on_presence)
-    : on_data_(std::move(on_data)), on_presence_(std::move(on_presence)), type_(new flock_dds::EnvelopePubSubType()) {
+    : own_partition_(params.agent_id),
+      on_data_(std::move(on_data)),
+      on_presence_(std::move(on_presence)),
+      type_(new flock_dds::EnvelopePubSubType()) {
   const int port = discovery_port(params.domain_id, params.participant_index);
+  fdds::StatusMask discovery_only = fdds::StatusMask::none();
   participant_ = fdds::DomainParticipantFactory::get_instance()->create_participant(
-      static_cast<fdds::DomainId_t>(params.domain_id), participant_qos(params));
+      static_cast<fdds::DomainId_t>(params.domain_id), participant_qos(params), &discovery_, discovery_only);
   if (!participant_) {
     throw std::runtime_error("cannot create the DDS participant on " + params.address + ":" + std::to_string(port) +
-                             " (port taken by another robot? give each a ~participant_index)");
+                             (params.security ? " (port taken, or the flock folder " + params.security_dir +
+                                                    " refused by DDS Security: see its log)"
+                                              : " (port taken by another robot? give each a ~participant_index)"));
   }
+  own_prefix_ = participant_->guid().guidPrefix;
+  try {
+    create_entities(params);
+  } catch (...) {
+    // The destructor does not run for a constructor that throws.
+    participant_->delete_contained_entities();
+    fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+    throw;
+  }
+}
+
+void FlockParticipant::create_entities(const DdsLinkParams& params) {
   type_.register_type(participant_);
-  fdds::Publisher* publisher = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
-  fdds::Subscriber* subscriber = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  // Each robot writes in its own partition (with security, the only one its permissions allow) and reads all.
+  fdds::PublisherQos pub_qos = fdds::PUBLISHER_QOS_DEFAULT;
+  pub_qos.partition().push_back(params.agent_id.c_str());
+  fdds::SubscriberQos sub_qos = fdds::SUBSCRIBER_QOS_DEFAULT;
+  sub_qos.partition().push_back("*");
+  fdds::Publisher* publisher = participant_->create_publisher(pub_qos);
+  fdds::Subscriber* subscriber = participant_->create_subscriber(sub_qos);
   fdds::Topic* data = participant_->create_topic("flock/data", type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
   if (!publisher || !subscriber || !data) throw std::runtime_error("cannot create the DDS topics");
   data_writer_ = publisher->create_datawriter(data, data_writer_qos(true));
   data_reader_ = subscriber->create_datareader(data, data_reader_qos(true), this);
-  if (!data_writer_ || !data_reader_) throw std::runtime_error("cannot create the DDS readers and writers");
+  if (!data_writer_ || !data_reader_) {
+    throw std::runtime_error("cannot create the DDS readers and writers" +
+                             std::string(params.security ? " (do the permissions allow partition '" + params.agent_id + "'?)" : ""));
+  }
   if (on_presence_) {
     fdds::Topic* presence = participant_->create_topic("flock/presence", type_.get_type_name(), fdds::TOPIC_QOS_DEFAULT);
     if (!presence) throw std::runtime_error("cannot create the DDS topics");
@@ -205,7 +332,9 @@ void FlockParticipant::on_data_available(fdds::DataReader* reader) {
   flock_dds::Envelope envelope;
   fdds::SampleInfo info;
   while (reader->take_next_sample(&envelope, &info) == ReturnCode_t::RETCODE_OK) {
-    if (info.valid_data) handle(envelope);
+    if (!info.valid_data) continue;
+    const auto& writer = info.sample_identity.writer_guid();
+    handle(envelope, writer.guidPrefix == own_prefix_ ? own_partition_ : discovery_.writer_partition(writer));
   }
 }
 
@@ -224,7 +353,12 @@ DdsLink::DdsLink(ros::NodeHandle nh, ros::NodeHandle private_nh, DdsLinkParams p
   stats_pub_ = private_nh_.advertise<flock_slam::LinkStats>("stats", 1, true);
   // After the publishers (what arrives is published at once), before the
   // subscribers (what they get is written to it).
-  const auto in = [this](const flock_dds::Envelope& e) { on_envelope(e); };
+  if (!params_.security) {
+    ROS_WARN("flock_dds_link: security is off: no authentication, no access control, no encryption; anyone on %s's "
+             "network who speaks the flock's IDL can read and inject maps (loopback tests only)", params_.address.c_str());
+  }
+  stats_.secure = params_.security;
+  const auto in = [this](const flock_dds::Envelope& e, const std::string& writer_robot) { on_envelope(e, writer_robot); };
   dds_ = std::make_unique<FlockParticipant>(params_, in, in);
   rendezvous_sub_ = nh_.subscribe(params_.rendezvous_topic, 50, &DdsLink::on_rendezvous, this);
   exchange_sub_ = nh_.subscribe(params_.exchange_topic, 20, &DdsLink::on_exchange, this);
@@ -233,8 +367,9 @@ DdsLink::DdsLink(ros::NodeHandle nh, ros::NodeHandle private_nh, DdsLinkParams p
   stats_timer_ = nh_.createWallTimer(ros::WallDuration(1.0), &DdsLink::publish_stats, this);
   std::string peers;
   for (const std::string& peer : params_.peers) peers += (peers.empty() ? "" : ", ") + peer;
-  ROS_INFO("flock_dds_link: agent '%s' on DDS domain %d at %s:%d (unicast only), peers %s", params_.agent_id.c_str(),
-           params_.domain_id, params_.address.c_str(), port, peers.c_str());
+  ROS_INFO("flock_dds_link: agent '%s' on DDS domain %d at %s:%d (unicast only), peers %s, security %s",
+           params_.agent_id.c_str(), params_.domain_id, params_.address.c_str(), port, peers.c_str(),
+           params_.security ? ("on (" + params_.security_dir + ")").c_str() : "OFF");
 }
 
 DdsLink::~DdsLink() {
@@ -272,9 +407,24 @@ void DdsLink::forward(const ros::MessageEvent<M const>& event, dds::Kind kind, c
   stats_.bytes_sent += envelope.payload().size();
 }
 
-void DdsLink::on_envelope(const flock_dds::Envelope& envelope) {
+void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string& writer_robot) {
   if (envelope.link_nonce() == nonce_) return;  // our own, matched by our own reader
   if (!envelope.target().empty() && envelope.target() != params_.agent_id) return;  // another robot's
+  if (envelope.sender() != writer_robot) {
+    // With security the writer's partition is the robot its permissions name: nobody sends as another robot.
+    flock_slam::LinkStats snapshot;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.rejected_sender;
+      stats_.header.stamp = ros::Time::now();
+      snapshot = stats_;
+    }
+    ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected an envelope claiming sender '%s' from the DDS writer of '%s' "
+                      "(%lu such so far)", envelope.sender().c_str(), writer_robot.empty() ? "(unknown)" : writer_robot.c_str(),
+                      static_cast<unsigned long>(snapshot.rejected_sender));
+    stats_pub_.publish(snapshot);
+    return;
+  }
   dds::Decoded decoded;
   std::string why;
   const dds::Verdict verdict = dds::accept(envelope, limits_, &decoded, &why);
@@ -285,6 +435,7 @@ void DdsLink::on_envelope(const flock_dds::Envelope& envelope) {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     ++stats_.received;
+    ++accepted_from_[envelope.sender()];
     stats_.bytes_received += envelope.payload().size();
     if (decoded.kind == dds::Kind::kPresence) {
       const std::string& peer = decoded.presence.agent_id;
@@ -329,6 +480,13 @@ void DdsLink::publish_stats(const ros::WallTimerEvent&) {
     const ros::WallTime now = ros::WallTime::now();
     stats_.peers.clear();
     stats_.lost_peers.clear();
+    stats_.accepted_from.clear();
+    stats_.accepted_counts.clear();
+    for (const auto& [sender, count] : accepted_from_) {
+      stats_.accepted_from.push_back(sender);
+      stats_.accepted_counts.push_back(count);
+    }
+    stats_.unauthenticated_participants = dds_->unauthenticated();
     for (const auto& [peer, heard] : last_heard_) {
       const bool lost = (now - heard).toSec() > params_.presence_timeout_s;
       if (lost && !lost_[peer]) ROS_WARN("flock_dds_link: peer '%s' lost (no heartbeat for %.1f s)", peer.c_str(), (now - heard).toSec());

@@ -76,6 +76,20 @@ def test_flock_robot_launch_brings_up_slam_handler_link_and_persistence():
     assert params["/robot2/flock_dds_link/peers"] == ["10.0.0.1", "10.0.0.2"]
     assert params["/robot2/flock_dds_link/address"] == "10.0.0.2"
     assert params["/robot2/flock_dds_link/max_payload_mb"] > 0  # config/dds_link.yaml loaded
+    # Secure by default: the link refuses to start without the robot's flock folder (or security:=off).
+    assert params["/robot2/flock_dds_link/security"] == "on"
+    assert params["/robot2/flock_dds_link/security_dir"] == ""
+    # Only DDS crosses hosts: every node listens on and advertises loopback.
+    for node in nodes:
+        env = dict(node.env_args)
+        assert env.get("ROS_IP") == "127.0.0.1" and env.get("ROS_HOSTNAME") == "127.0.0.1", (node.type, env)
+
+
+def test_robot_launch_passes_the_flock_folder_and_security_off():
+    params, _ = load("robot.launch", ["agent:=robot1", "security_dir:=/etc/flock/robot1"])
+    assert params["/robot1/flock_dds_link/security_dir"] == "/etc/flock/robot1"
+    params, _ = load("robot.launch", ["agent:=robot1", "security:=off"])
+    assert params["/robot1/flock_dds_link/security"] == "off"
 
 
 def test_mit_stata_launch_fits_the_sequences_layout():

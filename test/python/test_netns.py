@@ -14,8 +14,9 @@ import pytest
 from test_masterless import BAG, ROOT, assert_links_clean, assert_pairs_merged
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
+def masters_in_netns(tmp_path_factory, name, *flags):
+    """scripts/flock_masters --netns on the three robots of the bag with `flags`: its masters.json (and stdout), or a
+    skip where network namespaces cannot be used."""
     if os.geteuid() != 0:
         pytest.skip("network namespaces need root")
     # Making one is not enough: entering it remounts / (fails in a chroot).
@@ -25,14 +26,19 @@ def run(tmp_path_factory):
     subprocess.run(["ip", "netns", "del", "flprobe"], capture_output=True)
     if probe.returncode != 0:
         pytest.skip("cannot use a network namespace here: " + probe.stderr.strip())
-    out = tmp_path_factory.mktemp("netns")
+    out = tmp_path_factory.mktemp(name)
     proc = subprocess.run([os.path.join(ROOT, "scripts", "flock_masters"), "--bag", BAG, "--agents", "3",
-                           "--seed", "1", "--netns", "--delay-ms", "50", "--loss", "0.1", "--out", str(out)],
-                          capture_output=True, text=True, timeout=600)
+                           "--seed", "1", "--netns", "--out", str(out)] + list(flags),
+                          capture_output=True, text=True, timeout=900)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     summary = json.load(open(os.path.join(out, "masters.json")))
     summary["stdout"] = proc.stdout
     return summary
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    return masters_in_netns(tmp_path_factory, "netns", "--delay-ms", "50", "--loss", "0.1")
 
 
 def test_the_switch_dropped_a_tenth_and_delayed(run):

@@ -46,12 +46,14 @@ DEBIAN = {
     "iproute2": {"iproute2"},
     "ethtool": {"ethtool"},
     "file": {"file"},
+    "libssl-dev": {"libssl-dev"},
+    "openssl": {"openssl"},
 }
 TOOLCHAIN = {"g++", "make", "cmake"}
 # find_package() name -> the rosdep key that provides it.
 CMAKE = {"catkin": "catkin", "rostest": "rostest", "yaml-cpp": "yaml-cpp", "Eigen3": "eigen",
          "nlohmann_json": "nlohmann-json-dev", "OpenCV": "libopencv-dev", "fastrtps": "fastrtps",
-         "fastcdr": "fastcdr"}
+         "fastcdr": "fastcdr", "OpenSSL": "libssl-dev"}
 
 
 def package_keys():

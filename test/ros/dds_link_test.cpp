@@ -33,7 +33,7 @@ bool wait_for(const std::function<bool()>& done, double seconds) {
 
 class Injector {
  public:
-  Injector() : participant_(params(), [this](const flock_dds::Envelope& e) {
+  Injector() : participant_(params(), [this](const flock_dds::Envelope& e, const std::string&) {
     if (e.sender() == "injector") return;
     std::lock_guard<std::mutex> lock(mutex);
     received.push_back(e);
@@ -49,6 +49,7 @@ class Injector {
     p.agent_id = "injector";
     p.domain_id = 77;
     p.participant_index = 1;
+    p.security = false;  // as the link under test (dds_link.test): the sender check is the same either way
     return p;
   }
   flock_slam::ros_bridge::FlockParticipant participant_;
@@ -57,8 +58,9 @@ class Injector {
 std::uint64_t injected = 0;  // the injector's sequence numbers, in the link's log lines
 
 template <typename M>
-flock_dds::Envelope envelope(Kind kind, const M& message, const std::string& target = "") {
-  return flock_slam::dds::wrap(kind, message, "injector", target, 42, ++injected);
+flock_dds::Envelope envelope(Kind kind, const M& message, const std::string& target = "",
+                             const std::string& sender = "injector") {
+  return flock_slam::dds::wrap(kind, message, sender, target, 42, ++injected);
 }
 
 flock_slam::Rendezvous rendezvous(const std::string& source) {
@@ -171,6 +173,10 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
   injector.send(e), ++bad;
   // Not for this robot: ignored, neither published nor counted.
   injector.send(envelope(Kind::kExchange, offer, "robot7"));
+  // Well formed, but sent as another robot from the injector's DDS writer
+  // (its partition, with security the robot its permissions name): refused.
+  injector.send(envelope(Kind::kRendezvous, rendezvous("forged"), "", "robot0"));
+  injector.send(envelope(Kind::kExchange, offer, "robot1", "robot0"));
   // And a good one after all that: the link is still working.
   injector.send(envelope(Kind::kRendezvous, rendezvous("after")));
 
@@ -178,7 +184,8 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
     std::lock_guard<std::mutex> lock(local.mutex);
     return local.have_stats && local.rendezvous.size() >= 2 && local.rendezvous.back().source == "after" &&
            local.stats.rejected_truncated + local.stats.rejected_oversized + local.stats.rejected_version +
-                   local.stats.rejected_corrupted + local.stats.rejected_unknown_kind >= static_cast<std::uint64_t>(bad);
+                   local.stats.rejected_corrupted + local.stats.rejected_unknown_kind >= static_cast<std::uint64_t>(bad) &&
+           local.stats.rejected_sender >= 2;
   }, 20.0));
   ros::WallDuration(1.5).sleep();  // the rosout lines and a last stats message
   std::lock_guard<std::mutex> lock(local.mutex);
@@ -187,6 +194,10 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
   EXPECT_EQ(local.stats.rejected_version, 3u);
   EXPECT_EQ(local.stats.rejected_corrupted, 2u);
   EXPECT_EQ(local.stats.rejected_unknown_kind, 1u);
+  EXPECT_EQ(local.stats.rejected_sender, 2u);
+  EXPECT_FALSE(local.stats.secure);
+  ASSERT_EQ(local.stats.accepted_from, std::vector<std::string>{"injector"});
+  EXPECT_EQ(local.stats.accepted_counts, std::vector<std::uint64_t>{3u});
   EXPECT_EQ(local.rejection_lines.size(), static_cast<std::size_t>(bad)) << "one log line per rejected message";
   ASSERT_EQ(local.rendezvous.size(), 2u) << "only the good rendezvous reach the master";
   EXPECT_EQ(local.rendezvous[1].source, "after");

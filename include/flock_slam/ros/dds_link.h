@@ -11,8 +11,19 @@
 // oversized, corrupted: counted on ~stats, one log line each); a link drops
 // its own envelopes and those addressed to another agent; the messages it
 // publishes on its master are not sent back out.
+//
+// Security (docs/flock_dds.md, "A flock no stranger can join"): with
+// ~security on (the default) the participant uses DDS Security's builtin
+// plugins with the robot's flock folder ~security_dir (./flock keys add):
+// PKI-DH authentication, Access-Permissions, AES-GCM-GMAC. Every robot
+// publishes in the DDS partition named after itself, which its signed
+// permissions allow and no other robot's do, and reads all partitions: an
+// envelope whose sender is not the partition of the DDS writer it came from
+// is dropped and counted (rejected_sender), from an enrolled robot too.
+// ~security off (tests on loopback) is logged as a warning.
 #pragma once
 
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/domain/qos/DomainParticipantQos.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/publisher/DataWriter.hpp>
@@ -22,6 +33,7 @@
 #include <ros/ros.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <functional>
 #include <map>
 #include <memory>
@@ -52,7 +64,21 @@ struct DdsLinkParams {
   std::string exchange_topic = "/flock/exchange";
   std::string reports_topic = "/flock/merge_reports";
   std::string presence_topic = "/flock/presence";
+  bool security = true;            // ~security: "on" (default) or "off" (no authentication, no encryption)
+  std::string security_dir;        // the robot's flock folder: identity_ca.pem, permissions_ca.pem,
+                                   // governance.p7s, cert.pem, key.pem, permissions.p7s
 };
+
+// With security, a datagram must hold a whole DDS Security handshake
+// message (Fast DDS 2.9 does not fragment them; ~5.2 kB measured).
+constexpr int kSecureMinMessageBytes = 8192;
+
+// The six files of a robot's flock folder, and the robot name its
+// certificate is for (the subject's CN). Throws std::runtime_error when a
+// file is missing or unreadable, the key is readable by others, or the
+// certificate does not parse.
+extern const char* const kSecurityFiles[6];
+std::string certificate_robot(const std::string& security_dir);
 
 // Reads ~parameters; throws std::runtime_error on a bad value.
 DdsLinkParams read_dds_link_params(const ros::NodeHandle& private_nh);
@@ -70,10 +96,13 @@ eprosima::fastdds::dds::DataReaderQos data_reader_qos(bool reliable);
 // One DDS participant of the flock (participant_qos) with a reliable
 // writer and reader on "flock/data", and with `on_presence`, a best-effort
 // pair on "flock/presence": the link's, a test injector's, a bench's.
-// The handlers run on Fast DDS's listener thread.
+// It writes in the partition params.agent_id and reads every partition.
+// The handlers run on Fast DDS's listener thread, with the partition of the
+// DDS writer the sample came from (with security: the robot the permissions
+// CA allowed to write there; "" if unknown).
 class FlockParticipant : public eprosima::fastdds::dds::DataReaderListener {
  public:
-  using Handler = std::function<void(const flock_dds::Envelope&)>;
+  using Handler = std::function<void(const flock_dds::Envelope&, const std::string& writer_robot)>;
   FlockParticipant(const DdsLinkParams& params, Handler on_data, Handler on_presence = nullptr);
   ~FlockParticipant() override;
   FlockParticipant(const FlockParticipant&) = delete;
@@ -81,10 +110,28 @@ class FlockParticipant : public eprosima::fastdds::dds::DataReaderListener {
 
   bool write(const flock_dds::Envelope& envelope, bool presence = false);  // false: DDS refused it
   bool peer_matched() const;  // another participant's reader and writer on "flock/data" match ours
+  // Remote participants whose authentication failed (no certificate, another CA, no permissions).
+  std::uint64_t unauthenticated() const { return discovery_.unauthenticated.load(); }
 
   void on_data_available(eprosima::fastdds::dds::DataReader* reader) override;
 
  private:
+  void create_entities(const DdsLinkParams& params);
+  // Remote writers' partitions as discovery reports them, and failed authentications.
+  struct Discovery : eprosima::fastdds::dds::DomainParticipantListener {
+    void on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
+    void onParticipantAuthentication(eprosima::fastdds::dds::DomainParticipant*,
+                                     eprosima::fastrtps::rtps::ParticipantAuthenticationInfo&& info) override;
+    std::string writer_partition(const eprosima::fastrtps::rtps::GUID_t& writer);  // waits up to 1 s
+    std::mutex mutex;
+    std::condition_variable changed;
+    std::map<eprosima::fastrtps::rtps::GUID_t, std::string> partitions;
+    std::atomic<std::uint64_t> unauthenticated{0};
+  };
+  Discovery discovery_;
+  std::string own_partition_;
+  eprosima::fastrtps::rtps::GuidPrefix_t own_prefix_;
   Handler on_data_, on_presence_;
   eprosima::fastdds::dds::TypeSupport type_;
   eprosima::fastdds::dds::DomainParticipant* participant_ = nullptr;
@@ -103,7 +150,7 @@ class DdsLink {
   DdsLink& operator=(const DdsLink&) = delete;
 
   // From the DDS listener: an envelope as it arrived.
-  void on_envelope(const flock_dds::Envelope& envelope);
+  void on_envelope(const flock_dds::Envelope& envelope, const std::string& writer_robot);
 
  private:
   void on_rendezvous(const ros::MessageEvent<flock_slam::Rendezvous const>& event);
@@ -130,6 +177,7 @@ class DdsLink {
   flock_slam::LinkStats stats_;
   std::map<std::string, ros::WallTime> last_heard_;  // by peer agent
   std::map<std::string, bool> lost_;
+  std::map<std::string, std::uint64_t> accepted_from_;  // by sender
 };
 
 }  // namespace flock_slam::ros_bridge
