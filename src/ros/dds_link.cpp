@@ -182,6 +182,7 @@ fdds::DomainParticipantQos participant_qos(const DdsLinkParams& params) {
     props.emplace_back("dds.sec.access.builtin.Access-Permissions.governance", file + "governance.p7s");
     props.emplace_back("dds.sec.access.builtin.Access-Permissions.permissions", file + "permissions.p7s");
     props.emplace_back("dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC");
+    props.emplace_back("dds.sec.crypto.keysize", "128");  // AES-128-GCM: a third cheaper than 256 where AES is software (a Pi 3)
   }
   return pqos;
 }

@@ -69,7 +69,7 @@ def test_ca_keys_are_private_and_governance_refuses_strangers(flock):
     assert mode(os.path.join(flock, "ca")) == 0o700
     gov = open(os.path.join(flock, "governance.xml")).read()
     assert "<allow_unauthenticated_participants>false</allow_unauthenticated_participants>" in gov
-    assert "<rtps_protection_kind>ENCRYPT</rtps_protection_kind>" in gov
+    assert "<rtps_protection_kind>ENCRYPT_WITH_ORIGIN_AUTHENTICATION</rtps_protection_kind>" in gov
     assert "<enable_write_access_control>true</enable_write_access_control>" in gov
 
 
