@@ -85,6 +85,8 @@ const char* const kSecurityFiles[6] = {"identity_ca.pem", "permissions_ca.pem", 
                                        "cert.pem",        "key.pem",            "permissions.p7s"};
 
 std::string certificate_robot(const std::string& dir) {
+  // Fast DDS reads the files by URI (file://...), relative to whatever directory the node runs in.
+  if (dir.empty() || dir[0] != '/') throw std::runtime_error("~security_dir must be an absolute path, not '" + dir + "'");
   for (const char* name : kSecurityFiles) {
     const std::string path = dir + "/" + name;
     struct stat st {};

@@ -232,6 +232,7 @@ TEST_F(DdsSecurity, AFlockFolderMustBeWholeAndItsKeyPrivate) {
   ASSERT_EQ(std::remove((copy + "/permissions.p7s").c_str()), 0);
   EXPECT_THROW(certificate_robot(copy), std::runtime_error) << "no permissions";
   EXPECT_THROW(certificate_robot(dir_ + "/nonexistent"), std::runtime_error);
+  EXPECT_THROW(certificate_robot("flock/robots/robot1"), std::runtime_error) << "a relative folder";
   // A datagram too small for a handshake message: refused at once, not a flock that never forms.
   DdsLinkParams p;
   p.agent_id = "robot1";

@@ -76,7 +76,7 @@ constexpr int kSecureMinMessageBytes = 8192;
 // The six files of a robot's flock folder, and the robot name its
 // certificate is for (the subject's CN). Throws std::runtime_error when a
 // file is missing or unreadable, the key is readable by others, or the
-// certificate does not parse.
+// certificate does not parse, or the folder is not an absolute path.
 extern const char* const kSecurityFiles[6];
 std::string certificate_robot(const std::string& security_dir);
 
