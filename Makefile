@@ -128,11 +128,15 @@ bench-flock-masters: build
 
 # Faults at length: the loopback flock with robot2 killed mid-exchange, the
 # flock in network namespaces (50 ms, 10 % loss) with robot3 killed
-# mid-exchange, and the exchange time against map size (root; ~6 min).
+# mid-exchange, the secure flock with strangers, and the exchange time against
+# map size: security off with 1400-byte datagrams at 50 ms / 10 %, off and on
+# with 8192 at 20 ms / 2 % (root; ~12 min).
 soak: build
 	@./flock masters --bag bags/sim_three.bag --agents 3 --kill robot2@exchange --check --out out/soak/loopback
 	@./flock masters --bag bags/sim_three.bag --agents 3 --netns --kill robot3@exchange --check --out out/soak/netns
-	@./flock dds_bench --out out/soak/dds_exchange
+	@./flock masters --bag bags/sim_three.bag --agents 3 --secure --intruder --check --out out/soak/secure
+	@./flock dds_bench --security off --max-message-bytes 1400 --out out/soak/dds_exchange
+	@./flock dds_bench --delay-ms 20 --loss 0.02 --out out/soak/dds_security
 
 # The map-decoder fuzz target (libFuzzer, ASan + UBSan) for FUZZ_SECONDS
 # (default 600); installs clang. The corpus test runs in make test.
