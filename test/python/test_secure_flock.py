@@ -1,7 +1,8 @@
 """A flock no stranger can join (issue 20), across "hosts": the three robots
 of bags/sim_three.bag in network namespaces of their own behind
-scripts/flock_netem_switch (20 ms one-way, 2 % of frames dropped, 1 % of
-datagrams with a bit flipped and their UDP checksum zeroed), every link with
+scripts/flock_netem_switch (20 ms one-way, 2 % of frames dropped, 1 % of the
+flock's RTPS messages with a bit flipped and their UDP checksum zeroed; not
+discovery or the handshake, whose loss is a denial of service), every link with
 DDS Security on from a flock made by scripts/flock_keys, and four others on
 the network (./flock masters --intruder): a participant with no
 certificate, one with a certificate of another flock's CA, one with the
