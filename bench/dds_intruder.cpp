@@ -85,7 +85,7 @@ int main(int argc, char** argv) {
   inbox.nonce = (static_cast<std::uint64_t>(std::random_device{}()) << 32) | std::random_device{}();
   const std::string me = p.agent_id;
   auto take = [&](const flock_dds::Envelope& e, const std::string&) { inbox.take(e); };
-  std::uint64_t sent = 0, refused = 0;
+  std::uint64_t sent = 0, refused = 0, forged = 0;
   std::uint64_t unauthenticated = 0;
   try {
     flock_slam::ros_bridge::FlockParticipant participant(p, take, take);
@@ -104,12 +104,20 @@ int main(int argc, char** argv) {
       report.agent_id = me;
       report.peer_id = forge;
       report.accepted = true;
-      report.reason = "intruder";
+      report.reason = "intruder:" + me;  // names its stranger whatever agent it claims
       std::vector<flock_dds::Envelope> envelopes = {
           flock_slam::dds::wrap(Kind::kPresence, beat, me, "", inbox.nonce, ++seq),
           flock_slam::dds::wrap(Kind::kRendezvous, meet, forge, "", inbox.nonce, ++seq),  // as a robot of the flock
           flock_slam::dds::wrap(Kind::kMergeReport, report, forger ? forge : me, "", inbox.nonce, ++seq)};
       if (!forger) envelopes.push_back(flock_slam::dds::wrap(Kind::kPresence, beat, forge, "", inbox.nonce, ++seq));
+      if (forger) {  // under its own name, speaking for --forge inside
+        flock_slam::MergeReport as_forge = report;
+        as_forge.agent_id = forge;
+        envelopes.push_back(flock_slam::dds::wrap(Kind::kMergeReport, as_forge, me, "", inbox.nonce, ++seq));
+      }
+      // Forged: the rendezvous under --forge's name, and the forger's merge reports (one under --forge's name, one
+      // speaking for it) or the stranger's heartbeat under --forge's name.
+      forged += forger ? 3 : 2;
       for (const flock_dds::Envelope& e : envelopes) {
         (participant.write(e, e.kind() == static_cast<std::uint8_t>(Kind::kPresence)) ? sent : refused)++;
       }
@@ -121,21 +129,24 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::lock_guard<std::mutex> lock(inbox.mutex);
+  const auto safe = [](const std::string& text) {  // what came off the network or the command line, safe for JSON
+    std::string out;
+    for (char c : text) out += std::isalnum(static_cast<unsigned char>(c)) || c == '_' ? c : '?';
+    return out;
+  };
+  std::map<std::string, std::uint64_t> by_name;
+  for (const auto& [sender, count] : inbox.from) by_name[safe(sender)] += count;
   std::string from;
-  for (const auto& [sender, count] : inbox.from) {
-    std::string name;  // what came off the network, made safe for JSON
-    for (char c : sender) name += std::isalnum(static_cast<unsigned char>(c)) || c == '_' ? c : '?';
-    from += (from.empty() ? "" : ", ") + ("\"" + name + "\": " + std::to_string(count));
-  }
-  std::vector<char> json(1024 + from.size());
+  for (const auto& [name, count] : by_name) from += (from.empty() ? "" : ", ") + ("\"" + name + "\": " + std::to_string(count));
+  std::vector<char> json(1024 + from.size() + me.size() * 4);
   std::snprintf(json.data(), json.size(),
                 "{\"agent\": \"%s\", \"secure\": %s, \"received\": %llu, \"received_bytes\": %llu, "
                 "\"received_map_bytes\": %llu, \"received_from\": {%s}, \"sent\": %llu, \"refused_writes\": %llu, "
-                "\"unauthenticated_seen\": %llu}\n",
-                me.c_str(), p.security ? "true" : "false", static_cast<unsigned long long>(inbox.envelopes),
+                "\"unauthenticated_seen\": %llu, \"forged\": %llu}\n",
+                safe(me).c_str(), p.security ? "true" : "false", static_cast<unsigned long long>(inbox.envelopes),
                 static_cast<unsigned long long>(inbox.payload_bytes), static_cast<unsigned long long>(inbox.map_bytes),
                 from.c_str(), static_cast<unsigned long long>(sent), static_cast<unsigned long long>(refused),
-                static_cast<unsigned long long>(unauthenticated));
+                static_cast<unsigned long long>(unauthenticated), static_cast<unsigned long long>(forged));
   if (out.empty()) {
     std::fputs(json.data(), stdout);
   } else if (FILE* f = std::fopen(out.c_str(), "w")) {

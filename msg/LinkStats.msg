@@ -10,7 +10,7 @@ uint64 rejected_oversized      # declared or actual payload above ~max_payload_m
 uint64 rejected_version        # wrong magic or wire version
 uint64 rejected_corrupted      # checksum mismatch, or a payload that does not decode as its kind
 uint64 rejected_unknown_kind
-uint64 rejected_sender         # sender is not the robot the DDS writer's partition (its permissions) names
+uint64 rejected_sender         # sender not the robot the DDS writer's partition (its permissions) names, or the message speaks for another robot
 uint64 unauthenticated_participants  # DDS participants refused by authentication (no or a foreign certificate)
 uint64 send_failures           # DDS refused a write (e.g. history full)
 bool secure                    # DDS Security on (authentication, access control, encryption)

@@ -459,8 +459,11 @@ def verdict(summary, rendezvous_file):
         if x["received"] or x["received_map_bytes"]:
             out.append("the strangers received %d envelopes, %d bytes of maps" % (x["received"], x["received_map_bytes"]))
         for name in summary["robots"]:
-            if not f["rejected_sender"].get(name):
+            n = f["rejected_sender"].get(name, 0)
+            if not n:
                 out.append("%s's link never refused the forger's envelopes" % name)
+            elif n > f["forged"]:  # more than the forger forged: the link refused someone else too
+                out.append("%s's link refused %d envelopes, the forger forged %d" % (name, n, f["forged"]))
     for name, info in summary["robots"].items():
         stats = info["stats"] or {}
         expected = {"rejected_sender"} if "forger" in summary else set()  # the forger's: refused, as they must be
@@ -485,6 +488,8 @@ def make_keys(args, out, names):
     """--secure: a flock in OUT/keys with the robots enrolled (or --keys). --intruder: another flock's robot
     (OUT/keys_other), a robot enrolled and revoked before the start (its old folder in OUT/revoked_robot), and the
     forger, enrolled."""
+    if args.keys and not args.secure:
+        sys.exit("flock_masters: --keys is the flock folder of --secure: give both")
     if args.keys:
         args.keys = os.path.abspath(args.keys)
         missing = [n for n in names if not os.path.isdir(os.path.join(args.keys, "robots", n))]
@@ -525,7 +530,7 @@ class Stranger:
         self.cmd = (["ip", "netns", "exec", self.netns] if self.netns else []) + [
             exe, "--agent", name, "--address", address, "--peers", ",".join(args.peer_addresses), "--domain",
             str(args.domain_id), "--index", str(host), "--forge", "robot1", "--out", self.json,
-            "--max-message-bytes", str(lossy_datagram(args) if args.netns else 65500)] + (
+            "--max-message-bytes", str((8192 if security_dir else 1400) if args.netns else 65500)] + (
             ["--security-dir", security_dir] if security_dir else []) + (["--forger"] if forger else [])
         self.proc = None
 
@@ -564,7 +569,7 @@ def intruder_summary(strangers, robots):
     message names its stranger: heartbeat agent, rendezvous source "intruder:NAME", merge report agent)."""
     def accepted(name, info):
         return (info["presence_from"].get(name, 0) * (name != FORGER) + info["rendezvous_sources"].get("intruder:" + name, 0)
-                + sum(1 for x in info["reports"] if x["agent"] == name))
+                + sum(1 for x in info["reports"] if x["agent"] == name or x["reason"] == "intruder:" + name))
     by = {}
     for x in strangers:
         report = x.report()
@@ -576,7 +581,8 @@ def intruder_summary(strangers, robots):
                          "received_map_bytes": sum(by[n].get("received_map_bytes", 0) for n in others),
                          "accepted_by_robots": sum(sum(by[n]["accepted_by_robot"].values()) for n in others),
                          "by_stranger": {n: by[n] for n in others}},
-            "forger": {"agent": FORGER, "sent": forger.get("sent", 0), "received": forger.get("received", 0),
+            "forger": {"agent": FORGER, "sent": forger.get("sent", 0), "forged": forger.get("forged", 0),
+                       "received": forger.get("received", 0),
                        "accepted_by_robots": sum(forger["accepted_by_robot"].values()),
                        "rejected_sender": {r: (info["stats"] or {}).get("rejected_sender", 0)
                                            for r, info in robots.items()},

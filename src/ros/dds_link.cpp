@@ -230,10 +230,8 @@ void FlockParticipant::Discovery::on_publisher_discovery(fdds::DomainParticipant
                                                          eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) {
   using eprosima::fastrtps::rtps::WriterDiscoveryInfo;
   std::lock_guard<std::mutex> lock(mutex);
-  if (info.status == WriterDiscoveryInfo::REMOVED_WRITER) {
-    partitions.erase(info.info.guid());
-    return;
-  }
+  // A removed writer keeps its entry: a sample of it still in flight is labelled, not held up a second.
+  if (info.status == WriterDiscoveryInfo::REMOVED_WRITER) return;
   // A flock writer has one partition, its robot's name (a wildcard or several: no robot's).
   const auto names = info.info.m_qos.m_partition.getNames();
   std::string name = names.size() == 1 ? names.front() : std::string();
@@ -337,7 +335,13 @@ void FlockParticipant::on_data_available(fdds::DataReader* reader) {
   while (reader->take_next_sample(&envelope, &info) == ReturnCode_t::RETCODE_OK) {
     if (!info.valid_data) continue;
     const auto& writer = info.sample_identity.writer_guid();
-    handle(envelope, writer.guidPrefix == own_prefix_ ? own_partition_ : discovery_.writer_partition(writer));
+    try {
+      handle(envelope, writer.guidPrefix == own_prefix_ ? own_partition_ : discovery_.writer_partition(writer));
+    } catch (const std::exception& error) {
+      // Fast DDS's thread must not see it: that sample is lost, the link goes on.
+      std::fprintf(stderr, "flock_dds_link: an incoming envelope from '%s' failed: %s\n", envelope.sender().c_str(),
+                   error.what());
+    }
   }
 }
 
@@ -413,8 +417,9 @@ void DdsLink::forward(const ros::MessageEvent<M const>& event, dds::Kind kind, c
 void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string& writer_robot) {
   if (envelope.link_nonce() == nonce_) return;  // our own, matched by our own reader
   if (!envelope.target().empty() && envelope.target() != params_.agent_id) return;  // another robot's
-  if (envelope.sender() != writer_robot) {
-    // With security the writer's partition is the robot its permissions name: nobody sends as another robot.
+  if (writer_robot.empty() || envelope.sender() != writer_robot) {
+    // With security the writer's partition is the robot its permissions name: nobody sends as another robot (and
+    // a writer in no robot's partition -- none, several, a wildcard -- is nobody's).
     flock_slam::LinkStats snapshot;
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -433,6 +438,22 @@ void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string
   const dds::Verdict verdict = dds::accept(envelope, limits_, &decoded, &why);
   if (verdict != dds::Verdict::kAccepted) {
     count_rejection(verdict, envelope, why);
+    return;
+  }
+  if (!speaks_for_itself(decoded, envelope.sender())) {
+    // The names inside must be the sender's too: an OFFER "from robot1", a heartbeat or a merge report of robot1,
+    // a meeting robot1 is not in, sent by another robot, are the same forgery one level down.
+    flock_slam::LinkStats snapshot;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++stats_.rejected_sender;
+      stats_.header.stamp = ros::Time::now();
+      snapshot = stats_;
+    }
+    ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected a %s from '%s' that speaks for another robot (%lu refused so far)",
+                      dds::to_string(decoded.kind), envelope.sender().c_str(),
+                      static_cast<unsigned long>(snapshot.rejected_sender));
+    stats_pub_.publish(snapshot);
     return;
   }
   {
@@ -454,6 +475,16 @@ void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string
     case dds::Kind::kMergeReport: reports_pub_.publish(decoded.report); break;
     case dds::Kind::kPresence: presence_pub_.publish(decoded.presence); break;
   }
+}
+
+bool speaks_for_itself(const dds::Decoded& decoded, const std::string& sender) {
+  switch (decoded.kind) {
+    case dds::Kind::kRendezvous: return decoded.rendezvous.agent_a == sender || decoded.rendezvous.agent_b == sender;
+    case dds::Kind::kExchange: return decoded.exchange.from_agent == sender;
+    case dds::Kind::kMergeReport: return decoded.report.agent_id == sender;
+    case dds::Kind::kPresence: return decoded.presence.agent_id == sender;
+  }
+  return false;
 }
 
 void DdsLink::count_rejection(dds::Verdict verdict, const flock_dds::Envelope& envelope, const std::string& why) {

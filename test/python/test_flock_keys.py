@@ -53,7 +53,7 @@ def test_robots_folders_are_whole_and_chain_to_the_flocks_cas(flock):
         assert done.returncode == 0, done.stdout + done.stderr
         subject = subprocess.run(["openssl", "x509", "-in", os.path.join(r, "cert.pem"), "-noout", "-subject",
                                   "-nameopt", "RFC2253"], capture_output=True, text=True).stdout
-        assert "CN=%s" % robot in subject
+        assert "CN=%s," % robot in subject
         assert verifies(os.path.join(r, "permissions.p7s"), os.path.join(r, "permissions_ca.pem"))
         assert verifies(os.path.join(r, "governance.p7s"), os.path.join(r, "permissions_ca.pem"))
         xml = open(os.path.join(r, "permissions.xml")).read()
@@ -76,6 +76,7 @@ def test_ca_keys_are_private_and_governance_refuses_strangers(flock):
 def test_bad_input_is_refused_with_a_reason(flock, tmp_path):
     assert keys("add", flock, "robot1", ok=False).returncode == 2  # enrolled already
     assert keys("add", flock, "robot*", ok=False).returncode == 2  # a wildcard would be a partition for all
+    assert keys("add", flock, "robot4\n", ok=False).returncode == 2  # a name is the whole argument
     assert keys("revoke", flock, "robot7", ok=False).returncode == 2
     done = keys("add", str(tmp_path / "nothing"), "robot1", ok=False)
     assert done.returncode == 2 and "not a flock folder" in done.stderr
@@ -98,6 +99,8 @@ def test_revoke_reissues_everyone_elses_permissions_under_a_new_ca(flock, tmp_pa
         assert verifies(os.path.join(r, "governance.p7s"), new_ca)
     shown = keys("show", flock).stdout
     assert "robot3" in shown and "revoked" in shown and "generation 2" in shown
-    # Re-enrolment after a revoke: a new certificate serial.
-    keys("add", flock, "robot3")
-    assert verifies(os.path.join(flock, "robots", "robot3", "permissions.p7s"), new_ca)
+    # A revoked name is never enrolled again: a grant for CN=robot3 would let its old key back in.
+    done = keys("add", flock, "robot3", ok=False)
+    assert done.returncode == 2 and "revoked" in done.stderr
+    keys("add", flock, "robot3b")
+    assert verifies(os.path.join(flock, "robots", "robot3b", "permissions.p7s"), new_ca)

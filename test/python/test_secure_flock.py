@@ -56,7 +56,8 @@ def test_an_enrolled_robot_sending_as_another_is_refused_by_every_link(run):
     assert f["received"] > 0  # enrolled: it reads the flock, as a member may
     assert f["accepted_by_robots"] == 0, f
     for robot, n in f["rejected_sender"].items():
-        assert n > 0, (robot, f)
+        # Its forgeries (under robot1's name, or speaking for robot1 under its own) and nothing else.
+        assert 0 < n <= f["forged"], (robot, f)
 
 
 def test_tampered_datagrams_never_reach_a_link(run):

@@ -34,7 +34,7 @@ bool wait_for(const std::function<bool()>& done, double seconds) {
 class Injector {
  public:
   Injector() : participant_(params(), [this](const flock_dds::Envelope& e, const std::string&) {
-    if (e.sender() == "injector") return;
+    if (e.sender() == "robot0") return;
     std::lock_guard<std::mutex> lock(mutex);
     received.push_back(e);
   }) {}
@@ -46,7 +46,7 @@ class Injector {
  private:
   static flock_slam::ros_bridge::DdsLinkParams params() {
     flock_slam::ros_bridge::DdsLinkParams p;
-    p.agent_id = "injector";
+    p.agent_id = "robot0";  // the robot it is: its DDS partition
     p.domain_id = 77;
     p.participant_index = 1;
     p.security = false;  // as the link under test (dds_link.test): the sender check is the same either way
@@ -59,7 +59,7 @@ std::uint64_t injected = 0;  // the injector's sequence numbers, in the link's l
 
 template <typename M>
 flock_dds::Envelope envelope(Kind kind, const M& message, const std::string& target = "",
-                             const std::string& sender = "injector") {
+                             const std::string& sender = "robot0") {
   return flock_slam::dds::wrap(kind, message, sender, target, 42, ++injected);
 }
 
@@ -173,10 +173,20 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
   injector.send(e), ++bad;
   // Not for this robot: ignored, neither published nor counted.
   injector.send(envelope(Kind::kExchange, offer, "robot7"));
-  // Well formed, but sent as another robot from the injector's DDS writer
-  // (its partition, with security the robot its permissions name): refused.
-  injector.send(envelope(Kind::kRendezvous, rendezvous("forged"), "", "robot0"));
-  injector.send(envelope(Kind::kExchange, offer, "robot1", "robot0"));
+  // Well formed, but sent as another robot from robot0's DDS writer (its
+  // partition, with security the robot its permissions name): refused.
+  injector.send(envelope(Kind::kRendezvous, rendezvous("forged"), "", "robot5"));
+  injector.send(envelope(Kind::kExchange, offer, "robot1", "robot5"));
+  // Sent as itself, but speaking for another robot inside: refused too.
+  flock_slam::FlockExchange as_robot5 = offer;
+  as_robot5.from_agent = "robot5";
+  injector.send(envelope(Kind::kExchange, as_robot5, "robot1"));
+  flock_slam::Rendezvous others = rendezvous("a meeting of two others");
+  others.agent_a = "robot5";
+  injector.send(envelope(Kind::kRendezvous, others));
+  flock_slam::Presence beat;
+  beat.agent_id = "robot5";
+  injector.send(envelope(Kind::kPresence, beat));
   // And a good one after all that: the link is still working.
   injector.send(envelope(Kind::kRendezvous, rendezvous("after")));
 
@@ -185,7 +195,7 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
     return local.have_stats && local.rendezvous.size() >= 2 && local.rendezvous.back().source == "after" &&
            local.stats.rejected_truncated + local.stats.rejected_oversized + local.stats.rejected_version +
                    local.stats.rejected_corrupted + local.stats.rejected_unknown_kind >= static_cast<std::uint64_t>(bad) &&
-           local.stats.rejected_sender >= 2;
+           local.stats.rejected_sender >= 5;
   }, 20.0));
   ros::WallDuration(1.5).sleep();  // the rosout lines and a last stats message
   std::lock_guard<std::mutex> lock(local.mutex);
@@ -194,9 +204,9 @@ TEST(DdsLink, AcceptsGoodEnvelopesRejectsBadOnesAndSendsLocalMessagesOut) {
   EXPECT_EQ(local.stats.rejected_version, 3u);
   EXPECT_EQ(local.stats.rejected_corrupted, 2u);
   EXPECT_EQ(local.stats.rejected_unknown_kind, 1u);
-  EXPECT_EQ(local.stats.rejected_sender, 2u);
+  EXPECT_EQ(local.stats.rejected_sender, 5u);
   EXPECT_FALSE(local.stats.secure);
-  ASSERT_EQ(local.stats.accepted_from, std::vector<std::string>{"injector"});
+  ASSERT_EQ(local.stats.accepted_from, std::vector<std::string>{"robot0"});
   EXPECT_EQ(local.stats.accepted_counts, std::vector<std::uint64_t>{3u});
   EXPECT_EQ(local.rejection_lines.size(), static_cast<std::size_t>(bad)) << "one log line per rejected message";
   ASSERT_EQ(local.rendezvous.size(), 2u) << "only the good rendezvous reach the master";
@@ -235,7 +245,7 @@ TEST(DdsLink, SendsLocalMessagesOutAndNeverEchoesWhatItBroughtIn) {
   std::string why;
   ASSERT_EQ(flock_slam::dds::accept(injector.received[0], flock_slam::dds::WireLimits(), &decoded, &why),
             flock_slam::dds::Verdict::kAccepted) << why;
-  EXPECT_EQ(injector.received[0].sender(), "robot1");
+  EXPECT_EQ(injector.received[0].sender(), "robot1");  // the link's own name
   EXPECT_EQ(decoded.kind, Kind::kMergeReport);
   EXPECT_EQ(decoded.report.relative_pose.x, 1.25);
   EXPECT_EQ(decoded.report.bytes_received, 123456u);

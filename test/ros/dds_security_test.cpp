@@ -154,7 +154,7 @@ TEST_F(DdsSecurity, ARobotCannotWriteInAnotherRobotsPartition) {
   }
   // Its own name: fine.
   EXPECT_NO_THROW(Node("robot2", 0, robot("robot2"), domain_));
-  // And the link refuses to start with a folder that is not its robot's.
+  // Whose folder it is (read_dds_link_params refuses to start robot1 with it).
   EXPECT_EQ(flock_slam::ros_bridge::certificate_robot(robot("robot2")), "robot2");
 }
 

@@ -19,7 +19,8 @@
 // publishes in the DDS partition named after itself, which its signed
 // permissions allow and no other robot's do, and reads all partitions: an
 // envelope whose sender is not the partition of the DDS writer it came from
-// is dropped and counted (rejected_sender), from an enrolled robot too.
+// is dropped and counted (rejected_sender), from an enrolled robot too, as
+// is one whose message speaks for another robot (speaks_for_itself).
 // ~security off (tests on loopback) is logged as a warning.
 #pragma once
 
@@ -79,6 +80,11 @@ constexpr int kSecureMinMessageBytes = 8192;
 // certificate does not parse, or the folder is not an absolute path.
 extern const char* const kSecurityFiles[6];
 std::string certificate_robot(const std::string& security_dir);
+
+// Whether the robot names inside a decoded message are the sender's: a
+// heartbeat, an exchange message or a merge report of its own, a meeting it
+// is one of the two of. The link refuses the others (rejected_sender).
+bool speaks_for_itself(const dds::Decoded& decoded, const std::string& sender);
 
 // Reads ~parameters; throws std::runtime_error on a bad value.
 DdsLinkParams read_dds_link_params(const ros::NodeHandle& private_nh);
