@@ -420,17 +420,8 @@ void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string
   if (writer_robot.empty() || envelope.sender() != writer_robot) {
     // With security the writer's partition is the robot its permissions name: nobody sends as another robot (and
     // a writer in no robot's partition -- none, several, a wildcard -- is nobody's).
-    flock_slam::LinkStats snapshot;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.rejected_sender;
-      stats_.header.stamp = ros::Time::now();
-      snapshot = stats_;
-    }
-    ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected an envelope claiming sender '%s' from the DDS writer of '%s' "
-                      "(%lu such so far)", envelope.sender().c_str(), writer_robot.empty() ? "(unknown)" : writer_robot.c_str(),
-                      static_cast<unsigned long>(snapshot.rejected_sender));
-    stats_pub_.publish(snapshot);
+    refuse_sender("an envelope claiming sender '" + envelope.sender() + "' from the DDS writer of '" +
+                  (writer_robot.empty() ? std::string("(nobody)") : writer_robot) + "'");
     return;
   }
   dds::Decoded decoded;
@@ -443,17 +434,8 @@ void DdsLink::on_envelope(const flock_dds::Envelope& envelope, const std::string
   if (!speaks_for_itself(decoded, envelope.sender())) {
     // The names inside must be the sender's too: an OFFER "from robot1", a heartbeat or a merge report of robot1,
     // a meeting robot1 is not in, sent by another robot, are the same forgery one level down.
-    flock_slam::LinkStats snapshot;
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      ++stats_.rejected_sender;
-      stats_.header.stamp = ros::Time::now();
-      snapshot = stats_;
-    }
-    ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected a %s from '%s' that speaks for another robot (%lu refused so far)",
-                      dds::to_string(decoded.kind), envelope.sender().c_str(),
-                      static_cast<unsigned long>(snapshot.rejected_sender));
-    stats_pub_.publish(snapshot);
+    refuse_sender(std::string("a ") + dds::to_string(decoded.kind) + " from '" + envelope.sender() +
+                  "' that speaks for another robot");
     return;
   }
   {
@@ -485,6 +467,19 @@ bool speaks_for_itself(const dds::Decoded& decoded, const std::string& sender) {
     case dds::Kind::kPresence: return decoded.presence.agent_id == sender;
   }
   return false;
+}
+
+void DdsLink::refuse_sender(const std::string& what) {
+  flock_slam::LinkStats snapshot;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++stats_.rejected_sender;
+    stats_.header.stamp = ros::Time::now();
+    snapshot = stats_;
+  }
+  ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected %s (%lu refused so far)", what.c_str(),
+                    static_cast<unsigned long>(snapshot.rejected_sender));
+  stats_pub_.publish(snapshot);
 }
 
 void DdsLink::count_rejection(dds::Verdict verdict, const flock_dds::Envelope& envelope, const std::string& why) {

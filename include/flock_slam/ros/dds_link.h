@@ -165,6 +165,7 @@ class DdsLink {
   void on_presence(const ros::MessageEvent<flock_slam::Presence const>& event);
   template <typename M>
   void forward(const ros::MessageEvent<M const>& event, dds::Kind kind, const std::string& target);
+  void refuse_sender(const std::string& what);  // rejected_sender, one log line every 2 s
   void count_rejection(dds::Verdict verdict, const flock_dds::Envelope& envelope, const std::string& why);
   void publish_stats(const ros::WallTimerEvent&);
 
