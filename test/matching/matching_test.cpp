@@ -114,6 +114,81 @@ TEST_F(OfficeMatch, ScoreGradientIsTheScoresSlope) {
   }
 }
 
+// A sampled candidate's score is cut short only when it cannot exceed the
+// floor; otherwise it is the score, to the last bit.
+TEST_F(OfficeMatch, ScoreIfAboveIsTheScoreOrCertainlyNotAbove) {
+  common::Random random(3);
+  int cut = 0, whole = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    const Pose2 pose(truth_.x() + random.gaussian(0.2), truth_.y() + random.gaussian(0.2),
+                     truth_.theta() + random.gaussian(0.2));
+    const double full = score(map_, points_, pose, true);
+    // floors around the best score of a search and around this pose's own
+    for (const double floor : {score(map_, points_, truth_, true), full - 1e-7, full + 1e-7, full - 0.05, full + 0.05,
+                               0.0, -HUGE_VAL}) {
+      const double v = score_if_above(map_, points_, pose, true, floor);
+      if (v == -HUGE_VAL) {
+        ++cut;
+        EXPECT_LE(full, floor) << pose << " floor " << floor;
+      } else {
+        ++whole;
+        EXPECT_EQ(v, full) << pose << " floor " << floor;  // the same bits
+      }
+    }
+    EXPECT_EQ(score_if_above(map_, points_, pose, false, 1.0), score(map_, points_, pose, false));
+  }
+  EXPECT_GT(cut, 400) << "the bound never cut a candidate short";
+  EXPECT_GT(whole, 400);
+}
+
+// The search with candidates cut short is the thesis's sampled search: the
+// same samples, the same steps, the same pose to the last bit as scoring
+// every candidate whole (written out plainly here).
+TEST_F(OfficeMatch, CuttingCandidatesShortLeavesTheSearchUnchanged) {
+  for (int trial = 0; trial < 6; ++trial) {
+    const Pose2 prior = truth_ * Pose2(0.06 * (trial - 3), 0.04 * (trial % 3 - 1), 0.02 * (trial % 2 ? 1 : -1));
+    MonteCarloConfig config;
+    common::Random a(trial + 11), b(trial + 11);
+    const MatchResult fast = monte_carlo_match(map_, points_, prior, config, &a);
+    const auto objective = [&](const Pose2& pose, double* raw) {
+      *raw = score(map_, points_, pose, true);
+      const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
+      const double dt = geometry::normalize_angle(pose.theta() - prior.theta());
+      return *raw - config.prior_translation_weight * (dx * dx + dy * dy) - config.prior_rotation_weight * dt * dt;
+    };
+    Pose2 best = prior;
+    double best_raw = 0.0;
+    double best_value = objective(prior, &best_raw);
+    double sigma_t = config.sigma_translation_m, sigma_r = config.sigma_rotation_rad;
+    int level = 0, failures = 0, improvements = 0;
+    for (int evaluations = 1; evaluations < config.budget_evaluations; ++evaluations) {
+      const double dx = b.gaussian(sigma_t), dy = b.gaussian(sigma_t), dt = b.gaussian(sigma_r);
+      const Pose2& centre = level == 0 ? prior : best;
+      const Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dt);
+      double raw = 0.0;
+      const double value = objective(candidate, &raw);
+      if (value > best_value) {
+        best_value = value;
+        best_raw = raw;
+        best = candidate;
+        ++improvements;
+        failures = 0;
+      } else if (++failures >= config.failures_per_level && level < config.levels) {
+        sigma_t *= 0.5;
+        sigma_r *= 0.5;
+        ++level;
+        failures = 0;
+      }
+    }
+    EXPECT_EQ(fast.pose.x(), best.x()) << trial;
+    EXPECT_EQ(fast.pose.y(), best.y()) << trial;
+    EXPECT_EQ(fast.pose.theta(), best.theta()) << trial;
+    EXPECT_EQ(fast.objective, best_value) << trial;
+    EXPECT_EQ(fast.score, best_raw) << trial;
+    EXPECT_EQ(fast.improvements, improvements) << trial;
+  }
+}
+
 // Handing over to Newton steps below a cell of spread ends at least as
 // high as sampling to the whole budget, as close to the truth, for about
 // half the evaluations; and the steps never lower the objective.

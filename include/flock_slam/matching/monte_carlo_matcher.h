@@ -202,8 +202,15 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
     // refine around the best pose.
     const geometry::Pose2& centre = level == 0 ? origin : result.pose;
     const geometry::Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dtheta);
-    double raw = 0.0;
-    const double value = objective(candidate, &raw);
+    // Most samples fail: the scorer stops as soon as this one cannot beat
+    // the best so far (its points left cannot make up the difference), and
+    // one that can is scored whole, so the search is the same either way.
+    const double ox = candidate.x() - prior.x(), oy = candidate.y() - prior.y();
+    const double ot = geometry::normalize_angle(candidate.theta() - prior.theta());
+    const double cost_t = config.prior_translation_weight * (ox * ox + oy * oy);
+    const double cost_r = config.prior_rotation_weight * ot * ot;
+    const double raw = score_if_above(map, points, candidate, config.bilinear, result.objective + cost_t + cost_r);
+    const double value = raw - cost_t - cost_r;
     ++result.evaluations;
     if (value > result.objective) {
       result.objective = value;

@@ -9,6 +9,7 @@
 // tile, and the rotation carries the cell size.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 
@@ -52,8 +53,18 @@ inline bool read_block(const typename map::GridMap<Cell>::Reader& grid, int x, i
   return true;
 }
 
+namespace detail {
+
+// The score of score() below. With `floor` finite (bilinear only), it stops
+// as soon as the points left cannot lift the score above `floor` — each adds
+// at most its weight times a probability of 1 — and returns -infinity: a
+// sampled candidate that cannot beat the best so far is known to fail
+// after part of its points. A score that can exceed `floor` is computed to
+// the end, by the same operations in the same order as without a floor, so
+// the search takes the same steps to the last bit.
 template <typename Cell>
-double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear) {
+double score_above(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear,
+                   double floor) {
   if (points.weight_sum <= 0.0) return 0.0;
   const double inv = map.to_cells(1.0);
   const double c = std::cos(pose.theta()) * inv, s = std::sin(pose.theta()) * inv;
@@ -71,24 +82,40 @@ double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geom
     constexpr int kFractionBits = 16;
     constexpr std::int64_t kOffsetCells = std::int64_t{1} << 22;  // 200 km of 5 cm cells
     constexpr double kSub = 1 << kFractionBits;  // 2^16
+    constexpr double kScale = kRawProbabilityScale / (kSub * kSub);
     const double cq = c * kSub, sq = s * kSub;
     const double txq = (pose.x() * inv - 0.5 + kOffsetCells) * kSub, tyq = (pose.y() * inv - 0.5 + kOffsetCells) * kSub;
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::int64_t qx = static_cast<std::int64_t>(txq + (cq * p[i].x - sq * p[i].y));
-      const std::int64_t qy = static_cast<std::int64_t>(tyq + (sq * p[i].x + cq * p[i].y));
-      const int ix = static_cast<int>((qx >> kFractionBits) - kOffsetCells);
-      const int iy = static_cast<int>((qy >> kFractionBits) - kOffsetCells);
-      const std::int64_t fx = qx & ((1 << kFractionBits) - 1), fy = qy & ((1 << kFractionBits) - 1);
-      std::int64_t r[4];
-      if (!read_block<Cell>(grid, ix, iy, r)) {
-        sum += w[i] * (grid.default_cell().raw_probability() * (kSub * kSub));
-        continue;
+    // The bound, in the units of `sum`: the sum the points must reach to
+    // score above `floor`, less a margin far above any rounding (the
+    // weights are floats, their sum a double), and a point's largest term.
+    constexpr double kMargin = 1e-9;
+    const double need = std::isfinite(floor) ? (floor - kMargin) * points.weight_sum / kScale : -HUGE_VAL;
+    const double most = 65535.0 * (kSub * kSub);
+    const double slack = 1e-6 * points.weight_sum;
+    double done = 0.0;  // the weight of the points summed so far
+    constexpr std::size_t kCheckEvery = 8;
+    for (std::size_t i = 0; i < n;) {
+      const std::size_t end = std::min(n, i + kCheckEvery);
+      for (; i < end; ++i) {
+        const std::int64_t qx = static_cast<std::int64_t>(txq + (cq * p[i].x - sq * p[i].y));
+        const std::int64_t qy = static_cast<std::int64_t>(tyq + (sq * p[i].x + cq * p[i].y));
+        const int ix = static_cast<int>((qx >> kFractionBits) - kOffsetCells);
+        const int iy = static_cast<int>((qy >> kFractionBits) - kOffsetCells);
+        const std::int64_t fx = qx & ((1 << kFractionBits) - 1), fy = qy & ((1 << kFractionBits) - 1);
+        const double wi = w[i];
+        done += wi;
+        std::int64_t r[4];
+        if (!read_block<Cell>(grid, ix, iy, r)) {
+          sum += wi * (grid.default_cell().raw_probability() * (kSub * kSub));
+          continue;
+        }
+        const std::int64_t bottom = (r[0] << kFractionBits) + (r[1] - r[0]) * fx;
+        const std::int64_t top = (r[2] << kFractionBits) + (r[3] - r[2]) * fx;
+        sum += wi * static_cast<double>((bottom << kFractionBits) + (top - bottom) * fy);
       }
-      const std::int64_t bottom = (r[0] << kFractionBits) + (r[1] - r[0]) * fx;
-      const std::int64_t top = (r[2] << kFractionBits) + (r[3] - r[2]) * fx;
-      sum += w[i] * static_cast<double>((bottom << kFractionBits) + (top - bottom) * fy);
+      if (sum + (points.weight_sum - done + slack) * most < need) return -HUGE_VAL;
     }
-    return sum * (kRawProbabilityScale / (kSub * kSub)) / points.weight_sum;
+    return sum * kScale / points.weight_sum;
   } else {
     const double tx = pose.x() * inv, ty = pose.y() * inv;
     for (std::size_t i = 0; i < n; ++i) {
@@ -97,6 +124,21 @@ double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geom
     }
   }
   return sum * kRawProbabilityScale / points.weight_sum;
+}
+
+}  // namespace detail
+
+template <typename Cell>
+double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear) {
+  return detail::score_above(map, points, pose, bilinear, -HUGE_VAL);
+}
+
+// The score, or -infinity once it is certain not to exceed `floor` (the
+// bilinear score only; the nearest-cell one is always computed whole).
+template <typename Cell>
+double score_if_above(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose,
+                      bool bilinear, double floor) {
+  return detail::score_above(map, points, pose, bilinear, floor);
 }
 
 // The bilinear score at a pose with its gradient and the Gauss-Newton
