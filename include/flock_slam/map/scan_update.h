@@ -89,7 +89,8 @@ class CellCursor {
     tile_x_ = tx;
     tile_y_ = ty;
     if (!marks_enabled_) return;
-    const auto [it, added] = mark_index_.emplace(tile_, tile_marks_.size());
+    // try_emplace: no node allocated (and freed) when the tile is known already
+    const auto [it, added] = mark_index_.try_emplace(tile_, tile_marks_.size());
     if (added) tile_marks_.emplace_back();
     marks_ = &tile_marks_[it->second];
   }
