@@ -1,10 +1,12 @@
-# The per-scan step at about 40 % of its default instructions (issue 18,
-# docs/benchmarks.md "Speed"): flock offline --config config/fast.yaml, or a
-# node's ~config_file. Every other key keeps its default (config/slam.yaml).
-# Opt-in, not the default: on the Freiburg logs it keeps the relations error
-# (seeds 1-5, table there), but in the simulated office the local SLAM it
-# gives leaves the loop-closure tests' loops mostly closed already, and on two
-# of twelve drifted laps a loop correction made the second lap worse: not yet
+# The per-scan step at a little over half of the default's instructions
+# (issue 18, docs/benchmarks.md "Speed": intel 3.88 M against 6.86 M, a
+# 1040-beam scan 11.7 M against 30.7 M): flock offline --config
+# config/fast.yaml, or a node's ~config_file. Every other key keeps its
+# default (config/slam.yaml). Opt-in, not the default: on intel, fr079 and
+# mit-csail it keeps the relations error, but on aces the Newton steps cost
+# accuracy (seeds 1-10: 0.060 m mean and one seed failing, against 0.052 m;
+# the other two changes alone do not), and in the simulated office two of
+# twelve drifted laps ended worse after a loop correction: not yet
 # understood, so the default stays the thesis's search and update.
 matcher:
   refine_iterations: 30  # below one cell of spread, Newton steps on the objective instead of samples

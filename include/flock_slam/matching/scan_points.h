@@ -28,7 +28,9 @@ struct ScanPointsConfig {
 
 struct ScanPoints {
   std::vector<geometry::Point2> points;  // base_link frame
-  std::vector<float> weights;
+  std::vector<float> weights;  // >= 0
+  // The sum of `weights` (to a float's rounding): the score divides by it,
+  // and the scorer's early stop (score_if_above) counts on it.
   double weight_sum = 0.0;
   std::size_t size() const { return points.size(); }
 };
