@@ -117,28 +117,40 @@ TEST_F(OfficeMatch, ScoreGradientIsTheScoresSlope) {
 // A sampled candidate's score is cut short only when it cannot exceed the
 // floor; otherwise it is the score, to the last bit.
 TEST_F(OfficeMatch, ScoreIfAboveIsTheScoreOrCertainlyNotAbove) {
+  // The scan's own points, and the same points weighing 1/3 each: stored as
+  // floats (0.33333334) their sum exceeds weight_sum, the double sum of the
+  // unrounded weights, by 3e-8 of it — the rounding the bound must allow for.
+  ScanPoints thirds = points_;
+  thirds.weight_sum = 0.0;
+  for (float& w : thirds.weights) {
+    w = static_cast<float>(1.0 / 3.0);
+    thirds.weight_sum += 1.0 / 3.0;
+  }
   common::Random random(3);
   int cut = 0, whole = 0;
   for (int trial = 0; trial < 400; ++trial) {
     const Pose2 pose(truth_.x() + random.gaussian(0.2), truth_.y() + random.gaussian(0.2),
                      truth_.theta() + random.gaussian(0.2));
-    const double full = score(map_, points_, pose, true);
-    // floors around the best score of a search and around this pose's own
-    for (const double floor : {score(map_, points_, truth_, true), full - 1e-7, full + 1e-7, full - 0.05, full + 0.05,
-                               0.0, -HUGE_VAL}) {
-      const double v = score_if_above(map_, points_, pose, true, floor);
-      if (v == -HUGE_VAL) {
-        ++cut;
-        EXPECT_LE(full, floor) << pose << " floor " << floor;
-      } else {
-        ++whole;
-        EXPECT_EQ(v, full) << pose << " floor " << floor;  // the same bits
+    for (const ScanPoints* points : {&points_, &thirds}) {
+      const double full = score(map_, *points, pose, true);
+      // Floors around the best score of a search and around this pose's own;
+      // those just below it must never cut.
+      for (const double floor : {score(map_, *points, truth_, true), std::nextafter(full, -HUGE_VAL), full - 1e-12,
+                                 full - 1e-7, full + 1e-7, full - 0.05, full + 0.05, 0.0, -HUGE_VAL}) {
+        const double v = score_if_above(map_, *points, pose, true, floor);
+        if (v == -HUGE_VAL) {
+          ++cut;
+          EXPECT_LE(full, floor) << pose << " floor " << floor;
+        } else {
+          ++whole;
+          EXPECT_EQ(v, full) << pose << " floor " << floor;  // the same bits
+        }
       }
+      EXPECT_EQ(score_if_above(map_, *points, pose, false, 1.0), score(map_, *points, pose, false));
     }
-    EXPECT_EQ(score_if_above(map_, points_, pose, false, 1.0), score(map_, points_, pose, false));
   }
-  EXPECT_GT(cut, 400) << "the bound never cut a candidate short";
-  EXPECT_GT(whole, 400);
+  EXPECT_GT(cut, 800) << "the bound never cut a candidate short";
+  EXPECT_GT(whole, 800);
 }
 
 // The search with candidates cut short is the thesis's sampled search: the

@@ -196,8 +196,13 @@ TEST_F(DdsSecurity, ARevokedRobotIsRefusedOnceTheOthersHaveTheNewPermissions) {
     Node r1("robot1", 0, flock + "/robots/robot1", domain_);
     Node r3("robot3", 2, dir_ + "/robot3_before", domain_);
     ASSERT_TRUE(wait_for([&] { return r1.participant().peer_matched(); }, 30.0));
-    r3.send(Kind::kPresence, 0);
-    EXPECT_TRUE(wait_for([&] { return r1.from("robot3") >= 1; }, 10.0));
+    // Participants matched is not yet writer and reader matched, and a
+    // sample written before that is not delivered (volatile): r3 repeats it.
+    EXPECT_TRUE(wait_for([&] {
+      r3.send(Kind::kPresence, 0);
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      return r1.from("robot3") >= 1;
+    }, 10.0));
   }
   ASSERT_EQ(keys("revoke " + flock + " robot3"), 0);
   struct stat st {};

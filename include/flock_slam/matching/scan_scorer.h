@@ -86,8 +86,11 @@ double score_above(const map::GridMap<Cell>& map, const ScanPoints& points, cons
     const double cq = c * kSub, sq = s * kSub;
     const double txq = (pose.x() * inv - 0.5 + kOffsetCells) * kSub, tyq = (pose.y() * inv - 0.5 + kOffsetCells) * kSub;
     // The bound, in the units of `sum`: the sum the points must reach to
-    // score above `floor`, less a margin far above any rounding (the
-    // weights are floats, their sum a double), and a point's largest term.
+    // score above `floor` less a margin in score (1e-9, far above the
+    // rounding of the sums), and a point's largest term per unit of weight.
+    // The weight still to come is counted from `weight_sum`, a double sum of
+    // the weights before they were stored as floats: `slack` (1e-6 of it)
+    // covers their rounding (below 1.2e-7 of it) several times over.
     constexpr double kMargin = 1e-9;
     const double need = std::isfinite(floor) ? (floor - kMargin) * points.weight_sum / kScale : -HUGE_VAL;
     const double most = 65535.0 * (kSub * kSub);
