@@ -155,49 +155,31 @@ TEST_F(OfficeMatch, ScoreIfAboveIsTheScoreOrCertainlyNotAbove) {
 
 // The search with candidates cut short is the thesis's sampled search: the
 // same samples, the same steps, the same pose to the last bit as scoring
-// every candidate whole (written out plainly here).
+// every candidate whole -- and samples are cut short in it.
 TEST_F(OfficeMatch, CuttingCandidatesShortLeavesTheSearchUnchanged) {
   for (int trial = 0; trial < 6; ++trial) {
     const Pose2 prior = truth_ * Pose2(0.06 * (trial - 3), 0.04 * (trial % 3 - 1), 0.02 * (trial % 2 ? 1 : -1));
     MonteCarloConfig config;
     common::Random a(trial + 11), b(trial + 11);
-    const MatchResult fast = monte_carlo_match(map_, points_, prior, config, &a);
-    const auto objective = [&](const Pose2& pose, double* raw) {
-      *raw = score(map_, points_, pose, true);
-      const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
-      const double dt = geometry::normalize_angle(pose.theta() - prior.theta());
-      return *raw - config.prior_translation_weight * (dx * dx + dy * dy) - config.prior_rotation_weight * dt * dt;
-    };
-    Pose2 best = prior;
-    double best_raw = 0.0;
-    double best_value = objective(prior, &best_raw);
-    double sigma_t = config.sigma_translation_m, sigma_r = config.sigma_rotation_rad;
-    int level = 0, failures = 0, improvements = 0;
-    for (int evaluations = 1; evaluations < config.budget_evaluations; ++evaluations) {
-      const double dx = b.gaussian(sigma_t), dy = b.gaussian(sigma_t), dt = b.gaussian(sigma_r);
-      const Pose2& centre = level == 0 ? prior : best;
-      const Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dt);
-      double raw = 0.0;
-      const double value = objective(candidate, &raw);
-      if (value > best_value) {
-        best_value = value;
-        best_raw = raw;
-        best = candidate;
-        ++improvements;
-        failures = 0;
-      } else if (++failures >= config.failures_per_level && level < config.levels) {
-        sigma_t *= 0.5;
-        sigma_r *= 0.5;
-        ++level;
-        failures = 0;
-      }
-    }
-    EXPECT_EQ(fast.pose.x(), best.x()) << trial;
-    EXPECT_EQ(fast.pose.y(), best.y()) << trial;
-    EXPECT_EQ(fast.pose.theta(), best.theta()) << trial;
-    EXPECT_EQ(fast.objective, best_value) << trial;
-    EXPECT_EQ(fast.score, best_raw) << trial;
-    EXPECT_EQ(fast.improvements, improvements) << trial;
+    int cut = 0;
+    const MatchResult fast = detail::sampled_match(map_, points_, prior, config, &a, nullptr, [&](const Pose2& pose, double floor) {
+      const double v = score_if_above(map_, points_, pose, true, floor);
+      cut += v == -HUGE_VAL;
+      return v;
+    });
+    const MatchResult whole = detail::sampled_match(map_, points_, prior, config, &b, nullptr,
+                                                    [&](const Pose2& pose, double) { return score(map_, points_, pose, true); });
+    EXPECT_GT(cut, config.budget_evaluations / 4) << trial;
+    EXPECT_EQ(fast.pose.x(), whole.pose.x()) << trial;
+    EXPECT_EQ(fast.pose.y(), whole.pose.y()) << trial;
+    EXPECT_EQ(fast.pose.theta(), whole.pose.theta()) << trial;
+    EXPECT_EQ(fast.objective, whole.objective) << trial;
+    EXPECT_EQ(fast.score, whole.score) << trial;
+    EXPECT_EQ(fast.improvements, whole.improvements) << trial;
+    common::Random c(trial + 11);  // and monte_carlo_match is that search
+    const MatchResult public_match = monte_carlo_match(map_, points_, prior, config, &c);
+    EXPECT_EQ(public_match.pose.x(), fast.pose.x()) << trial;
+    EXPECT_EQ(public_match.objective, fast.objective) << trial;
   }
 }
 

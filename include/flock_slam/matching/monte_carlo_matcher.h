@@ -75,6 +75,19 @@ struct MatchResult {
   int improvements = 0;
 };
 
+// What leaving the prior costs at `pose`, its translation and rotation
+// parts: the objective the searches maximise is score - translation -
+// rotation, in that order.
+struct PriorCost {
+  double translation = 0.0;
+  double rotation = 0.0;
+};
+inline PriorCost prior_cost(const MonteCarloConfig& config, const geometry::Pose2& prior, const geometry::Pose2& pose) {
+  const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
+  const double dtheta = geometry::normalize_angle(pose.theta() - prior.theta());
+  return {config.prior_translation_weight * (dx * dx + dy * dy), config.prior_rotation_weight * dtheta * dtheta};
+}
+
 // Newton-type steps on objective = score - prior cost from result->pose
 // (MonteCarloConfig::refine_iterations). The direction solves (H + P) d = g,
 // g the objective's gradient, H the points' Gauss-Newton matrix (the
@@ -100,9 +113,8 @@ void refine_match(const map::GridMap<Cell>& map, const ScanPoints& points, const
   const auto objective_at = [&](const geometry::Pose2& pose, double* raw) {
     *raw = score(map, points, pose, true);
     ++result->evaluations;
-    const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
-    const double dtheta = geometry::normalize_angle(pose.theta() - prior.theta());
-    return *raw - wt * (dx * dx + dy * dy) - wr * dtheta * dtheta;
+    const PriorCost cost = prior_cost(config, prior, pose);
+    return *raw - cost.translation - cost.rotation;
   };
   bool have_gradient = false;
   ScoreGradient g;
@@ -168,25 +180,23 @@ void refine_match(const map::GridMap<Cell>& map, const ScanPoints& points, const
   }
 }
 
-// `start`, when given, is where the search begins instead of the prior (a
-// second hypothesis of where the robot is); the cost is still that of
-// leaving the prior.
-template <typename Cell>
-MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
-                              const MonteCarloConfig& config, common::Random* random,
-                              const geometry::Pose2* start = nullptr) {
+namespace detail {
+
+// The search of monte_carlo_match with its scorer given: score_at(pose,
+// floor) is the raw score at `pose`, or any value not above `floor` when
+// the pose cannot score above it (monte_carlo_match cuts such samples
+// short; its unit test scores every one whole and expects the same search).
+template <typename Cell, typename ScoreAt>
+MatchResult sampled_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
+                          const MonteCarloConfig& config, common::Random* random, const geometry::Pose2* start,
+                          ScoreAt&& score_at) {
   MatchResult result;
   const geometry::Pose2& origin = start ? *start : prior;
   result.pose = origin;
-  const auto objective = [&](const geometry::Pose2& pose, double* raw) {
-    *raw = score(map, points, pose, config.bilinear);
-    const double dx = pose.x() - prior.x(), dy = pose.y() - prior.y();
-    const double dtheta = geometry::normalize_angle(pose.theta() - prior.theta());
-    return *raw - config.prior_translation_weight * (dx * dx + dy * dy) -
-           config.prior_rotation_weight * dtheta * dtheta;
-  };
-  result.objective = objective(origin, &result.score);
-  result.prior_score = start ? score(map, points, prior, config.bilinear) : result.score;
+  const PriorCost origin_cost = prior_cost(config, prior, origin);
+  result.score = score_at(origin, -HUGE_VAL);
+  result.objective = result.score - origin_cost.translation - origin_cost.rotation;
+  result.prior_score = start ? score_at(prior, -HUGE_VAL) : result.score;
   result.evaluations = 1;
   double sigma_t = config.sigma_translation_m;
   double sigma_r = config.sigma_rotation_rad;
@@ -202,15 +212,11 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
     // refine around the best pose.
     const geometry::Pose2& centre = level == 0 ? origin : result.pose;
     const geometry::Pose2 candidate(centre.x() + dx, centre.y() + dy, centre.theta() + dtheta);
-    // Most samples fail: the scorer stops as soon as this one cannot beat
-    // the best so far (its points left cannot make up the difference), and
-    // one that can is scored whole, so the search is the same either way.
-    const double ox = candidate.x() - prior.x(), oy = candidate.y() - prior.y();
-    const double ot = geometry::normalize_angle(candidate.theta() - prior.theta());
-    const double cost_t = config.prior_translation_weight * (ox * ox + oy * oy);
-    const double cost_r = config.prior_rotation_weight * ot * ot;
-    const double raw = score_if_above(map, points, candidate, config.bilinear, result.objective + cost_t + cost_r);
-    const double value = raw - cost_t - cost_r;
+    // A sample improves only if its score beats the best objective plus its
+    // own cost: that is the floor below which it need not be scored whole.
+    const PriorCost cost = prior_cost(config, prior, candidate);
+    const double raw = score_at(candidate, result.objective + cost.translation + cost.rotation);
+    const double value = raw - cost.translation - cost.rotation;
     ++result.evaluations;
     if (value > result.objective) {
       result.objective = value;
@@ -228,6 +234,22 @@ MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& p
   }
   if (refine) refine_match(map, points, prior, config, map.cell_size_m(), sigma_r, &result);
   return result;
+}
+
+}  // namespace detail
+
+// `start`, when given, is where the search begins instead of the prior (a
+// second hypothesis of where the robot is); the cost is still that of
+// leaving the prior. Most samples fail: each is scored only until it cannot
+// beat the best so far (score_if_above), which leaves the search unchanged.
+template <typename Cell>
+MatchResult monte_carlo_match(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& prior,
+                              const MonteCarloConfig& config, common::Random* random,
+                              const geometry::Pose2* start = nullptr) {
+  return detail::sampled_match(map, points, prior, config, random, start,
+                               [&](const geometry::Pose2& pose, double floor) {
+                                 return score_if_above(map, points, pose, config.bilinear, floor);
+                               });
 }
 
 }  // namespace flock_slam::matching

@@ -53,18 +53,17 @@ inline bool read_block(const typename map::GridMap<Cell>::Reader& grid, int x, i
   return true;
 }
 
-namespace detail {
-
-// The score of score() below. With `floor` finite (bilinear only), it stops
-// as soon as the points left cannot lift the score above `floor` — each adds
-// at most its weight times a probability of 1 — and returns -infinity: a
-// sampled candidate that cannot beat the best so far is known to fail
-// after part of its points. A score that can exceed `floor` is computed to
-// the end, by the same operations in the same order as without a floor, so
-// the search takes the same steps to the last bit.
+// The score at `pose` (score() below), or -infinity once it is certain not
+// to exceed `floor` (the bilinear score only; the nearest-cell one is always
+// computed whole): it stops as soon as the points left cannot lift the
+// score above `floor` -- each adds at most its weight times a probability
+// of 1. A sampled candidate that cannot beat the best so far is known to
+// fail after part of its points; one that can is scored to the end by the
+// same operations in the same order as with no floor, so a search takes the
+// same steps to the last bit.
 template <typename Cell>
-double score_above(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear,
-                   double floor) {
+double score_if_above(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose,
+                      bool bilinear, double floor) {
   if (points.weight_sum <= 0.0) return 0.0;
   const double inv = map.to_cells(1.0);
   const double c = std::cos(pose.theta()) * inv, s = std::sin(pose.theta()) * inv;
@@ -129,19 +128,9 @@ double score_above(const map::GridMap<Cell>& map, const ScanPoints& points, cons
   return sum * kRawProbabilityScale / points.weight_sum;
 }
 
-}  // namespace detail
-
 template <typename Cell>
 double score(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose, bool bilinear) {
-  return detail::score_above(map, points, pose, bilinear, -HUGE_VAL);
-}
-
-// The score, or -infinity once it is certain not to exceed `floor` (the
-// bilinear score only; the nearest-cell one is always computed whole).
-template <typename Cell>
-double score_if_above(const map::GridMap<Cell>& map, const ScanPoints& points, const geometry::Pose2& pose,
-                      bool bilinear, double floor) {
-  return detail::score_above(map, points, pose, bilinear, floor);
+  return score_if_above(map, points, pose, bilinear, -HUGE_VAL);
 }
 
 // The bilinear score at a pose with its gradient and the Gauss-Newton
