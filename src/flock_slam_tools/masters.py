@@ -166,7 +166,7 @@ class Robot:
              "address:=" + self.address, "peers:=" + peers, "domain_id:=%d" % self.args.domain_id,
              "participant_index:=%d" % self.index, "use_sim_time:=true", "rendezvous_file:=" + self.rendezvous,
              "seed:=%d" % seed, "autosave_prefix:=" + self.prefix, "autosave_period_s:=%g" % self.args.autosave_s,
-             "max_message_bytes:=%d" % (lossy_datagram(self.args) if self.netns else self.args.max_message_bytes),
+             "max_message_bytes:=%d" % (lossy_datagram(self.args.secure) if self.netns else self.args.max_message_bytes),
              "node_config:=" + self.args.node_config] +
             (["security_dir:=" + os.path.join(self.args.keys, "robots", self.name)] if self.args.secure
              else ["security:=off"]),
@@ -511,10 +511,10 @@ def make_keys(args, out, names):
         keys("add", os.path.join(out, "keys_other"), "intruder_ca")
 
 
-def lossy_datagram(args):
+def lossy_datagram(secure):
     """Datagram size behind the lossy switch: one frame each (1400), or with security the least that holds a DDS
     Security handshake message (8192: six frames)."""
-    return 8192 if args.secure else 1400
+    return 8192 if secure else 1400
 
 
 class Stranger:
@@ -530,7 +530,7 @@ class Stranger:
         self.cmd = (["ip", "netns", "exec", self.netns] if self.netns else []) + [
             exe, "--agent", name, "--address", address, "--peers", ",".join(args.peer_addresses), "--domain",
             str(args.domain_id), "--index", str(host), "--forge", "robot1", "--out", self.json,
-            "--max-message-bytes", str((8192 if security_dir else 1400) if args.netns else 65500)] + (
+            "--max-message-bytes", str(lossy_datagram(bool(security_dir)) if args.netns else 65500)] + (
             ["--security-dir", security_dir] if security_dir else []) + (["--forger"] if forger else [])
         self.proc = None
 

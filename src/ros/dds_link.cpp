@@ -469,34 +469,32 @@ bool speaks_for_itself(const dds::Decoded& decoded, const std::string& sender) {
   return false;
 }
 
+flock_slam::LinkStats DdsLink::count_one(std::uint64_t flock_slam::LinkStats::*counter) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (counter) ++(stats_.*counter);
+  stats_.header.stamp = ros::Time::now();
+  return stats_;
+}
+
 void DdsLink::refuse_sender(const std::string& what) {
-  flock_slam::LinkStats snapshot;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    ++stats_.rejected_sender;
-    stats_.header.stamp = ros::Time::now();
-    snapshot = stats_;
-  }
+  const flock_slam::LinkStats snapshot = count_one(&flock_slam::LinkStats::rejected_sender);
   ROS_WARN_THROTTLE(2.0, "flock_dds_link: rejected %s (%lu refused so far)", what.c_str(),
                     static_cast<unsigned long>(snapshot.rejected_sender));
   stats_pub_.publish(snapshot);
 }
 
 void DdsLink::count_rejection(dds::Verdict verdict, const flock_dds::Envelope& envelope, const std::string& why) {
-  flock_slam::LinkStats snapshot;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    switch (verdict) {
-      case dds::Verdict::kTruncated: ++stats_.rejected_truncated; break;
-      case dds::Verdict::kOversized: ++stats_.rejected_oversized; break;
-      case dds::Verdict::kWrongVersion: ++stats_.rejected_version; break;
-      case dds::Verdict::kCorrupted: ++stats_.rejected_corrupted; break;
-      case dds::Verdict::kUnknownKind: ++stats_.rejected_unknown_kind; break;
-      case dds::Verdict::kAccepted: break;
-    }
-    stats_.header.stamp = ros::Time::now();
-    snapshot = stats_;
+  using S = flock_slam::LinkStats;
+  std::uint64_t S::*counter = nullptr;
+  switch (verdict) {
+    case dds::Verdict::kTruncated: counter = &S::rejected_truncated; break;
+    case dds::Verdict::kOversized: counter = &S::rejected_oversized; break;
+    case dds::Verdict::kWrongVersion: counter = &S::rejected_version; break;
+    case dds::Verdict::kCorrupted: counter = &S::rejected_corrupted; break;
+    case dds::Verdict::kUnknownKind: counter = &S::rejected_unknown_kind; break;
+    case dds::Verdict::kAccepted: break;
   }
+  const S snapshot = count_one(counter);
   ROS_WARN("flock_dds_link: rejected a message from '%s' (seq %lu): %s: %s", envelope.sender().c_str(),
            static_cast<unsigned long>(envelope.seq()), dds::to_string(verdict), why.c_str());
   stats_pub_.publish(snapshot);

@@ -166,6 +166,8 @@ class DdsLink {
   template <typename M>
   void forward(const ros::MessageEvent<M const>& event, dds::Kind kind, const std::string& target);
   void refuse_sender(const std::string& what);  // rejected_sender, one log line every 2 s
+  // One more of a ~stats counter (none: just stamped), under the lock: the snapshot to publish.
+  flock_slam::LinkStats count_one(std::uint64_t flock_slam::LinkStats::*counter);
   void count_rejection(dds::Verdict verdict, const flock_dds::Envelope& envelope, const std::string& why);
   void publish_stats(const ros::WallTimerEvent&);
 
