@@ -53,9 +53,17 @@ constexpr const char* kUsage =
     "                           [--map-radius M (0: the scan alone)] [--cache DIR (SLAM runs kept)]\n"
     "                           [--conflict-boxes N (per Freiburg log and seed; 0: none)] [--merge-cost yes|no]\n"
     "                           [--coarsen N] [--levels N] [--search-range M] [--search-spacing M] [--refine-window M]\n"
+    "                           [--recent-scans N (the query adds B's last N scans; 0: none)]\n"
+    "                           [--observed-only yes|no] [--min-observed-share S]\n"
     "  prints per seed: recovered share (accepted, <= 0.10 m and 1 deg), false acceptances, median time\n";
 
 using Grid = map::GridMap<map::TbmCell>;
+
+struct Run {
+  std::vector<ros_bridge::ScanRecord> records;
+  std::vector<Pose2> poses;
+  std::vector<int> frames;  // per record: loop closures that moved the graph so far (a new frame each)
+};
 
 // Agent B's side of a case: its scan, its own map and its pose in it.
 struct Query {
@@ -63,6 +71,9 @@ struct Query {
   const Grid* own_map = nullptr;
   Pose2 own_pose;
   Pose2 truth;  // B's base in A's map (positives)
+  const Run* run = nullptr;  // B's run: its scans before this one are its recent scans ...
+  std::size_t index = 0;     // ... this one's index in it ...
+  std::size_t first = 0;     // ... and B's first scan there
 };
 
 struct Source {
@@ -72,7 +83,27 @@ struct Source {
   std::vector<Pose2> map_poses;  // where A's scans were taken (priors for negatives)
   std::vector<Query> positives;  // candidates with an answer in A's map
   std::vector<Query> queries;    // every B scan (negatives elsewhere)
+  std::vector<std::unique_ptr<Run>> runs;  // B's runs
 };
+
+// What B would offer as its recent scans at the query: its scans of the
+// last 30 s (at most 300) fed to RecentScans as they came.
+std::vector<geometry::Point2> recent_view(const Query& q, const flock::RelativePoseConfig& config) {
+  if (!q.run || config.recent_scans <= 0) return {};
+  flock::RecentScans recent(config);
+  const double now_s = geometry::to_seconds(q.run->records[q.index].scan.stamp_ns);
+  for (std::size_t i = q.index > 300 + q.first ? q.index - 300 : q.first; i <= q.index; ++i) {
+    if (now_s - geometry::to_seconds(q.run->records[i].scan.stamp_ns) > 30.0) continue;
+    if (q.run->frames[i] != q.run->frames[q.index]) continue;  // before a loop closure moved B's frame
+    recent.add(q.run->records[i].scan, q.run->poses[i]);
+  }
+  return recent.view(q.run->poses[q.index]);
+}
+
+flock::QueryPoints query_of(const Query& q, const flock::RelativePoseConfig& config) {
+  const std::vector<geometry::Point2> recent = recent_view(q, config);
+  return flock::make_query(&q.scan, q.own_map, q.own_pose, config, &recent);
+}
 
 // Share of the points that land within a cell of an occupied map cell.
 double overlap(const map::GridMap<map::TbmCell>& map, const geometry::LaserScan& scan, const Pose2& pose) {
@@ -115,11 +146,6 @@ class Visited {
   std::map<std::pair<int, int>, std::vector<Pose2>> cells_;
 };
 
-struct Run {
-  std::vector<ros_bridge::ScanRecord> records;
-  std::vector<Pose2> poses;
-};
-
 std::string g_cache;  // --cache: SLAM trajectories kept between runs
 
 Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options, const slam::SlamConfig& config) {
@@ -134,13 +160,20 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
   }
   io::Trajectory cached;
   struct stat st;
-  if (!cache.empty() && stat(cache.c_str(), &st) == 0) cached = io::read_tum(cache);
+  std::vector<int> cached_frames;
+  if (!cache.empty() && stat(cache.c_str(), &st) == 0 && stat((cache + ".frames").c_str(), &st) == 0) {
+    cached = io::read_tum(cache);
+    std::ifstream in(cache + ".frames");
+    for (int f; in >> f;) cached_frames.push_back(f);
+    if (cached_frames.size() != cached.size()) cached.clear(), cached_frames.clear();
+  }
   std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
   Run run;
   std::size_t k = 0;
   while (auto record = reader.next()) {
     if (!cached.empty()) {
       if (k < cached.size() && cached[k].stamp_ns == record->scan.stamp_ns) {
+        run.frames.push_back(cached_frames[k]);
         run.poses.push_back(cached[k++].pose);
         run.records.push_back(std::move(*record));
       }
@@ -151,19 +184,23 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
     if (step.status == slam::StepStatus::kSkipped) continue;
     run.records.push_back(std::move(*record));
     run.poses.push_back(step.pose);
+    run.frames.push_back((run.frames.empty() ? 0 : run.frames.back()) + (step.loop_closed ? 1 : 0));
   }
   if (!cache.empty() && cached.empty()) {
     io::Trajectory t;
     for (std::size_t i = 0; i < run.records.size(); ++i) t.push_back({run.records[i].scan.stamp_ns, run.poses[i]});
     io::write_tum(cache, t);
+    std::ofstream frames(cache + ".frames");
+    for (int f : run.frames) frames << f << "\n";
   }
   return run;
 }
 
 Source freiburg_source(const std::string& name, const std::string& bag, const slam::SlamConfig& config) {
   std::fprintf(stderr, "bench_relpose: %s: SLAM over the log ...\n", name.c_str());
-  const Run run = run_slam(bag, ros_bridge::BagReaderOptions(), config);
   Source source;
+  source.runs.push_back(std::make_unique<Run>(run_slam(bag, ros_bridge::BagReaderOptions(), config)));
+  const Run& run = *source.runs.back();
   source.name = name;
   source.map = std::make_unique<map::GridMap<map::TbmCell>>(config.cell_size_m);
   const std::size_t half = run.records.size() / 2;
@@ -181,7 +218,7 @@ Source freiburg_source(const std::string& name, const std::string& bag, const sl
   }
   for (std::size_t i = half; i < run.records.size(); ++i) {
     const Pose2& p = run.poses[i];
-    const Query query{run.records[i].scan, source.own_maps.back().get(), p, p};
+    const Query query{run.records[i].scan, source.own_maps.back().get(), p, p, &run, i, half};
     source.queries.push_back(query);
     const bool near = visited.near(p, 1.0);
     if (near && overlap(*source.map, run.records[i].scan, p) >= 0.5) source.positives.push_back(query);
@@ -240,14 +277,15 @@ Source sim_source(const std::string& root, const std::string& name, const std::v
     const geometry::PoseTimeline gt = timeline(robots[r]);
     ros_bridge::BagReaderOptions other;
     other.scan_topic = "/" + robots[r] + "/scan";
-    const Run b = run_slam(bag, other, config);
+    source.runs.push_back(std::make_unique<Run>(run_slam(bag, other, config)));
+    const Run& b = *source.runs.back();
     source.own_maps.push_back(std::make_unique<Grid>(config.cell_size_m));
     Grid* own = source.own_maps.back().get();
     for (std::size_t i = 0; i < b.records.size(); ++i) map::add_scan(own, b.records[i].scan, b.poses[i], config.map_update);
     for (std::size_t i = 0; i < b.records.size(); ++i) {
       const std::optional<Pose2> truth = gt.at(b.records[i].scan.stamp_ns, 0);
       if (!truth) continue;
-      const Query query{b.records[i].scan, own, b.poses[i], world_to_map * *truth};
+      const Query query{b.records[i].scan, own, b.poses[i], world_to_map * *truth, &b, i, 0};
       source.queries.push_back(query);
       if (visited.near(query.truth, 1.0) && overlap(*source.map, query.scan, query.truth) >= 0.5) {
         source.positives.push_back(query);
@@ -278,7 +316,7 @@ int main(int argc, char** argv) {
                                            "negatives-per-map", "config", "out", "min-score",
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
                                            "conflict-boxes", "merge-cost", "coarsen", "levels",
-                                           "search-range", "search-spacing", "refine-window"});
+                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share"});
     g_cache = cli.get("cache", "");
     const int conflict_boxes = static_cast<int>(cli.get_int("conflict-boxes", 10));
     const bool merge_cost = cli.get("merge-cost", "yes") == "yes";
@@ -329,6 +367,9 @@ int main(int argc, char** argv) {
     relpose.search_max_range_m = cli.get_double("search-range", relpose.search_max_range_m);
     relpose.search_point_spacing_m = cli.get_double("search-spacing", relpose.search_point_spacing_m);
     relpose.refine_window_m = cli.get_double("refine-window", relpose.refine_window_m);
+    relpose.recent_scans = static_cast<int>(cli.get_int("recent-scans", relpose.recent_scans));
+    relpose.score_observed_only = cli.get("observed-only", relpose.score_observed_only ? "yes" : "no") == "yes";
+    relpose.min_observed_share = cli.get_double("min-observed-share", relpose.min_observed_share);
     flock::validate(relpose);
     std::vector<std::unique_ptr<flock::RelativePoseEstimator>> estimators;
     for (const Source& s : sources) {
@@ -354,7 +395,7 @@ int main(int argc, char** argv) {
         for (int k = 0; k < positives_per_source && n > 0; ++k) {
           const Query& q = source.positives[static_cast<std::size_t>(random.uniform() * n) % n];
           const Pose2 prior = offset_prior(q.truth, &random);
-          const flock::QueryPoints query = flock::make_query(&q.scan, q.own_map, q.own_pose, relpose);
+          const flock::QueryPoints query = query_of(q, relpose);
           const flock::RelativePoseResult r = estimators[m]->estimate(query, prior);
           const double truth_score = estimators[m]->score_at(query, q.truth);
           const Pose2 error = q.truth.between(r.pose);
@@ -382,7 +423,7 @@ int main(int argc, char** argv) {
                                              source.map_poses.size()];
           const Pose2 prior = offset_prior(at, &random);
           const flock::RelativePoseResult r =
-              estimators[m]->estimate(flock::make_query(&q.scan, q.own_map, q.own_pose, relpose), prior);
+              estimators[m]->estimate(query_of(q, relpose), prior);
           ++negatives;
           false_accepts += r.accepted;
           ms.push_back(r.cpu_ms);

@@ -19,7 +19,9 @@ relative_pose:                # branch and bound over the whole window, then a f
   polish_levels: 3            # its step halvings
   polish_max_turn_rad: 0.02   # a polish moving more than a cell or turning more than this is not taken
   polish_seed: 1              # fixed: the same query always gives the same pose
-  min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this
+  min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this ...
+  score_observed_only: false  # ... over every point (true: over those on cells this map observed) ...
+  min_observed_share: 0.5     # ... (true: when at least this share of the points is on such cells)
   max_ambiguity: 0.9          # ... and no pose apart scoring more than this share of the best (fine scores)
   coarse_share: 0.8           # poses apart above this share of the coarse best are refined as runner-ups ...
   max_candidates: 8           # ... at most this many (more: ambiguous)
@@ -31,6 +33,9 @@ relative_pose:                # branch and bound over the whole window, then a f
   map_query_rays: 720
   map_query_occupied: 0.6
   map_query_visible_only: true  # only the first wall along each virtual ray (false: every wall cell in the radius)
+  recent_scans: 0             # the query adds the peer's last this many scans at its local SLAM's poses (0: none) ...
+  recent_spacing_m: 0.3       # ... kept this far apart ...
+  recent_turn_rad: 0.2        # ... or turned this much (a loop closure of the peer starts them afresh)
 
 merge:
   rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)

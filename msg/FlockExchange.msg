@@ -14,6 +14,8 @@ string to_agent
 uint32 session                 # the offering agent's counter: a reply names the offer it answers
 string note                    # OFFER without a map: why (e.g. "no map yet")
 AgentScan scan                 # OFFER
+float32[] recent_points        # OFFER: its recent scans' points (flock::RecentScans), x y pairs in its
+                               # base frame at scan.pose; empty when it keeps none
 TbmMap map                     # OFFER; REPLY when merged
 MergeReport report             # REPLY
 int32[] conflict_boxes         # REPLY: regions left out, in cells of the replying agent's map,

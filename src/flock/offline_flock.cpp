@@ -50,6 +50,7 @@ struct AgentState {
   std::unique_ptr<Exchange> exchange;
   io::Trajectory trajectory;  // bag stamps
   const slam::ScanRecord* last = nullptr;
+  std::unique_ptr<RecentScans> recent;  // its last scans, for the query it offers
   bool linked = false;  // to the first agent, by merges
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
@@ -104,6 +105,7 @@ struct Message {
   std::shared_ptr<const TbmGrid> map;
   std::shared_ptr<const geometry::LaserScan> scan;
   Pose2 pose;
+  std::shared_ptr<const std::vector<geometry::Point2>> recent;  // kOffer: its recent scans' points at `pose`
   bool accepted = false;
   CellRegions conflicts;
   std::string note;  // kOffer: why there is no map
@@ -211,6 +213,8 @@ class Run {
       if (result.status == slam::StepStatus::kSkipped) continue;
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});
       a.last = &record;
+      if (result.loop_closed) a.recent->clear();
+      a.recent->add(record.scan, result.pose);
     }
   }
 
@@ -268,6 +272,7 @@ class Run {
       offer.map = std::make_shared<const TbmGrid>(copy_map(*std::as_const(*a.agent).tbm_map()));
       offer.scan = std::make_shared<const geometry::LaserScan>(a.last->scan);
       offer.pose = a.agent->pose();
+      offer.recent = std::make_shared<const std::vector<geometry::Point2>>(a.recent->view(offer.pose));
     }
     a.exchange->offer_sent(action.peer, action.session, now);
     inbox_.push_back(std::move(offer));
@@ -288,10 +293,11 @@ class Run {
       // Read-only until a merge is accepted: the writable map tells the agent
       // it holds what its stored scans do not (no re-render after).
       const TbmGrid& own = *std::as_const(*b.agent).tbm_map();
-      alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose},
+      alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose, offer.recent.get()},
                              scenario_.flock);
       // What would cross the link: the peer's scan and map, this map back.
-      bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64;
+      bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
+              (offer.recent ? offer.recent->size() * 8 : 0);
       if (alignment.accepted) {
         bytes += map::encoded_size(own);
         reply.conflicts = alignment.conflicts.cells();
@@ -528,6 +534,7 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const ScanSour
   std::vector<AgentState> agents;
   for (std::size_t k = 0; k < scenario.agents.size(); ++k) {
     agents.push_back(load_agent(scenario.agents[k], scenario.slam, open, k, seed));
+    agents.back().recent = std::make_unique<RecentScans>(scenario.flock.relative_pose);
   }
   Run run(scenario, std::move(agents));
   run.schedule();

@@ -47,6 +47,8 @@ void validate(const RelativePoseConfig& c) {
   require(c.coarse_share > 0.0 && c.coarse_share <= 1.0, "coarse_share must be in (0, 1]");
   require(c.max_candidates >= 1 && c.max_candidates <= 100, "max_candidates must be in [1, 100]");
   require(c.min_points >= 1, "min_points must be >= 1");
+  require(c.min_observed_share >= 0.0 && c.min_observed_share <= 1.0, "min_observed_share must be in [0, 1]");
+  require(c.recent_scans >= 0 && c.recent_scans <= 1000, "recent_scans must be in [0, 1000]");
   require(c.polish_evaluations >= 0 && c.polish_evaluations <= 100000, "polish_evaluations must be in [0, 100000]");
   require(c.polish_sigma_rad > 0.0 && c.polish_sigma_rad <= 1.0, "polish_sigma_rad must be in (0, 1]");
   require(c.polish_levels >= 1 && c.polish_levels <= 10, "polish_levels must be in [1, 10]");
@@ -142,22 +144,52 @@ std::vector<geometry::Point2> virtual_scan(const map::GridMap<map::TbmCell>& map
   return points;
 }
 
-QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
-                       const geometry::Pose2& own_pose, const RelativePoseConfig& config) {
-  std::vector<geometry::Point2> points, walls;
-  if (scan) {
-    matching::ScanPointsConfig all;
-    all.weighted = false;
-    all.merge_within_m = 0.0;  // every return: the grid search's own thinning decides
-    points = matching::make_scan_points(*scan, all).points;
+namespace {
+std::vector<geometry::Point2> every_return(const geometry::LaserScan& scan) {
+  matching::ScanPointsConfig all;
+  all.weighted = false;
+  all.merge_within_m = 0.0;  // every return: the grid search's own thinning decides
+  return matching::make_scan_points(scan, all).points;
+}
+}  // namespace
+
+void RecentScans::add(const geometry::LaserScan& scan, const geometry::Pose2& pose) {
+  if (config_.recent_scans <= 0) return;
+  if (!scans_.empty()) {
+    const geometry::Pose2 step = scans_.back().pose.between(pose);
+    if (step.translation_norm() < config_.recent_spacing_m && std::abs(step.theta()) < config_.recent_turn_rad) return;
   }
+  scans_.push_back({pose, every_return(scan)});
+  if (static_cast<int>(scans_.size()) > config_.recent_scans) scans_.erase(scans_.begin());
+}
+
+std::vector<geometry::Point2> RecentScans::view(const geometry::Pose2& now) const {
+  std::vector<geometry::Point2> out;
+  const geometry::Pose2 to_now = now.inverse();
+  for (auto it = scans_.rbegin(); it != scans_.rend(); ++it) {
+    const geometry::Pose2 t = to_now * it->pose;
+    if (t.translation_norm() < 1e-9 && std::abs(t.theta()) < 1e-9) continue;  // the scan at `now`: the query has it
+    for (const geometry::Point2& p : it->points) out.push_back(t * p);
+  }
+  return out;
+}
+
+QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
+                       const geometry::Pose2& own_pose, const RelativePoseConfig& config,
+                       const std::vector<geometry::Point2>* recent) {
+  std::vector<geometry::Point2> points, walls;
+  if (scan) points = every_return(*scan);
+  // Several scans overlap: thinned by squares, newest first, like the walls.
+  if (recent) walls = *recent;
   if (own_map && config.map_query_radius_m > 0.0) {
     if (config.map_query_visible_only) {
       const std::vector<geometry::Point2> more =
           virtual_scan(*own_map, own_pose, config.map_query_radius_m, config.map_query_rays, config.map_query_occupied);
       points.insert(points.end(), more.begin(), more.end());
     } else {
-      walls = map_walls(*own_map, own_pose, config.map_query_radius_m, config.map_query_occupied);
+      const std::vector<geometry::Point2> more =
+          map_walls(*own_map, own_pose, config.map_query_radius_m, config.map_query_occupied);
+      walls.insert(walls.end(), more.begin(), more.end());
     }
   }
   QueryPoints query;
@@ -264,8 +296,30 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.runner_up = runner_up_pose;
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
   if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
+  {
+    // Which points this map can judge at all: the ones on cells it observed.
+    const double inv = 1.0 / fine_->cell_size_m();
+    double observed_weight = 0.0, observed_sum = 0.0;
+    for (std::size_t i = 0; i < refine_points.size(); ++i) {
+      const geometry::Point2 p = result.pose * refine_points.points[i];
+      const int cx = static_cast<int>(std::floor(p.x * inv)), cy = static_cast<int>(std::floor(p.y * inv));
+      if (!map_->at(cx, cy).known()) continue;
+      observed_weight += refine_points.weights[i];
+      observed_sum += refine_points.weights[i] * fine_->at(0, cx, cy);
+    }
+    result.observed_share = refine_points.weight_sum > 0.0 ? observed_weight / refine_points.weight_sum : 0.0;
+    result.observed_score = observed_weight > 0.0 ? observed_sum / observed_weight : 0.0;
+  }
   result.cpu_ms = common::thread_cpu_ms() - start;
-  if (result.score < config_.min_score) {
+  if (config_.score_observed_only && result.observed_share < config_.min_observed_share) {
+    result.verdict = MatchVerdict::kWeak;
+    result.reason = format("weak match: %.2f of the points on cells this map observed, below min_observed_share %.2f",
+                           result.observed_share, config_.min_observed_share);
+  } else if (config_.score_observed_only && result.observed_score < config_.min_score) {
+    result.verdict = MatchVerdict::kWeak;
+    result.reason = format("weak match: score %.3f on observed cells below min_score %.3f", result.observed_score,
+                           config_.min_score);
+  } else if (!config_.score_observed_only && result.score < config_.min_score) {
     result.verdict = MatchVerdict::kWeak;
     result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
   } else if (result.ambiguity > config_.max_ambiguity) {

@@ -53,7 +53,7 @@ FlockConfig load_flock_config(const std::string& path) {
                   "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "polish_sigma_rad", "polish_levels", "polish_max_turn_rad", "polish_seed", "min_score",
                   "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
-                  "map_query_visible_only"});
+                  "map_query_visible_only", "recent_scans", "recent_spacing_m", "recent_turn_rad", "score_observed_only", "min_observed_share"});
     RelativePoseConfig& p = c.relative_pose;
     p.window_translation_m = r.positive(n, "window_translation_m", w, p.window_translation_m);
     p.window_rotation_rad = r.in_range(n, "window_rotation_rad", w, p.window_rotation_rad, 0.0, M_PI);
@@ -81,6 +81,11 @@ FlockConfig load_flock_config(const std::string& path) {
     r.get(n, "map_query_rays", w, &p.map_query_rays);
     p.map_query_occupied = r.in_range(n, "map_query_occupied", w, p.map_query_occupied, 0.5, 1.0);
     r.get(n, "map_query_visible_only", w, &p.map_query_visible_only);
+    r.get(n, "recent_scans", w, &p.recent_scans);
+    r.get(n, "score_observed_only", w, &p.score_observed_only);
+    p.min_observed_share = r.in_range(n, "min_observed_share", w, p.min_observed_share, 0.0, 1.0);
+    p.recent_spacing_m = r.non_negative(n, "recent_spacing_m", w, p.recent_spacing_m);
+    p.recent_turn_rad = r.non_negative(n, "recent_turn_rad", w, p.recent_turn_rad);
   }
   if (const YAML::Node n = root["merge"]) {
     r.check_keys(n, "merge", {"rule", "conflict_weight"});
@@ -166,7 +171,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
   const double start = common::thread_cpu_ms();
   const RelativePoseEstimator estimator(this_map, config.relative_pose);
   out.grid_ms = common::thread_cpu_ms() - start;
-  const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose);
+  const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose, peer.recent);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
   out.verdict = from_match(out.match.verdict);

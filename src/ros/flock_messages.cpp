@@ -14,6 +14,7 @@ namespace {
 
 constexpr double kMaxCoordinate_m = 1e5;  // a pose from a peer beyond this is nonsense
 constexpr std::size_t kMaxConflictBoxes = 1000;
+constexpr std::size_t kMaxRecentPoints = 200000;  // 20 scans of 10 000 returns, ten times over
 
 template <typename M>
 std::uint64_t wire_bytes(const M& msg) {
@@ -92,8 +93,23 @@ PeerOffer decode_offer(const flock_slam::FlockExchange& offer, const MapMsgLimit
     throw std::runtime_error("its pose or laser mount is not finite or beyond " +
                              std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
   }
-  return {from_map_msg(offer.map, limits), from_msg(offer.scan.scan, from_pose2d(offer.scan.mount)),
-          from_pose2d(offer.scan.pose)};
+  const std::vector<float>& xy = offer.recent_points;
+  if (xy.size() % 2 != 0 || xy.size() > 2 * kMaxRecentPoints) {
+    throw std::runtime_error(std::to_string(xy.size()) + " recent point coordinates (2 a point, at most " +
+                             std::to_string(kMaxRecentPoints) + " points)");
+  }
+  PeerOffer out{from_map_msg(offer.map, limits), from_msg(offer.scan.scan, from_pose2d(offer.scan.mount)),
+                from_pose2d(offer.scan.pose), {}};
+  out.recent.reserve(xy.size() / 2);
+  for (std::size_t i = 0; i < xy.size(); i += 2) {
+    if (!std::isfinite(xy[i]) || !std::isfinite(xy[i + 1]) || std::abs(xy[i]) > kMaxCoordinate_m ||
+        std::abs(xy[i + 1]) > kMaxCoordinate_m) {
+      throw std::runtime_error("a recent point is not finite or beyond " +
+                               std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+    }
+    out.recent.push_back({xy[i], xy[i + 1]});
+  }
+  return out;
 }
 
 PeerReply decode_reply(const flock_slam::FlockExchange& reply, const MapMsgLimits& limits) {
@@ -157,6 +173,11 @@ flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams
   offer.scan.scan = own.scan_msg;
   offer.scan.pose = to_pose2d(own.pose);
   offer.scan.mount = to_pose2d(own.mount);
+  offer.recent_points.reserve(2 * own.recent.size());
+  for (const geometry::Point2& p : own.recent) {
+    offer.recent_points.push_back(static_cast<float>(p.x));
+    offer.recent_points.push_back(static_cast<float>(p.y));
+  }
   return offer;
 }
 
@@ -215,7 +236,8 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
     }
   }
   if (theirs) {
-    alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose}, params.flock);
+    alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose, &theirs->recent},
+                                 params.flock);
     fill_report(alignment, &report);
   }
   reply.kind = flock_slam::FlockExchange::REPLY;

@@ -108,6 +108,7 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   FlockNodeParams flock_params = read_flock_params(private_nh_, params_.map_frame);
   if (!flock_params.agent_id.empty()) {
     if (!agent_->has_tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
+    recent_ = std::make_unique<flock::RecentScans>(flock_params.flock.relative_pose);
     flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
   }
   map_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("map", 1, true);
@@ -432,6 +433,10 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     have_map_to_odom_ = true;
     last_scan_ = scan_msg;  // shared, not copied: the flock's offers read it
     last_pose_ = step.pose;
+    if (recent_) {  // what the offers carry of the last scans (flock offline keeps them the same way)
+      if (step.loop_closed) recent_->clear();
+      recent_->add(scan, step.pose);
+    }
     last_mount_ = *mount;
     path_.header.stamp = msg.header.stamp;
     if (step.loop_closed) {
@@ -494,6 +499,7 @@ bool SlamNode::snapshot(Snapshot* out) {
   out->scan_msg = *last_scan_;
   out->mount = last_mount_;
   out->pose = last_pose_;
+  out->recent = recent_ ? recent_->view(last_pose_) : std::vector<geometry::Point2>();
   out->map_version = map_version_;
   return true;
 }
@@ -669,6 +675,7 @@ bool SlamNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& r
   std::lock_guard<std::mutex> lock(agent_mutex_);
   agent_->reset();
   last_scan_.reset();
+  if (recent_) recent_->clear();
   ++map_version_;
   path_.poses.clear();
   path_dirty_ = true;

@@ -125,6 +125,72 @@ TEST_F(TwoAgents, AScanFromAnotherWorldIsRejected) {
   EXPECT_TRUE(a.reason.find("weak") != std::string::npos || a.reason.find("ambiguous") != std::string::npos) << a.reason;
 }
 
+TEST_F(TwoAgents, RecentScansKeepTheirPointsWhereTheyWereSeen) {
+  RelativePoseConfig config;
+  config.recent_scans = 5;
+  RecentScans recent(config);
+  common::Random random(11);
+  const std::vector<Pose2> path = route({{21, 15, 0}, {16.5, 15, 0}}, 0.4);  // B's way to the meeting, world frame
+  for (const Pose2& p : path) recent.add(scan(p, &random), b_frame_.inverse() * p);
+  EXPECT_EQ(recent.size(), 5u) << "the last five, 0.4 m apart";
+  const Pose2 now = b_frame_.inverse() * path.back();
+  recent.add(scan(path.back(), &random), now);
+  EXPECT_EQ(recent.size(), 5u) << "a scan where the last one was is not kept again";
+  const std::vector<geometry::Point2> view = recent.view(now);
+  ASSERT_GT(view.size(), 500u);
+  int on_walls = 0;
+  for (const geometry::Point2& q : view) {
+    const geometry::Point2 w = path.back() * q;  // B's base at `now` is path.back() in the world
+    bool near = false;
+    for (double dx = -0.1; dx <= 0.1 && !near; dx += 0.05) {
+      for (double dy = -0.1; dy <= 0.1 && !near; dy += 0.05) near = world_.is_wall({w.x + dx, w.y + dy});
+    }
+    on_walls += near;
+  }
+  EXPECT_GT(static_cast<double>(on_walls) / view.size(), 0.95) << "the older scans' points, moved into the frame of now";
+  // The scan at `now` is the query's own: the view leaves it out.
+  RecentScans one(config);
+  one.add(scan(path.back(), &random), now);
+  EXPECT_TRUE(one.view(now).empty());
+  recent.clear();
+  EXPECT_EQ(recent.size(), 0u);
+  EXPECT_TRUE(recent.view(now).empty());
+}
+
+TEST_F(TwoAgents, RecentScansAreJudgedWhereThisMapCanJudgeThem) {
+  // B's last scans along its own corridor, much of it never seen by A.
+  RelativePoseConfig config;
+  config.recent_scans = 20;
+  config.score_observed_only = true;
+  RecentScans recent(config);
+  common::Random random(12);
+  const std::vector<Pose2> path = route({{25, 15, 0}, {16.5, 15, 0}}, 0.4);
+  for (const Pose2& p : path) recent.add(scan(p, &random), b_frame_.inverse() * p);
+  const Pose2 b_pose = b_frame_.inverse() * path.back();
+  const std::vector<geometry::Point2> view = recent.view(b_pose);
+  const QueryPoints query = make_query(&b_scan_, &map_b_, b_pose, config, &view);
+  const RelativePoseEstimator estimator(map_a_, config);
+  const RelativePoseResult r = estimator.estimate(query, Pose2(15.5, 14.0, 2.0));
+  ASSERT_TRUE(r.accepted) << r.reason;
+  expect_near(b_world_, r.pose, 0.10, 1.0);
+  EXPECT_LT(r.observed_share, 0.95) << "some of B's points fall where A never looked";
+  EXPECT_GE(r.observed_share, config.min_observed_share);
+  EXPECT_GT(r.observed_score, r.score) << "those count neither for nor against";
+  // The same match, every point judged: the unseen ones pull it below min_score.
+  RelativePoseConfig every = config;
+  every.score_observed_only = false;
+  every.min_score = r.score + 0.01;
+  const RelativePoseResult all = RelativePoseEstimator(map_a_, every).estimate(query, Pose2(15.5, 14.0, 2.0));
+  EXPECT_FALSE(all.accepted);
+  EXPECT_NE(all.reason.find("below min_score"), std::string::npos) << all.reason;
+  // And too little of the query where A can judge it is weak, whatever it scores there.
+  RelativePoseConfig strict = config;
+  strict.min_observed_share = 0.99;
+  const RelativePoseResult few = RelativePoseEstimator(map_a_, strict).estimate(query, Pose2(15.5, 14.0, 2.0));
+  EXPECT_FALSE(few.accepted);
+  EXPECT_NE(few.reason.find("cells this map observed"), std::string::npos) << few.reason;
+}
+
 TEST_F(TwoAgents, BadPeerDataIsRejectedWithAReason) {
   const FlockConfig config;
   TbmGrid coarse(0.1);

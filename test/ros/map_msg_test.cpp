@@ -7,6 +7,7 @@
 
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/map/scan_update.h"
+#include "flock_slam/ros/flock_messages.h"
 #include "flock_slam/ros/map_msg.h"
 
 namespace flock_slam::ros_bridge {
@@ -91,6 +92,62 @@ TEST(TbmMapMsg, BadMapsAreRejectedWithTheirReason) {
         reseal(m);
       },
       "masses");
+}
+
+// The owner of an agent as the offer sees it: a map, a scan, a pose and the
+// recent scans' points.
+class FakeOwner : public FlockMapOwner {
+ public:
+  std::vector<geometry::Point2> recent;
+  bool snapshot(Snapshot* out) override {
+    out->map.emplace(sample_map());
+    out->scan_msg.header.frame_id = "laser";
+    out->scan_msg.angle_min = -1.5f;
+    out->scan_msg.angle_increment = 0.01f;
+    out->scan_msg.angle_max = -1.5f + 0.01f * 299;
+    out->scan_msg.range_min = 0.1f;
+    out->scan_msg.range_max = 30.0f;
+    out->scan_msg.ranges.assign(300, 2.0f);
+    out->pose = geometry::Pose2(1.0, 2.0, 0.5);
+    out->recent = recent;
+    return true;
+  }
+  bool state(geometry::Pose2*, std::uint32_t*) override { return true; }
+  void change_map(const std::function<void(flock::TbmGrid*)>&) override {}
+  void hold_scans_after(double, double) override {}
+};
+
+TEST(FlockOffer, RecentPointsCrossAndBadOnesAreRejected) {
+  FakeOwner owner;
+  owner.recent = {{1.25, -0.5}, {3.0, 4.0}, {-7.5, 0.125}};
+  FlockNodeParams params;
+  params.agent_id = "robot1";
+  params.map_frame = "robot1/map";
+  flock_slam::FlockExchange offer = make_offer(&owner, params, "robot2", 4);
+  ASSERT_EQ(offer.recent_points.size(), 6u);
+  const PeerOffer back = decode_offer(offer, MapMsgLimits());
+  ASSERT_EQ(back.recent.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_FLOAT_EQ(back.recent[i].x, owner.recent[i].x);
+    EXPECT_FLOAT_EQ(back.recent[i].y, owner.recent[i].y);
+  }
+  const auto rejected = [&](const std::function<void(flock_slam::FlockExchange*)>& spoil, const std::string& reason) {
+    flock_slam::FlockExchange bad = offer;
+    spoil(&bad);
+    try {
+      decode_offer(bad, MapMsgLimits());
+      ADD_FAILURE() << "accepted an offer that should fail with: " << reason;
+    } catch (const std::runtime_error& error) {
+      EXPECT_NE(std::string(error.what()).find(reason), std::string::npos) << error.what();
+    }
+  };
+  rejected([](flock_slam::FlockExchange* m) { m->recent_points.pop_back(); }, "2 a point");
+  rejected([](flock_slam::FlockExchange* m) { m->recent_points[3] = NAN; }, "not finite");
+  rejected([](flock_slam::FlockExchange* m) { m->recent_points[0] = 3e5f; }, "beyond");
+  rejected([](flock_slam::FlockExchange* m) { m->recent_points.assign(400002, 0.0f); }, "at most");
+  // An agent that keeps none offers none (an older peer's offers decode the same).
+  owner.recent.clear();
+  EXPECT_TRUE(decode_offer(make_offer(&owner, params, "robot2", 5), MapMsgLimits()).recent.empty());
 }
 
 }  // namespace

@@ -6,6 +6,9 @@
 // points finds the candidate, a fine branch-and-bound search at full
 // resolution refines it, and the match is accepted only when it scores well
 // and no pose clearly apart from it scores nearly as well (the ambiguity).
+// "Scores well" is asked of the query points on cells this map observed:
+// the peer brings evidence from where this agent never was (its last scans
+// along its own way), which can neither confirm nor contradict a pose.
 #pragma once
 
 #include <cstdint>
@@ -38,6 +41,12 @@ struct RelativePoseConfig {
   std::uint64_t polish_seed = 1;   // fixed: the same query gives the same pose
   // Acceptance.
   double min_score = 0.45;      // fine score (weighted mean occupancy at the points)
+  // true: min_score is asked of the points on cells this map has observed
+  // (free or occupied: the ones that can confirm or contradict), and at
+  // least min_observed_share of the points must be on such cells; false:
+  // of every point (a point on a cell never observed scores unknown_score).
+  bool score_observed_only = false;
+  double min_observed_share = 0.5;
   double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
   double coarse_share = 0.8;    // poses apart above this share of the coarse best are refined as runner-ups
   int max_candidates = 8;       // ... at most this many; more: ambiguous
@@ -51,6 +60,36 @@ struct RelativePoseConfig {
   int map_query_rays = 720;
   double map_query_occupied = 0.6;  // a ray stops at the first cell this likely occupied
   bool map_query_visible_only = true;  // false: every wall cell of the peer's map in the radius
+  // The peer's own recent scans (RecentScans): the last this many, taken at
+  // least recent_spacing_m or recent_turn_rad apart, at the poses its local
+  // SLAM gave them, added to the query (0: none).
+  int recent_scans = 0;
+  double recent_spacing_m = 0.3;
+  double recent_turn_rad = 0.2;
+};
+
+// What an agent keeps of its own last scans for the query it offers: their
+// points (base frame, unit weights, every return) and the poses its SLAM
+// gave them. Cheap: a few dozen scans' points.
+class RecentScans {
+ public:
+  explicit RecentScans(const RelativePoseConfig& config) : config_(config) {}
+  void add(const geometry::LaserScan& scan, const geometry::Pose2& pose);
+  // The agent's frame moved under its past poses (a loop closure moved the
+  // pose graph): the scans kept so far are at poses of the old frame, and
+  // the relative poses to them are no longer what the SLAM holds: dropped.
+  void clear() { scans_.clear(); }
+  // Their points in the frame of `now` (the agent's latest pose), newest scan first.
+  std::vector<geometry::Point2> view(const geometry::Pose2& now) const;
+  std::size_t size() const { return scans_.size(); }
+
+ private:
+  struct Kept {
+    geometry::Pose2 pose;
+    std::vector<geometry::Point2> points;
+  };
+  RelativePoseConfig config_;
+  std::vector<Kept> scans_;  // oldest first
 };
 
 // The points matched for one query, in the sending agent's base frame.
@@ -67,7 +106,8 @@ std::vector<geometry::Point2> virtual_scan(const map::GridMap<map::TbmCell>& map
 // From the agent's scan and/or its own map and pose in it (either may be
 // null); unit weights.
 QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::TbmCell>* own_map,
-                       const geometry::Pose2& own_pose, const RelativePoseConfig& config);
+                       const geometry::Pose2& own_pose, const RelativePoseConfig& config,
+                       const std::vector<geometry::Point2>* recent = nullptr);
 
 // Why a relative pose was taken or not. Weak and ambiguous matches may be
 // tried again with a later scan; the others not.
@@ -80,6 +120,8 @@ struct RelativePoseResult {
   std::string reason;       // the verdict for people, with its figures"
   geometry::Pose2 pose;     // the scan's base in this map (accepted or not: the best found)
   double score = 0.0;       // fine score at `pose`
+  double observed_share = 0.0;  // of the refine points at `pose`, on cells this map observed
+  double observed_score = 0.0;  // the fine score over those alone
   double coarse_score = 0.0;
   double runner_up_score = 0.0;  // fine, the best refined candidate apart
   geometry::Pose2 runner_up;

@@ -47,6 +47,7 @@ struct PeerOffer {
   flock::TbmGrid map;
   geometry::LaserScan scan;
   geometry::Pose2 pose;
+  std::vector<geometry::Point2> recent;  // its recent scans' points at `pose`
 };
 PeerOffer decode_offer(const flock_slam::FlockExchange& offer, const MapMsgLimits& limits);
 
@@ -67,6 +68,7 @@ class FlockMapOwner {
     sensor_msgs::LaserScan scan_msg;     // the latest processed scan
     geometry::Pose2 mount;               // the laser in base_link
     geometry::Pose2 pose;                // base_link in the map at that scan
+    std::vector<geometry::Point2> recent;  // the agent's recent scans' points at `pose` (flock::RecentScans)
     std::uint32_t map_version = 0;
   };
   virtual ~FlockMapOwner() = default;

@@ -157,6 +157,7 @@ class SlamNode : public FlockMapOwner {
   sensor_msgs::LaserScan::ConstPtr last_scan_;  // the latest processed, with the pose after it
   geometry::Pose2 last_pose_;
   geometry::Pose2 last_mount_;  // the laser's mount for last_scan_
+  std::unique_ptr<flock::RecentScans> recent_;  // with ~agent_id: the last scans, for the flock's offers
   std::uint32_t map_version_ = 0;  // grows with every map change
   std::unique_ptr<MultiAgentHandler> flock_;  // with ~agent_id; stopped before the agent goes
 };
