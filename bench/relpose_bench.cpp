@@ -54,7 +54,7 @@ constexpr const char* kUsage =
     "                           [--conflict-boxes N (per Freiburg log and seed; 0: none)] [--merge-cost yes|no]\n"
     "                           [--coarsen N] [--levels N] [--search-range M] [--search-spacing M] [--refine-window M]\n"
     "                           [--recent-scans N (the query adds B's last N scans; 0: none)]\n"
-    "                           [--observed-only yes|no] [--min-observed-share S]\n"
+    "                           [--observed-only yes|no] [--min-observed-share S] [--max-candidates N]\n"
     "  prints per seed: recovered share (accepted, <= 0.10 m and 1 deg), false acceptances, median time\n";
 
 using Grid = map::GridMap<map::TbmCell>;
@@ -316,7 +316,7 @@ int main(int argc, char** argv) {
                                            "negatives-per-map", "config", "out", "min-score",
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
                                            "conflict-boxes", "merge-cost", "coarsen", "levels",
-                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share"});
+                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates"});
     g_cache = cli.get("cache", "");
     const int conflict_boxes = static_cast<int>(cli.get_int("conflict-boxes", 10));
     const bool merge_cost = cli.get("merge-cost", "yes") == "yes";
@@ -370,6 +370,7 @@ int main(int argc, char** argv) {
     relpose.recent_scans = static_cast<int>(cli.get_int("recent-scans", relpose.recent_scans));
     relpose.score_observed_only = cli.get("observed-only", relpose.score_observed_only ? "yes" : "no") == "yes";
     relpose.min_observed_share = cli.get_double("min-observed-share", relpose.min_observed_share);
+    relpose.max_candidates = static_cast<int>(cli.get_int("max-candidates", relpose.max_candidates));
     flock::validate(relpose);
     std::vector<std::unique_ptr<flock::RelativePoseEstimator>> estimators;
     for (const Source& s : sources) {

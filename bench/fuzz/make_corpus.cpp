@@ -48,6 +48,7 @@ int main(int argc, char** argv) {
   offer.scan.scan.ranges = {1.0f, 2.0f, 3.0f};
   offer.map = ros_bridge::to_map_msg(grid, "robot1", 17, "robot1/map", ros::Time(100, 0));
   offer.conflict_boxes = {0, 0, 4, 4};
+  offer.recent_points = {0.5f, -1.25f, 3.0f, 2.0f};
   const flock_dds::Envelope good = dds::wrap(dds::Kind::kExchange, offer, "robot1", "robot2", 1, 1);
   write(dir, "accept_envelope_exchange", 0, cdr(good));
   write(dir, "accept_payload_exchange", 1, dds::serialize_ros(offer));

@@ -295,7 +295,7 @@ class Run {
       const TbmGrid& own = *std::as_const(*b.agent).tbm_map();
       alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose, offer.recent.get()},
                              scenario_.flock);
-      // What would cross the link: the peer's scan and map, this map back.
+      // What would cross the link: the peer's scan, last scans' points and map, this map back.
       bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
               (offer.recent ? offer.recent->size() * 8 : 0);
       if (alignment.accepted) {

@@ -179,7 +179,7 @@ QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::
                        const std::vector<geometry::Point2>* recent) {
   std::vector<geometry::Point2> points, walls;
   if (scan) points = every_return(*scan);
-  // Several scans overlap: thinned by squares, newest first, like the walls.
+  // Several scans overlap: thinned by squares like the map's walls (the view is newest scan first).
   if (recent) walls = *recent;
   if (own_map && config.map_query_radius_m > 0.0) {
     if (config.map_query_visible_only) {
@@ -297,11 +297,12 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
   if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
   {
-    // Which points this map can judge at all: the ones on cells it observed.
+    // Which points this map can judge at all: the ones on cells it observed
+    // (at the pose `score` is of: the polish moves less than a cell).
     const double inv = 1.0 / fine_->cell_size_m();
     double observed_weight = 0.0, observed_sum = 0.0;
     for (std::size_t i = 0; i < refine_points.size(); ++i) {
-      const geometry::Point2 p = result.pose * refine_points.points[i];
+      const geometry::Point2 p = best.pose * refine_points.points[i];
       const int cx = static_cast<int>(std::floor(p.x * inv)), cy = static_cast<int>(std::floor(p.y * inv));
       if (!map_->at(cx, cy).known()) continue;
       observed_weight += refine_points.weights[i];

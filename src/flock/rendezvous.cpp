@@ -171,7 +171,8 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
   const double start = common::thread_cpu_ms();
   const RelativePoseEstimator estimator(this_map, config.relative_pose);
   out.grid_ms = common::thread_cpu_ms() - start;
-  const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose, peer.recent);
+  const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose,
+                                      config.relative_pose.recent_scans > 0 ? peer.recent : nullptr);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
   out.verdict = from_match(out.match.verdict);

@@ -14,7 +14,7 @@ namespace {
 
 constexpr double kMaxCoordinate_m = 1e5;  // a pose from a peer beyond this is nonsense
 constexpr std::size_t kMaxConflictBoxes = 1000;
-constexpr std::size_t kMaxRecentPoints = 200000;  // 20 scans of 10 000 returns, ten times over
+constexpr std::size_t kMaxRecentPoints = 200000;  // 20 scans of 1 000 returns, ten times over: make_offer sends at most this
 
 template <typename M>
 std::uint64_t wire_bytes(const M& msg) {
@@ -173,6 +173,8 @@ flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams
   offer.scan.scan = own.scan_msg;
   offer.scan.pose = to_pose2d(own.pose);
   offer.scan.mount = to_pose2d(own.mount);
+  // Newest first: past the receivers' limit, the oldest scans' points are left out.
+  if (own.recent.size() > kMaxRecentPoints) own.recent.resize(kMaxRecentPoints);
   offer.recent_points.reserve(2 * own.recent.size());
   for (const geometry::Point2& p : own.recent) {
     offer.recent_points.push_back(static_cast<float>(p.x));

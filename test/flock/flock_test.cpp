@@ -127,17 +127,20 @@ TEST_F(TwoAgents, AScanFromAnotherWorldIsRejected) {
 
 TEST_F(TwoAgents, RecentScansKeepTheirPointsWhereTheyWereSeen) {
   RelativePoseConfig config;
-  config.recent_scans = 5;
+  config.recent_scans = 40;
   RecentScans recent(config);
   common::Random random(11);
-  const std::vector<Pose2> path = route({{21, 15, 0}, {16.5, 15, 0}}, 0.4);  // B's way to the meeting, world frame
+  // B's way to the meeting, world frame, round a corner (a view left in the
+  // wrong frame would not land on the walls).
+  const std::vector<Pose2> path = route({{15.3, 11, 0}, {15.3, 15, 0}, {21, 15, 0}}, 0.4);
+  ASSERT_LT(path.size(), 40u);
   for (const Pose2& p : path) recent.add(scan(p, &random), b_frame_.inverse() * p);
-  EXPECT_EQ(recent.size(), 5u) << "the last five, 0.4 m apart";
+  EXPECT_EQ(recent.size(), path.size()) << "0.4 m apart: every one kept";
   const Pose2 now = b_frame_.inverse() * path.back();
   recent.add(scan(path.back(), &random), now);
-  EXPECT_EQ(recent.size(), 5u) << "a scan where the last one was is not kept again";
+  EXPECT_EQ(recent.size(), path.size()) << "a scan where the last one was is not kept again";
   const std::vector<geometry::Point2> view = recent.view(now);
-  ASSERT_GT(view.size(), 500u);
+  ASSERT_GT(view.size(), 2000u);
   int on_walls = 0;
   for (const geometry::Point2& q : view) {
     const geometry::Point2 w = path.back() * q;  // B's base at `now` is path.back() in the world
@@ -148,6 +151,12 @@ TEST_F(TwoAgents, RecentScansKeepTheirPointsWhereTheyWereSeen) {
     on_walls += near;
   }
   EXPECT_GT(static_cast<double>(on_walls) / view.size(), 0.95) << "the older scans' points, moved into the frame of now";
+  // At most recent_scans, the newest.
+  RelativePoseConfig five = config;
+  five.recent_scans = 5;
+  RecentScans last(five);
+  for (const Pose2& p : path) last.add(scan(p, &random), b_frame_.inverse() * p);
+  EXPECT_EQ(last.size(), 5u);
   // The scan at `now` is the query's own: the view leaves it out.
   RecentScans one(config);
   one.add(scan(path.back(), &random), now);
@@ -158,35 +167,39 @@ TEST_F(TwoAgents, RecentScansKeepTheirPointsWhereTheyWereSeen) {
 }
 
 TEST_F(TwoAgents, RecentScansAreJudgedWhereThisMapCanJudgeThem) {
-  // B's last scans along its own corridor, much of it never seen by A.
+  // B's last scans along its own corridor, much of it never seen by A, up to
+  // where it takes the scan it offers (b_world_).
   RelativePoseConfig config;
   config.recent_scans = 20;
   config.score_observed_only = true;
   RecentScans recent(config);
   common::Random random(12);
-  const std::vector<Pose2> path = route({{25, 15, 0}, {16.5, 15, 0}}, 0.4);
+  std::vector<Pose2> path = route({{25, 15, 0}, {16.5, 15, 0}}, 0.4);
+  path.push_back(b_world_);
   for (const Pose2& p : path) recent.add(scan(p, &random), b_frame_.inverse() * p);
-  const Pose2 b_pose = b_frame_.inverse() * path.back();
+  const Pose2 b_pose = b_frame_.inverse() * b_world_;
   const std::vector<geometry::Point2> view = recent.view(b_pose);
   const QueryPoints query = make_query(&b_scan_, &map_b_, b_pose, config, &view);
+  const QueryPoints without = make_query(&b_scan_, &map_b_, b_pose, config);
+  EXPECT_GT(query.refine.size(), without.refine.size() + 500) << "the last scans are in the query";
   const RelativePoseEstimator estimator(map_a_, config);
-  const RelativePoseResult r = estimator.estimate(query, Pose2(15.5, 14.0, 2.0));
+  const Pose2 prior(15.5, 14.0, 2.0);
+  const RelativePoseResult r = estimator.estimate(query, prior);
   ASSERT_TRUE(r.accepted) << r.reason;
   expect_near(b_world_, r.pose, 0.10, 1.0);
   EXPECT_LT(r.observed_share, 0.95) << "some of B's points fall where A never looked";
   EXPECT_GE(r.observed_share, config.min_observed_share);
-  EXPECT_GT(r.observed_score, r.score) << "those count neither for nor against";
-  // The same match, every point judged: the unseen ones pull it below min_score.
+  // Judged over every point, the unseen ones pull the same match below min_score.
+  EXPECT_LT(r.score, config.min_score);
   RelativePoseConfig every = config;
   every.score_observed_only = false;
-  every.min_score = r.score + 0.01;
-  const RelativePoseResult all = RelativePoseEstimator(map_a_, every).estimate(query, Pose2(15.5, 14.0, 2.0));
+  const RelativePoseResult all = RelativePoseEstimator(map_a_, every).estimate(query, prior);
   EXPECT_FALSE(all.accepted);
   EXPECT_NE(all.reason.find("below min_score"), std::string::npos) << all.reason;
   // And too little of the query where A can judge it is weak, whatever it scores there.
   RelativePoseConfig strict = config;
   strict.min_observed_share = 0.99;
-  const RelativePoseResult few = RelativePoseEstimator(map_a_, strict).estimate(query, Pose2(15.5, 14.0, 2.0));
+  const RelativePoseResult few = RelativePoseEstimator(map_a_, strict).estimate(query, prior);
   EXPECT_FALSE(few.accepted);
   EXPECT_NE(few.reason.find("cells this map observed"), std::string::npos) << few.reason;
 }

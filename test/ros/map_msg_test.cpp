@@ -145,7 +145,7 @@ TEST(FlockOffer, RecentPointsCrossAndBadOnesAreRejected) {
   rejected([](flock_slam::FlockExchange* m) { m->recent_points[3] = NAN; }, "not finite");
   rejected([](flock_slam::FlockExchange* m) { m->recent_points[0] = 3e5f; }, "beyond");
   rejected([](flock_slam::FlockExchange* m) { m->recent_points.assign(400002, 0.0f); }, "at most");
-  // An agent that keeps none offers none (an older peer's offers decode the same).
+  // An agent that keeps none offers none.
   owner.recent.clear();
   EXPECT_TRUE(decode_offer(make_offer(&owner, params, "robot2", 5), MapMsgLimits()).recent.empty());
 }

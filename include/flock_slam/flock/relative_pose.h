@@ -6,9 +6,10 @@
 // points finds the candidate, a fine branch-and-bound search at full
 // resolution refines it, and the match is accepted only when it scores well
 // and no pose clearly apart from it scores nearly as well (the ambiguity).
-// "Scores well" is asked of the query points on cells this map observed:
-// the peer brings evidence from where this agent never was (its last scans
-// along its own way), which can neither confirm nor contradict a pose.
+// With score_observed_only, "scores well" is asked of the query points on
+// cells this map observed: the peer's last scans (recent_scans) bring
+// evidence from where this agent never was, which can neither confirm nor
+// contradict a pose. Both are opt-in (docs/benchmarks.md, issue 19).
 #pragma once
 
 #include <cstdint>
@@ -62,7 +63,9 @@ struct RelativePoseConfig {
   bool map_query_visible_only = true;  // false: every wall cell of the peer's map in the radius
   // The peer's own recent scans (RecentScans): the last this many, taken at
   // least recent_spacing_m or recent_turn_rad apart, at the poses its local
-  // SLAM gave them, added to the query (0: none).
+  // SLAM gave them, added to the query (0: none). Both ends' setting: an
+  // agent offers them when it keeps them, and uses a peer's only when its
+  // own recent_scans > 0.
   int recent_scans = 0;
   double recent_spacing_m = 0.3;
   double recent_turn_rad = 0.2;

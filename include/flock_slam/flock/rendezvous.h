@@ -1,8 +1,8 @@
 // What happens when two agents meet (method.md §4), ROS-free: the MultiAgent
 // handler node and the offline flock runner both call it. The computing
-// agent matches the peer's current scan, its last scans (RecentScans) and a
-// virtual scan of the peer's own map around it against its own map, near its
-// own pose, since the two are close; from the peer's base in this map and its pose in its own map
+// agent matches the peer's current scan, its last scans when both keep them
+// (RecentScans, recent_scans > 0) and a virtual scan of the peer's own map
+// around it against its own map, near its own pose, since the two are close; from the peer's base in this map and its pose in its own map
 // follows the pose of the peer's map frame in this agent's map frame. Then
 // conflict detection, and the merge into one or both maps.
 #pragma once
@@ -36,7 +36,9 @@ struct PeerView {
   const TbmGrid* map = nullptr;
   const geometry::LaserScan* scan = nullptr;
   geometry::Pose2 pose;  // its base in its own map, at the scan
-  const std::vector<geometry::Point2>* recent = nullptr;  // its recent scans' points at `pose` (RecentScans::view)
+  // Its recent scans' points at `pose` (RecentScans::view); used only when
+  // this agent's config has recent_scans > 0.
+  const std::vector<geometry::Point2>* recent = nullptr;
 };
 
 // How an alignment came out: the match's verdict, or why there was none.
