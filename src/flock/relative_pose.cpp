@@ -209,16 +209,27 @@ matching::BranchAndBoundResult RelativePoseEstimator::refine(const matching::Sca
   return matching::branch_and_bound_match(*fine_, points, around, local);
 }
 
-double RelativePoseEstimator::score_at(const QueryPoints& query, const geometry::Pose2& pose) const {
-  if (query.refine.weight_sum <= 0.0) return 0.0;
+RelativePoseEstimator::Fit RelativePoseEstimator::fit_at(const matching::ScanPoints& points,
+                                                         const geometry::Pose2& pose) const {
+  Fit fit;
+  if (points.weight_sum <= 0.0) return fit;
   const double inv = 1.0 / fine_->cell_size_m();
-  double sum = 0.0;
-  for (std::size_t i = 0; i < query.refine.size(); ++i) {
-    const geometry::Point2 p = pose * query.refine.points[i];
-    sum += query.refine.weights[i] *
-           fine_->at(0, static_cast<int>(std::floor(p.x * inv)), static_cast<int>(std::floor(p.y * inv)));
+  double sum = 0.0, observed_weight = 0.0, observed_sum = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const geometry::Point2 p = pose * points.points[i];
+    const int cx = static_cast<int>(std::floor(p.x * inv)), cy = static_cast<int>(std::floor(p.y * inv));
+    const double v = points.weights[i] * fine_->at(0, cx, cy);
+    sum += v;
+    if (map_->at(cx, cy).known()) observed_weight += points.weights[i], observed_sum += v;
   }
-  return sum / query.refine.weight_sum;
+  fit.score = sum / points.weight_sum;
+  fit.observed_share = observed_weight / points.weight_sum;
+  fit.observed_score = observed_weight > 0.0 ? observed_sum / observed_weight : 0.0;
+  return fit;
+}
+
+double RelativePoseEstimator::score_at(const QueryPoints& query, const geometry::Pose2& pose) const {
+  return fit_at(query.refine, pose).score;
 }
 
 RelativePoseResult RelativePoseEstimator::estimate(const geometry::LaserScan& scan, const geometry::Pose2& prior) const {
@@ -296,20 +307,12 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.runner_up = runner_up_pose;
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
   if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
-  {
+  if (config_.score_observed_only) {
     // Which points this map can judge at all: the ones on cells it observed
     // (at the pose `score` is of: the polish moves less than a cell).
-    const double inv = 1.0 / fine_->cell_size_m();
-    double observed_weight = 0.0, observed_sum = 0.0;
-    for (std::size_t i = 0; i < refine_points.size(); ++i) {
-      const geometry::Point2 p = best.pose * refine_points.points[i];
-      const int cx = static_cast<int>(std::floor(p.x * inv)), cy = static_cast<int>(std::floor(p.y * inv));
-      if (!map_->at(cx, cy).known()) continue;
-      observed_weight += refine_points.weights[i];
-      observed_sum += refine_points.weights[i] * fine_->at(0, cx, cy);
-    }
-    result.observed_share = refine_points.weight_sum > 0.0 ? observed_weight / refine_points.weight_sum : 0.0;
-    result.observed_score = observed_weight > 0.0 ? observed_sum / observed_weight : 0.0;
+    const Fit fit = fit_at(refine_points, best.pose);
+    result.observed_share = fit.observed_share;
+    result.observed_score = fit.observed_score;
   }
   result.cpu_ms = common::thread_cpu_ms() - start;
   if (config_.score_observed_only && result.observed_share < config_.min_observed_share) {

@@ -34,16 +34,23 @@ void reseal(flock_slam::TbmMap* msg) {
   msg->checksum = crc;
 }
 
+// `decode` must throw std::runtime_error naming `reason`; returns its text.
+std::string rejection(const std::function<void()>& decode, const std::string& reason) {
+  try {
+    decode();
+    ADD_FAILURE() << "accepted data that should fail with: " << reason;
+  } catch (const std::runtime_error& error) {
+    EXPECT_NE(std::string(error.what()).find(reason), std::string::npos) << error.what();
+    return error.what();
+  }
+  return "";
+}
+
 void expect_rejected(const std::function<void(flock_slam::TbmMap*)>& spoil, const std::string& reason) {
   flock_slam::TbmMap msg = to_map_msg(sample_map(), "robot2", 7, "robot2/map", ros::Time(5, 0));
   spoil(&msg);
-  try {
-    from_map_msg(msg, MapMsgLimits());
-    ADD_FAILURE() << "accepted a map that should fail with: " << reason;
-  } catch (const std::runtime_error& error) {
-    EXPECT_NE(std::string(error.what()).find(reason), std::string::npos) << error.what();
-    EXPECT_NE(std::string(error.what()).find("robot2"), std::string::npos) << "names the sender: " << error.what();
-  }
+  const std::string what = rejection([&] { from_map_msg(msg, MapMsgLimits()); }, reason);
+  if (!what.empty()) EXPECT_NE(what.find("robot2"), std::string::npos) << "names the sender: " << what;
 }
 
 TEST(TbmMapMsg, RoundTripKeepsEveryCell) {
@@ -134,12 +141,7 @@ TEST(FlockOffer, RecentPointsCrossAndBadOnesAreRejected) {
   const auto rejected = [&](const std::function<void(flock_slam::FlockExchange*)>& spoil, const std::string& reason) {
     flock_slam::FlockExchange bad = offer;
     spoil(&bad);
-    try {
-      decode_offer(bad, MapMsgLimits());
-      ADD_FAILURE() << "accepted an offer that should fail with: " << reason;
-    } catch (const std::runtime_error& error) {
-      EXPECT_NE(std::string(error.what()).find(reason), std::string::npos) << error.what();
-    }
+    rejection([&] { decode_offer(bad, MapMsgLimits()); }, reason);
   };
   rejected([](flock_slam::FlockExchange* m) { m->recent_points.pop_back(); }, "2 a point");
   rejected([](flock_slam::FlockExchange* m) { m->recent_points[3] = NAN; }, "not finite");

@@ -123,8 +123,10 @@ struct RelativePoseResult {
   std::string reason;       // the verdict for people, with its figures"
   geometry::Pose2 pose;     // the scan's base in this map (accepted or not: the best found)
   double score = 0.0;       // fine score at `pose`
-  double observed_share = 0.0;  // of the refine points at `pose`, on cells this map observed
-  double observed_score = 0.0;  // the fine score over those alone
+  // With score_observed_only (else 0): the share of the refine points on
+  // cells this map observed, and the fine score over those alone.
+  double observed_share = 0.0;
+  double observed_score = 0.0;
   double coarse_score = 0.0;
   double runner_up_score = 0.0;  // fine, the best refined candidate apart
   geometry::Pose2 runner_up;
@@ -161,6 +163,10 @@ class RelativePoseEstimator {
   const map::GridMap<map::TbmCell>* map_;
   std::unique_ptr<matching::MatchGrid> fine_;
   matching::BranchAndBoundResult refine(const matching::ScanPoints& points, const geometry::Pose2& around) const;
+  struct Fit {
+    double score = 0.0, observed_share = 0.0, observed_score = 0.0;
+  };
+  Fit fit_at(const matching::ScanPoints& points, const geometry::Pose2& pose) const;
   double build_ms_ = 0.0;
 };
 
