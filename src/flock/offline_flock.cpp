@@ -51,6 +51,7 @@ struct AgentState {
   io::Trajectory trajectory;  // bag stamps
   const slam::ScanRecord* last = nullptr;
   std::unique_ptr<RecentScans> recent;  // its last scans, for the query it offers
+  std::map<std::string, PeerHypotheses> hypotheses;  // by peer: its matches' contenders, as computing agent
   bool linked = false;  // to the first agent, by merges
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
@@ -294,7 +295,7 @@ class Run {
       // it holds what its stored scans do not (no re-render after).
       const TbmGrid& own = *std::as_const(*b.agent).tbm_map();
       alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose, offer.recent.get()},
-                             scenario_.flock);
+                             scenario_.flock, &b.hypotheses[offer.from]);
       // What would cross the link: the peer's scan, last scans' points and map, this map back.
       bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
               (offer.recent ? offer.recent->size() * 8 : 0);

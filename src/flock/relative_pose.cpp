@@ -49,6 +49,9 @@ void validate(const RelativePoseConfig& c) {
   require(c.min_points >= 1, "min_points must be >= 1");
   require(c.min_observed_share >= 0.0 && c.min_observed_share <= 1.0, "min_observed_share must be in [0, 1]");
   require(c.recent_scans >= 0 && c.recent_scans <= 1000, "recent_scans must be in [0, 1000]");
+  require(c.hypothesis_tolerance_m >= 0.0 && c.hypothesis_tolerance_m <= 5.0, "hypothesis_tolerance_m must be in [0, 5]");
+  require(c.hypothesis_tolerance_rad >= 0.0 && c.hypothesis_tolerance_rad <= M_PI,
+          "hypothesis_tolerance_rad must be in [0, pi]");
   require(c.polish_evaluations >= 0 && c.polish_evaluations <= 100000, "polish_evaluations must be in [0, 100000]");
   require(c.polish_sigma_rad > 0.0 && c.polish_sigma_rad <= 1.0, "polish_sigma_rad must be in (0, 1]");
   require(c.polish_levels >= 1 && c.polish_levels <= 10, "polish_levels must be in [1, 10]");
@@ -277,6 +280,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.candidates = static_cast<int>(coarse.candidates.size());
   double runner_up = 0.0;
   geometry::Pose2 runner_up_pose = coarse.pose;
+  std::vector<matching::BranchAndBoundResult> refined;
   for (const auto& candidate : coarse.candidates) {
     matching::BranchAndBoundResult r = refine(refine_points, candidate.pose);
     result.nodes += r.nodes;
@@ -284,7 +288,14 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     const bool apart = matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m,
                                              config_.runner_up_min_rotation_rad);
     if (apart && r.score > runner_up) runner_up = r.score, runner_up_pose = r.pose;
+    refined.push_back(std::move(r));
   }
+  for (const matching::BranchAndBoundResult& r : refined) {
+    if (matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m, config_.runner_up_min_rotation_rad)) {
+      result.contenders.push_back({r.pose, best.score > 0.0 ? r.score / best.score : 1.0});
+    }
+  }
+  result.contenders_complete = static_cast<int>(coarse.candidates.size()) < config_.max_candidates;
   result.pose = best.pose;
   result.score = best.score;
   if (config_.polish_evaluations > 0) {
@@ -306,7 +317,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.runner_up_score = runner_up;
   result.runner_up = runner_up_pose;
   result.ambiguity = best.score > 0.0 ? runner_up / best.score : 1.0;
-  if (static_cast<int>(coarse.candidates.size()) >= config_.max_candidates) result.ambiguity = std::max(result.ambiguity, 1.0);
+  if (!result.contenders_complete) result.ambiguity = std::max(result.ambiguity, 1.0);
   if (config_.score_observed_only) {
     // Which points this map can judge at all: the ones on cells it observed
     // (at the pose `score` is of: the polish moves less than a cell).

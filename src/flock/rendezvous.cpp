@@ -1,6 +1,8 @@
 #include "flock_slam/flock/rendezvous.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include "flock_slam/common/cpu_time.h"
@@ -53,7 +55,8 @@ FlockConfig load_flock_config(const std::string& path) {
                   "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "polish_sigma_rad", "polish_levels", "polish_max_turn_rad", "polish_seed", "min_score",
                   "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
-                  "map_query_visible_only", "recent_scans", "recent_spacing_m", "recent_turn_rad", "score_observed_only", "min_observed_share"});
+                  "map_query_visible_only", "recent_scans", "recent_spacing_m", "recent_turn_rad", "score_observed_only", "min_observed_share",
+                  "hypothesis_tolerance_m", "hypothesis_tolerance_rad"});
     RelativePoseConfig& p = c.relative_pose;
     p.window_translation_m = r.positive(n, "window_translation_m", w, p.window_translation_m);
     p.window_rotation_rad = r.in_range(n, "window_rotation_rad", w, p.window_rotation_rad, 0.0, M_PI);
@@ -86,6 +89,8 @@ FlockConfig load_flock_config(const std::string& path) {
     p.min_observed_share = r.in_range(n, "min_observed_share", w, p.min_observed_share, 0.0, 1.0);
     p.recent_spacing_m = r.non_negative(n, "recent_spacing_m", w, p.recent_spacing_m);
     p.recent_turn_rad = r.non_negative(n, "recent_turn_rad", w, p.recent_turn_rad);
+    p.hypothesis_tolerance_m = r.non_negative(n, "hypothesis_tolerance_m", w, p.hypothesis_tolerance_m);
+    p.hypothesis_tolerance_rad = r.non_negative(n, "hypothesis_tolerance_rad", w, p.hypothesis_tolerance_rad);
   }
   if (const YAML::Node n = root["merge"]) {
     r.check_keys(n, "merge", {"rule", "conflict_weight"});
@@ -145,8 +150,62 @@ TbmGrid copy_map(const TbmGrid& map) {
   return out;
 }
 
+namespace {
+
+bool near(const geometry::Pose2& a, const geometry::Pose2& b, const RelativePoseConfig& c) {
+  const geometry::Pose2 d = a.between(b);
+  return d.translation_norm() <= c.hypothesis_tolerance_m && std::abs(d.theta()) <= c.hypothesis_tolerance_rad;
+}
+
+// An ambiguous match whose best pose alone, of the poses that make it
+// ambiguous, puts the peer's map where the last merge (or before one, a
+// candidate of the last attempt) did is taken: returns why (else empty).
+// Then this attempt's best and candidates, as the peer's map in this map,
+// are what the next one is compared with.
+std::string settle_by_history(const geometry::Pose2& peer_pose, const RelativePoseConfig& c, PeerHypotheses* memory,
+                              Alignment* out) {
+  RelativePoseResult& m = out->match;
+  if (m.verdict != MatchVerdict::kAccepted && m.verdict != MatchVerdict::kAmbiguous) return "";
+  std::vector<geometry::Pose2> now, competing;
+  for (const RelativePoseResult::Contender& k : m.contenders) {
+    now.push_back(k.pose * peer_pose.inverse());
+    if (k.share > c.max_ambiguity) competing.push_back(now.back());
+  }
+  // A merge decided between the candidates of its day: after one, the
+  // merged relation alone is what counts (the drift since stays within the
+  // tolerance while the two SLAMs hold); before, every candidate of the last
+  // attempt, weaker ones too (one may have come up since).
+  const std::vector<geometry::Pose2> earlier =
+      memory->merged ? std::vector<geometry::Pose2>{*memory->merged} : memory->last_attempt;
+  const auto seen = [&](const geometry::Pose2& t) {
+    for (const geometry::Pose2& e : earlier) {
+      if (near(t, e, c)) return true;
+    }
+    return false;
+  };
+  std::string why;
+  if (m.verdict == MatchVerdict::kAmbiguous && c.hypothesis_tolerance_m > 0.0 && m.contenders_complete &&
+      seen(out->peer_map_in_this_map) && std::none_of(competing.begin(), competing.end(), seen)) {
+    char text[200];
+    std::snprintf(text, sizeof(text),
+                  "ambiguous alone (%.3f, %zu contenders), but only the best puts the peer's map where %s",
+                  m.ambiguity, competing.size() + 1, memory->merged ? "the last merge did" : "the last attempt did");
+    why = text;
+    m.accepted = true;
+    m.verdict = MatchVerdict::kAccepted;
+    m.reason = "accepted: " + why;
+    m.by_history = true;
+  }
+  now.push_back(out->peer_map_in_this_map);
+  memory->last_attempt = std::move(now);
+  if (m.accepted) memory->merged = out->peer_map_in_this_map;
+  return why;
+}
+
+}  // namespace
+
 Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
-                     const FlockConfig& config) {
+                     const FlockConfig& config, PeerHypotheses* memory) {
   Alignment out;
   out.peer_map_in_this_map = geometry::Pose2();
   out.verdict = AlignVerdict::kBadPeerData;
@@ -175,6 +234,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
                                       config.relative_pose.recent_scans > 0 ? peer.recent : nullptr);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
+  const std::string settled = memory ? settle_by_history(peer.pose, config.relative_pose, memory, &out) : "";
   out.verdict = from_match(out.match.verdict);
   if (!out.match.accepted) {
     out.reason = out.match.reason;
@@ -187,7 +247,7 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
     out.conflict_ms = common::thread_cpu_ms() - conflict_start;
   }
   out.accepted = true;
-  out.reason = "merged";
+  out.reason = settled.empty() ? "merged" : "merged (" + settled + ")";
   return out;
 }
 

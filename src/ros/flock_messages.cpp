@@ -213,7 +213,7 @@ flock_slam::MergeReport blank_report(const FlockNodeParams& params, const std::s
 }
 
 Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
-                    const MapMsgLimits& peer_limits) {
+                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory) {
   const flock_slam::FlockExchange* offer = &offer_msg;
   const std::string& me = params.agent_id;
   const std::string peer = offer->from_agent;
@@ -239,7 +239,7 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   }
   if (theirs) {
     alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose, &theirs->recent},
-                                 params.flock);
+                                 params.flock, memory);
     fill_report(alignment, &report);
   }
   reply.kind = flock_slam::FlockExchange::REPLY;

@@ -223,7 +223,17 @@ void MultiAgentHandler::finish(const std::string& peer, flock::Outcome outcome, 
 }
 
 void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer) {
-  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_);
+  // Its memory of the earlier attempts with this peer (one compute per peer at a time: the session is busy).
+  flock::PeerHypotheses memory;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    memory = hypotheses_[offer->from_agent];
+  }
+  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_, &memory);
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    hypotheses_[offer->from_agent] = std::move(memory);
+  }
   if (answer.tf) static_tf_.sendTransform(*answer.tf);
   exchange_pub_.publish(answer.reply);
   finish(offer->from_agent, answer.outcome, &answer.report);

@@ -224,6 +224,50 @@ TEST_F(TwoAgents, BadPeerDataIsRejectedWithAReason) {
   EXPECT_FALSE(map_a_.at(map_a_.index({20.0, 10.0}).x, map_a_.index({20.0, 10.0}).y).known());
 }
 
+// An ambiguous match (made so here: any candidate above 0.7 of the best
+// competes) is settled by the memory of earlier attempts only when its
+// best pose alone agrees with it.
+TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) {
+  FlockConfig config;
+  config.relative_pose.max_ambiguity = 0.7;
+  config.relative_pose.coarse_share = 0.7;
+  config.relative_pose.max_candidates = 100;
+  const Alignment alone = align_peer(map_a_, a_pose_, peer(), config);
+  ASSERT_EQ(alone.verdict, AlignVerdict::kAmbiguous) << alone.reason;
+  ASSERT_TRUE(alone.match.contenders_complete);
+  ASSERT_FALSE(alone.match.contenders.empty());
+  expect_near(b_frame_, alone.peer_map_in_this_map, 0.10, 1.0);
+
+  PeerHypotheses merged_here;
+  merged_here.merged = Pose2(b_frame_.x() + 0.1, b_frame_.y() - 0.1, b_frame_.theta() + 0.03);  // a little drift
+  const Alignment settled = align_peer(map_a_, a_pose_, peer(), config, &merged_here);
+  ASSERT_TRUE(settled.accepted) << settled.reason;
+  EXPECT_TRUE(settled.match.by_history);
+  EXPECT_NE(settled.reason.find("the last merge did"), std::string::npos) << settled.reason;
+  expect_near(b_frame_, settled.peer_map_in_this_map, 0.10, 1.0);
+  expect_near(b_frame_, *merged_here.merged, 0.10, 1.0);  // the memory now holds this merge
+
+  PeerHypotheses merged_elsewhere;
+  merged_elsewhere.merged = Pose2(b_frame_.x() + 1.0, b_frame_.y(), b_frame_.theta());
+  EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &merged_elsewhere).verdict, AlignVerdict::kAmbiguous);
+
+  // No merge yet: the last attempt's candidates. The same offer again
+  // (nobody moved) brings every contender back: still ambiguous.
+  PeerHypotheses attempts;
+  EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &attempts).verdict, AlignVerdict::kAmbiguous);
+  EXPECT_EQ(attempts.last_attempt.size(), alone.match.contenders.size() + 1);
+  EXPECT_FALSE(attempts.merged);
+  EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &attempts).verdict, AlignVerdict::kAmbiguous);
+  // Only the best's relation seen before: taken.
+  attempts.last_attempt = {alone.peer_map_in_this_map, Pose2(40.0, 40.0, 0.0)};
+  EXPECT_TRUE(align_peer(map_a_, a_pose_, peer(), config, &attempts).accepted);
+
+  config.relative_pose.hypothesis_tolerance_m = 0.0;  // off
+  PeerHypotheses off;
+  off.merged = b_frame_;
+  EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &off).verdict, AlignVerdict::kAmbiguous);
+}
+
 TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   const FlockConfig shipped = load_flock_config(flock_slam::testing::source_dir() + "/config/flock.yaml");
   const FlockConfig defaults;
@@ -234,6 +278,7 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   EXPECT_EQ(shipped.conflicts.min_cluster_matches, defaults.conflicts.min_cluster_matches);
   const std::string dir = flock_slam::testing::temp_dir();
   for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
+                                 "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
                                  "conflicts: {min_cluster_matches: 1}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);
     EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;

@@ -5,7 +5,11 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
 
 #include "../test_util.h"
 #include "flock_slam/geometry/pose_timeline.h"
@@ -96,6 +100,69 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   EXPECT_GT(t2.size(), 200u);
   EXPECT_EQ(io::read_tum(dir + "/out/merged/robot3.tum").size(), t2.size());
   EXPECT_TRUE(flock_slam::testing::exists(dir + "/out/merged/map.pgm"));
+}
+
+// sim_two's office is its own mirror image about its centre, and the two
+// robots start at mirrored poses: "each map's frame where the other's is"
+// fits nearly as well as the truth, at every meeting. The first meeting
+// takes retries; the second, with the memory of the first merge, merges at
+// its first attempt, at the true relation; without the memory it does not.
+// (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
+TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
+  const std::string bags = source_dir() + "/bags";
+  struct Attempt {
+    double time_s;
+    bool accepted;
+    std::string verdict, reason;
+    geometry::Pose2 relation;  // robot1's map frame in robot2's
+  };
+  const auto run = [&](const std::string& tolerance_m) {
+    const std::string dir = flock_slam::testing::temp_dir();
+    write_file(dir + "/flock.yaml", "relative_pose: {hypothesis_tolerance_m: " + tolerance_m + "}\n");
+    write_file(dir + "/scenario.yaml",
+               "slam_config: " + source_dir() + "/config/slam.yaml\n"
+               "flock_config: " + dir + "/flock.yaml\n"
+               "agents:\n"
+               "  - {name: robot1, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan}\n"
+               "  - {name: robot2, bag: " + bags + "/sim_two.bag, scan_topic: /robot2/scan}\n"
+               "rendezvous_file: " + bags + "/sim_two.rendezvous.yaml\n");
+    run_flock_scenario(load_flock_scenario(dir + "/scenario.yaml"), dir + "/out", 1);
+    std::vector<Attempt> out;
+    for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
+      const YAML::Node p = r["relative_pose"];
+      out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["verdict"].as<std::string>(""),
+                     r["reason"].as<std::string>(),
+                     geometry::Pose2(p[0].as<double>(), p[1].as<double>(), p[2].as<double>())});
+    }
+    return out;
+  };
+  // The truth: robot1's map frame (its first pose) in robot2's.
+  geometry::PoseTimeline gt1, gt2;
+  for (const auto& p : io::read_tum(bags + "/sim_two.robot1.gt.tum")) gt1.add(p.stamp_ns, p.pose);
+  for (const auto& p : io::read_tum(bags + "/sim_two.robot2.gt.tum")) gt2.add(p.stamp_ns, p.pose);
+  const std::int64_t first = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns;
+  const geometry::Pose2 truth = gt2.at(first, 0)->inverse() * *gt1.at(first, 0);
+
+  const std::vector<Attempt> with_memory = run("0.25");
+  int merged = 0;
+  const Attempt* second = nullptr;  // the first attempt of the meeting at 83 s
+  for (const Attempt& a : with_memory) {
+    if (!second && a.time_s > 80.0) second = &a;
+    if (!a.accepted) continue;
+    ++merged;
+    const geometry::Pose2 error = truth.between(a.relation);
+    EXPECT_LT(error.translation_norm(), 0.3) << "at " << a.time_s << " s: truth " << truth << ", found " << a.relation;
+    EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
+  }
+  EXPECT_EQ(merged, 3) << "every meeting merges";
+  ASSERT_TRUE(second) << "no attempt at the second meeting";
+  EXPECT_TRUE(second->accepted) << second->reason;
+  EXPECT_NE(second->reason.find("where the last merge did"), std::string::npos) << second->reason;
+
+  const std::vector<Attempt> without = run("0");
+  const auto later = std::find_if(without.begin(), without.end(), [](const Attempt& a) { return a.time_s > 80.0; });
+  ASSERT_NE(later, without.end());
+  EXPECT_EQ(later->verdict, "ambiguous") << "the first attempt at 83 s, alone: " << later->reason;
 }
 
 TEST(FlockRunner, BadScenariosNameTheFileAndKey) {

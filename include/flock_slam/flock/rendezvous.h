@@ -7,7 +7,9 @@
 // conflict detection, and the merge into one or both maps.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "flock_slam/flock/conflict.h"
 #include "flock_slam/flock/exchange.h"
@@ -58,11 +60,23 @@ struct Alignment {
   double conflict_ms = 0.0;
 };
 
+// What the computing agent keeps of its matches with one peer, as the
+// peer's map frame in this map: the best and every refined candidate of
+// its last attempt that got as far as the ambiguity test, and its last merge.
+struct PeerHypotheses {
+  std::vector<geometry::Pose2> last_attempt;
+  std::optional<geometry::Pose2> merged;
+};
+
 // Checks the peer's data (a map of the same cell size, not empty, a scan),
 // then finds the relative pose and the conflicts. Never throws on bad peer
-// data: it comes back rejected with the reason.
+// data: it comes back rejected with the reason. With `memory` (the
+// caller's, one per peer), an ambiguous match is taken when, of the poses
+// that make it ambiguous, its best alone agrees with the last merge (before
+// one: with a candidate of the last attempt; RelativePoseConfig's
+// hypothesis_tolerance_m), and the memory is brought up to this attempt.
 Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
-                     const FlockConfig& config);
+                     const FlockConfig& config, PeerHypotheses* memory = nullptr);
 
 // A deep copy (grids own their tiles).
 TbmGrid copy_map(const TbmGrid& map);

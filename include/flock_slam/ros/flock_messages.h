@@ -92,9 +92,10 @@ struct Answer {
   std::optional<geometry_msgs::TransformStamped> tf;  // between the two map frames, after a merge
 };
 // The computing agent's step: decode and check the offer, match it against
-// a snapshot of the owner's map, merge it on acceptance.
+// a snapshot of the owner's map (with `memory`, the caller's of this peer:
+// flock::align_peer), merge it on acceptance.
 Answer answer_offer(const flock_slam::FlockExchange& offer, FlockMapOwner* owner, const FlockNodeParams& params,
-                    const MapMsgLimits& peer_limits);
+                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory = nullptr);
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);

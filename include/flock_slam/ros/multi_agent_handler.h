@@ -95,6 +95,7 @@ class MultiAgentHandler {
   // offer taken, to the merge): the map's stamp then and the wall time the
   // hold ends at the latest (protocol.hold_max_s: a silent peer stalls nothing longer).
   std::map<std::string, std::pair<double, double>> holds_;
+  std::map<std::string, flock::PeerHypotheses> hypotheses_;  // by peer, as its computing agent (under mutex_)
   // Holds the owner's scans after the earliest live stamp of holds_ (holds mutex_); NaN ends `peer`'s.
   void hold(const std::string& peer, double stamp_s);
   std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
