@@ -36,8 +36,8 @@ relative_pose:                # branch and bound over the whole window, then a f
   recent_scans: 0             # the query adds the peer's last this many scans at its local SLAM's poses (0: none) ...
   recent_spacing_m: 0.3       # ... kept this far apart ...
   recent_turn_rad: 0.2        # ... or turned this much (a loop closure of the peer starts them afresh)
-  hypothesis_tolerance_m: 0.25  # an ambiguous match is taken when its best alone puts the peer's map where the last
-  hypothesis_tolerance_rad: 0.1 # merge with that peer did (before one: the last attempt's candidates), within these (0 m: off)
+  hypothesis_tolerance_m: 0.25  # an ambiguous match is taken when its best alone puts the peer where the last merge with
+  hypothesis_tolerance_rad: 0.1 # it does (before one: a candidate of the last attempt), within these (either 0: off)
 
 merge:
   rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)

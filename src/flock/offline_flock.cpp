@@ -369,6 +369,7 @@ class Run {
     j["accepted"] = alignment.accepted;
     j["verdict"] = to_string(alignment.verdict);
     j["reason"] = alignment.reason;
+    j["settled_by_memory"] = alignment.settled_by_memory;
     j["relative_pose"] = {rel.x(), rel.y(), rel.theta()};
     j["score"] = m.score;
     j["coarse_score"] = m.coarse_score;

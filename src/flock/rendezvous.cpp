@@ -152,18 +152,22 @@ TbmGrid copy_map(const TbmGrid& map) {
 
 namespace {
 
-bool near(const geometry::Pose2& a, const geometry::Pose2& b, const RelativePoseConfig& c) {
-  const geometry::Pose2 d = a.between(b);
+// Two relations (the peer's map frame in this map) agree when they put the
+// peer where it is now within the tolerances: compared at its pose, not at
+// its map's origin (a turn there moves an origin 50 m away by 50 × the turn).
+bool agree(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
+           const RelativePoseConfig& c) {
+  const geometry::Pose2 d = (a * peer_pose).between(b * peer_pose);
   return d.translation_norm() <= c.hypothesis_tolerance_m && std::abs(d.theta()) <= c.hypothesis_tolerance_rad;
 }
 
-// An ambiguous match whose best pose alone, of the poses that make it
-// ambiguous, puts the peer's map where the last merge (or before one, a
-// candidate of the last attempt) did is taken: returns why (else empty).
-// Then this attempt's best and candidates, as the peer's map in this map,
-// are what the next one is compared with.
-std::string settle_by_history(const geometry::Pose2& peer_pose, const RelativePoseConfig& c, PeerHypotheses* memory,
-                              Alignment* out) {
+// An ambiguous match is taken when, of the poses that make it ambiguous,
+// the best alone puts the peer where the last merge (or before one, a
+// candidate of the last attempt) does: returns why (else empty). Then this
+// attempt's best and candidates are what the next one is compared with; a
+// weak attempt (no ambiguity test) leaves the memory as it was.
+std::string settle_by_memory(const geometry::Pose2& peer_pose, const RelativePoseConfig& c, PeerHypotheses* memory,
+                             Alignment* out) {
   RelativePoseResult& m = out->match;
   if (m.verdict != MatchVerdict::kAccepted && m.verdict != MatchVerdict::kAmbiguous) return "";
   std::vector<geometry::Pose2> now, competing;
@@ -178,23 +182,18 @@ std::string settle_by_history(const geometry::Pose2& peer_pose, const RelativePo
   const std::vector<geometry::Pose2> earlier =
       memory->merged ? std::vector<geometry::Pose2>{*memory->merged} : memory->last_attempt;
   const auto seen = [&](const geometry::Pose2& t) {
-    for (const geometry::Pose2& e : earlier) {
-      if (near(t, e, c)) return true;
-    }
-    return false;
+    return std::any_of(earlier.begin(), earlier.end(), [&](const geometry::Pose2& e) { return agree(t, e, peer_pose, c); });
   };
   std::string why;
-  if (m.verdict == MatchVerdict::kAmbiguous && c.hypothesis_tolerance_m > 0.0 && m.contenders_complete &&
-      seen(out->peer_map_in_this_map) && std::none_of(competing.begin(), competing.end(), seen)) {
+  if (m.verdict == MatchVerdict::kAmbiguous && c.hypothesis_tolerance_m > 0.0 && c.hypothesis_tolerance_rad > 0.0 &&
+      m.contenders_complete && seen(out->peer_map_in_this_map) && std::none_of(competing.begin(), competing.end(), seen)) {
     char text[200];
-    std::snprintf(text, sizeof(text),
-                  "ambiguous alone (%.3f, %zu contenders), but only the best puts the peer's map where %s",
-                  m.ambiguity, competing.size() + 1, memory->merged ? "the last merge did" : "the last attempt did");
+    std::snprintf(text, sizeof(text), "ambiguous alone (%.3f, %zu other poses), but only the best puts the peer where %s",
+                  m.ambiguity, competing.size(), memory->merged ? "the last merge did" : "the last attempt did");
     why = text;
     m.accepted = true;
     m.verdict = MatchVerdict::kAccepted;
     m.reason = "accepted: " + why;
-    m.by_history = true;
   }
   now.push_back(out->peer_map_in_this_map);
   memory->last_attempt = std::move(now);
@@ -234,7 +233,8 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
                                       config.relative_pose.recent_scans > 0 ? peer.recent : nullptr);
   out.match = estimator.estimate(query, this_pose);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
-  const std::string settled = memory ? settle_by_history(peer.pose, config.relative_pose, memory, &out) : "";
+  const std::string settled = memory ? settle_by_memory(peer.pose, config.relative_pose, memory, &out) : "";
+  out.settled_by_memory = !settled.empty();
   out.verdict = from_match(out.match.verdict);
   if (!out.match.accepted) {
     out.reason = out.match.reason;

@@ -104,15 +104,44 @@ def first_pose_in_world(gt_tum, est_tum):
     return g[1], g[2], 2 * math.atan2(g[6], g[7])
 
 
+def relation_error(truth, found):
+    """How far the pose `found` (x, y, yaw) is from `truth`: (metres, radians) of truth^-1 * found."""
+    dx, dy = found[0] - truth[0], found[1] - truth[1]
+    c, s = math.cos(truth[2]), math.sin(truth[2])
+    turn = (found[2] - truth[2] + math.pi) % (2 * math.pi) - math.pi
+    return math.hypot(c * dx + s * dy, -s * dx + c * dy), abs(turn)
+
+
+def between(a, b):
+    """a^-1 * b, poses (x, y, yaw)."""
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    c, s = math.cos(a[2]), math.sin(a[2])
+    return c * dx + s * dy, -s * dx + c * dy, b[2] - a[2]
+
+
+def merge_errors(reports, frames):
+    """Each accepted merge's relation (the peer's map frame in the computing agent's) against the truth, from
+    `frames` (robot -> its map frame in the world): the translation errors, in m."""
+    errors = []
+    for r in reports:
+        if not r["accepted"]:
+            continue
+        me = r["computed_by"]
+        peer = r["agent_b"] if r["agent_a"] == me else r["agent_a"]
+        errors.append(relation_error(between(frames[me], frames[peer]), r["relative_pose"])[0])
+    return errors
+
+
 def flock_sim_table(out, seeds, singles, sims=("sim_two", "sim_three"), bags="bags"):
-    lines = ["| bag | robot | single-agent ATE [m] | after merging [m] | merges accepted | merged map agrees with world |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| bag | robot | single-agent ATE [m] | after merging [m] | merges accepted | merged map agrees with world "
+             "| merges' relation error, worst [m] |",
+             "|---|---|---|---|---|---|---|"]
     for sim in sims:
         scenario = yaml.safe_load(open("%s/%s.flock.yaml" % (bags, sim)))
         robots = [a["name"] for a in scenario["agents"]]
         world = yaml.safe_load(open("%s/scenarios/%s.yaml" % (bags, sim)))["world"]
         world_yaml = os.path.normpath(os.path.join(bags, "scenarios", world))
-        accepted, agree = [], []
+        accepted, agree, worst = [], [], []
         rows = {r: ([], []) for r in robots}
         for seed in seeds:
             run = os.path.join(out, sim, "seed" + seed)
@@ -121,15 +150,17 @@ def flock_sim_table(out, seeds, singles, sims=("sim_two", "sim_three"), bags="ba
             for r in robots:
                 rows[r][0].append(load(os.path.join(singles, sim, "seed" + seed, "single_" + r, "ate.json"))["ate_m"]["rmse"])
                 rows[r][1].append(load(os.path.join(run, "flock", r, "ate.json"))["ate_m"]["rmse"])
-            # robot1's map frame in the world: its first ground-truth pose.
-            where = first_pose_in_world("%s/%s.%s.gt.tum" % (bags, sim, robots[0]),
-                                        os.path.join(run, "flock", robots[0], "trajectory.tum"))
-            agree.append(maps.agreement(os.path.join(run, "flock", "merged", "map.yaml"), world_yaml, where))
+            # Each robot's map frame in the world: its first ground-truth pose.
+            frames = {r: first_pose_in_world("%s/%s.%s.gt.tum" % (bags, sim, r),
+                                             os.path.join(run, "flock", r, "trajectory.tum")) for r in robots}
+            agree.append(maps.agreement(os.path.join(run, "flock", "merged", "map.yaml"), world_yaml, frames[robots[0]]))
+            worst.append(max(merge_errors(reports, frames), default=float("nan")))
         for i, r in enumerate(robots):
             s, f = np.array(rows[r][0]), np.array(rows[r][1])
-            lines.append("| %s | %s | %.4f ± %.4f | %.4f ± %.4f | %s | %s |" % (
+            lines.append("| %s | %s | %.4f ± %.4f | %.4f ± %.4f | %s | %s | %s |" % (
                 sim, r, s.mean(), spread(s), f.mean(), spread(f), " ".join(accepted) if i == 0 else "",
-                "%.3f ± %.3f" % (np.mean(agree), spread(agree)) if i == 0 else ""))
+                "%.3f ± %.3f" % (np.mean(agree), spread(agree)) if i == 0 else "",
+                " ".join("%.2f" % w for w in worst) if i == 0 else ""))
     return lines
 
 

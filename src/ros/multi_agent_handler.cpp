@@ -223,7 +223,9 @@ void MultiAgentHandler::finish(const std::string& peer, flock::Outcome outcome, 
 }
 
 void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer) {
-  // Its memory of the earlier attempts with this peer (one compute per peer at a time: the session is busy).
+  // Its memory of the earlier attempts with this peer: copied out and back
+  // under the lock; computes run one at a time on the worker thread, so no
+  // update is lost between the two.
   flock::PeerHypotheses memory;
   {
     std::lock_guard<std::mutex> lock(mutex_);

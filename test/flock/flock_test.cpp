@@ -2,6 +2,7 @@
 // map merging, conflict detection, and what a peer's bad data does.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -239,10 +240,10 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   expect_near(b_frame_, alone.peer_map_in_this_map, 0.10, 1.0);
 
   PeerHypotheses merged_here;
-  merged_here.merged = Pose2(b_frame_.x() + 0.1, b_frame_.y() - 0.1, b_frame_.theta() + 0.03);  // a little drift
+  merged_here.merged = Pose2(b_frame_.x() + 0.1, b_frame_.y() - 0.1, b_frame_.theta() + 0.01);  // a little drift
   const Alignment settled = align_peer(map_a_, a_pose_, peer(), config, &merged_here);
   ASSERT_TRUE(settled.accepted) << settled.reason;
-  EXPECT_TRUE(settled.match.by_history);
+  EXPECT_TRUE(settled.settled_by_memory);
   EXPECT_NE(settled.reason.find("the last merge did"), std::string::npos) << settled.reason;
   expect_near(b_frame_, settled.peer_map_in_this_map, 0.10, 1.0);
   expect_near(b_frame_, *merged_here.merged, 0.10, 1.0);  // the memory now holds this merge
@@ -250,9 +251,19 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   PeerHypotheses merged_elsewhere;
   merged_elsewhere.merged = Pose2(b_frame_.x() + 1.0, b_frame_.y(), b_frame_.theta());
   EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &merged_elsewhere).verdict, AlignVerdict::kAmbiguous);
+  // The last merge put the peer where a rival of the best does: that rival's.
+  const Pose2 peer_pose = peer().pose;
+  const auto rival = std::find_if(alone.match.contenders.begin(), alone.match.contenders.end(),
+                                  [&](const auto& k) { return k.share > config.relative_pose.max_ambiguity; });
+  ASSERT_NE(rival, alone.match.contenders.end());
+  PeerHypotheses merged_at_rival;
+  merged_at_rival.merged = rival->pose * peer_pose.inverse();
+  const Alignment held = align_peer(map_a_, a_pose_, peer(), config, &merged_at_rival);
+  EXPECT_EQ(held.verdict, AlignVerdict::kAmbiguous) << held.reason;
+  EXPECT_FALSE(held.settled_by_memory);
 
   // No merge yet: the last attempt's candidates. The same offer again
-  // (nobody moved) brings every contender back: still ambiguous.
+  // (nobody moved) brings every candidate back: still ambiguous.
   PeerHypotheses attempts;
   EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &attempts).verdict, AlignVerdict::kAmbiguous);
   EXPECT_EQ(attempts.last_attempt.size(), alone.match.contenders.size() + 1);
@@ -260,7 +271,18 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &attempts).verdict, AlignVerdict::kAmbiguous);
   // Only the best's relation seen before: taken.
   attempts.last_attempt = {alone.peer_map_in_this_map, Pose2(40.0, 40.0, 0.0)};
-  EXPECT_TRUE(align_peer(map_a_, a_pose_, peer(), config, &attempts).accepted);
+  EXPECT_TRUE(align_peer(map_a_, a_pose_, peer(), config, &attempts).settled_by_memory);
+
+  // A weak attempt (nothing reaches min_score) leaves the memory as it was.
+  FlockConfig strict = config;
+  strict.relative_pose.min_score = 0.99;
+  PeerHypotheses before;
+  before.merged = b_frame_;
+  before.last_attempt = {Pose2(1, 2, 3)};
+  ASSERT_EQ(align_peer(map_a_, a_pose_, peer(), strict, &before).verdict, AlignVerdict::kWeak);
+  ASSERT_EQ(before.last_attempt.size(), 1u);
+  EXPECT_EQ(before.last_attempt[0].x(), 1.0);
+  EXPECT_EQ(before.merged->x(), b_frame_.x());
 
   config.relative_pose.hypothesis_tolerance_m = 0.0;  // off
   PeerHypotheses off;

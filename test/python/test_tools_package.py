@@ -85,3 +85,18 @@ def test_the_slam_table_averages_over_seeds_and_skips_missing_runs(tmp_path):
         (d / "summary.json").write_text(json.dumps({"per_scan_ms_median": ms, "peak_rss_mb": 30 + ms}))
     lines = bench_tables.slam_table(str(tmp_path), ["tbm"], ["1", "2", "3"])
     assert lines[2:] == ["| tbm | intel | 2 | 0.030 ± 0.010 | 1.00 ± 0.00 | 2.00 | 33 |"]
+
+
+def test_merge_errors_compare_each_merge_with_the_robots_true_frames():
+    # robot1's map frame at (9, 5, 0), robot2's at (21, 15, pi): robot1's frame in robot2's is (12, 10, pi).
+    frames = {"robot1": (9.0, 5.0, 0.0), "robot2": (21.0, 15.0, math.pi)}
+    reports = [
+        {"accepted": True, "computed_by": "robot2", "agent_a": "robot1", "agent_b": "robot2", "relative_pose": [11.85, 10.0, math.pi]},
+        {"accepted": True, "computed_by": "robot2", "agent_a": "robot2", "agent_b": "robot1", "relative_pose": [0.0, 0.05, 0.0]},
+        {"accepted": False, "computed_by": "robot2", "agent_a": "robot1", "agent_b": "robot2", "relative_pose": [0.0, 0.0, 0.0]},
+    ]
+    errors = bench_tables.merge_errors(reports, frames)
+    assert len(errors) == 2
+    assert abs(errors[0] - 0.15) < 1e-9
+    assert abs(errors[1] - math.hypot(12.0, 9.95)) < 1e-9  # the mirror: 15.5 m off
+    assert bench_tables.relation_error((1.0, 2.0, 3.1), (1.0, 2.0, -3.1))[1] < 0.1  # the turn wraps

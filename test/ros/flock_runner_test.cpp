@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "../test_util.h"
+#include "flock_slam/flock/exchange.h"
 #include "flock_slam/geometry/pose_timeline.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/ros/flock_runner.h"
@@ -105,14 +106,14 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
 // sim_two's office is its own mirror image about its centre, and the two
 // robots start at mirrored poses: "each map's frame where the other's is"
 // fits nearly as well as the truth, at every meeting. The first meeting
-// takes retries; the second, with the memory of the first merge, merges at
-// its first attempt, at the true relation; without the memory it does not.
+// takes retries; the later ones, with the memory of the first merge, merge
+// at their first attempt, at the true relation; without it they do not.
 // (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   const std::string bags = source_dir() + "/bags";
   struct Attempt {
     double time_s;
-    bool accepted;
+    bool accepted, settled_by_memory;
     std::string verdict, reason;
     geometry::Pose2 relation;  // robot1's map frame in robot2's
   };
@@ -130,7 +131,8 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
     std::vector<Attempt> out;
     for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
       const YAML::Node p = r["relative_pose"];
-      out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["verdict"].as<std::string>(""),
+      out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["settled_by_memory"].as<bool>(false),
+                     r["verdict"].as<std::string>(""),
                      r["reason"].as<std::string>(),
                      geometry::Pose2(p[0].as<double>(), p[1].as<double>(), p[2].as<double>())});
     }
@@ -143,11 +145,18 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   const std::int64_t first = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns;
   const geometry::Pose2 truth = gt2.at(first, 0)->inverse() * *gt1.at(first, 0);
 
+  // The meetings on the runner's clock (s from the bag's first scan).
+  const double start_s = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns * 1e-9;
+  const std::vector<flock::Meeting> meetings = flock::read_rendezvous_file(bags + "/sim_two.rendezvous.yaml");
+  ASSERT_EQ(meetings.size(), 3u);
+  const auto first_attempt = [&](const std::vector<Attempt>& attempts, const flock::Meeting& m) {
+    return std::find_if(attempts.begin(), attempts.end(),
+                        [&](const Attempt& a) { return std::abs(a.time_s - (m.at_s - start_s)) < 0.05; });
+  };
+
   const std::vector<Attempt> with_memory = run("0.25");
   int merged = 0;
-  const Attempt* second = nullptr;  // the first attempt of the meeting at 83 s
   for (const Attempt& a : with_memory) {
-    if (!second && a.time_s > 80.0) second = &a;
     if (!a.accepted) continue;
     ++merged;
     const geometry::Pose2 error = truth.between(a.relation);
@@ -155,14 +164,17 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
     EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
   }
   EXPECT_EQ(merged, 3) << "every meeting merges";
-  ASSERT_TRUE(second) << "no attempt at the second meeting";
-  EXPECT_TRUE(second->accepted) << second->reason;
-  EXPECT_NE(second->reason.find("where the last merge did"), std::string::npos) << second->reason;
+  for (std::size_t k = 1; k < meetings.size(); ++k) {
+    const auto a = first_attempt(with_memory, meetings[k]);
+    ASSERT_NE(a, with_memory.end()) << "no attempt at meeting " << k;
+    EXPECT_TRUE(a->accepted && a->settled_by_memory) << "meeting " << k << ": " << a->reason;
+  }
 
   const std::vector<Attempt> without = run("0");
-  const auto later = std::find_if(without.begin(), without.end(), [](const Attempt& a) { return a.time_s > 80.0; });
+  const auto later = first_attempt(without, meetings[1]);
   ASSERT_NE(later, without.end());
-  EXPECT_EQ(later->verdict, "ambiguous") << "the first attempt at 83 s, alone: " << later->reason;
+  EXPECT_EQ(later->verdict, "ambiguous") << "the second meeting's first attempt, alone: " << later->reason;
+  EXPECT_FALSE(later->settled_by_memory);
 }
 
 TEST(FlockRunner, BadScenariosNameTheFileAndKey) {

@@ -71,9 +71,9 @@ struct RelativePoseConfig {
   double recent_spacing_m = 0.3;
   double recent_turn_rad = 0.2;
   // An ambiguous match is taken when, of the poses that make it ambiguous,
-  // its best alone puts the peer's map where the last merge with this peer
-  // did (before one: where a candidate of the last attempt did), within
-  // these (align_peer with a PeerHypotheses; 0 m: off). The true relation
+  // its best alone puts the peer where the last merge with this peer does
+  // (before one: where a candidate of the last attempt does), within these
+  // (align_peer with a PeerHypotheses; either 0: off). The true relation
   // of two maps stays put while the robots move; a ghost that is a symmetry
   // of only the place where they are moves with them; one that is a
   // symmetry of all either map holds stays put too, and stays ambiguous.
@@ -141,15 +141,15 @@ struct RelativePoseResult {
   double runner_up_score = 0.0;  // fine, the best refined candidate apart
   geometry::Pose2 runner_up;
   // Every refined candidate apart from the best (those above max_ambiguity
-  // of its score make the match ambiguous); complete unless the coarse
-  // candidates reached max_candidates.
+  // of its score make the match ambiguous, with the runner-up as measured
+  // while the best was being found); complete unless the coarse candidates
+  // reached max_candidates.
   struct Contender {
     geometry::Pose2 pose;
     double share = 0.0;  // its score over the best's, as the ambiguity compares them
   };
   std::vector<Contender> contenders;
   bool contenders_complete = true;
-  bool by_history = false;       // an ambiguous match taken by align_peer's memory of earlier attempts
   int candidates = 0;            // refined runner-up candidates
   double ambiguity = 1.0;
   int points = 0;

@@ -58,6 +58,7 @@ struct Alignment {
   ConflictReport conflicts;
   double grid_ms = 0.0;      // building the search grids of this map
   double conflict_ms = 0.0;
+  bool settled_by_memory = false;  // ambiguous alone, taken by the memory of earlier attempts (align_peer)
 };
 
 // What the computing agent keeps of its matches with one peer, as the
@@ -72,9 +73,13 @@ struct PeerHypotheses {
 // then finds the relative pose and the conflicts. Never throws on bad peer
 // data: it comes back rejected with the reason. With `memory` (the
 // caller's, one per peer), an ambiguous match is taken when, of the poses
-// that make it ambiguous, its best alone agrees with the last merge (before
-// one: with a candidate of the last attempt; RelativePoseConfig's
-// hypothesis_tolerance_m), and the memory is brought up to this attempt.
+// that make it ambiguous, its best alone puts the peer where the last merge
+// does (before one: where a candidate of the last attempt that was not weak
+// does; RelativePoseConfig's hypothesis_tolerance_m / _rad), and the memory
+// is brought up to this attempt. What it cannot know: a merge that was
+// wrong is what later attempts are held to, and a peer that restarts with
+// a new map under the same name is held to its old map's relation (which
+// its new one agrees with only by chance).
 Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
                      const FlockConfig& config, PeerHypotheses* memory = nullptr);
 

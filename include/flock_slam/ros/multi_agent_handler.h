@@ -89,7 +89,7 @@ class MultiAgentHandler {
   ros::WallTimer timer_, presence_timer_;
   tf2_ros::StaticTransformBroadcaster static_tf_;
 
-  std::mutex mutex_;  // guards exchange_ and holds_
+  std::mutex mutex_;  // guards exchange_, holds_ and hypotheses_
   flock::Exchange exchange_;
   // By peer, while an exchange step with it runs (from the offer sent, or the
   // offer taken, to the merge): the map's stamp then and the wall time the
