@@ -214,8 +214,7 @@ class Run {
       if (result.status == slam::StepStatus::kSkipped) continue;
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});
       a.last = &record;
-      if (result.loop_closed) a.recent->clear();
-      a.recent->add(record.scan, result.pose);
+      a.recent->add(record.scan, result.pose, result.loop_closed);
     }
   }
 

@@ -156,7 +156,8 @@ std::vector<geometry::Point2> every_return(const geometry::LaserScan& scan) {
 }
 }  // namespace
 
-void RecentScans::add(const geometry::LaserScan& scan, const geometry::Pose2& pose) {
+void RecentScans::add(const geometry::LaserScan& scan, const geometry::Pose2& pose, bool frame_moved) {
+  if (frame_moved) scans_.clear();
   if (config_.recent_scans <= 0) return;
   if (!scans_.empty()) {
     const geometry::Pose2 step = scans_.back().pose.between(pose);

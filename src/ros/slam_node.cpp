@@ -433,10 +433,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     have_map_to_odom_ = true;
     last_scan_ = scan_msg;  // shared, not copied: the flock's offers read it
     last_pose_ = step.pose;
-    if (recent_) {  // what the offers carry of the last scans (flock offline keeps them the same way)
-      if (step.loop_closed) recent_->clear();
-      recent_->add(scan, step.pose);
-    }
+    if (recent_) recent_->add(scan, step.pose, step.loop_closed);  // what the offers carry of the last scans
     last_mount_ = *mount;
     path_.header.stamp = msg.header.stamp;
     if (step.loop_closed) {

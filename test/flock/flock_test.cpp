@@ -162,6 +162,9 @@ TEST_F(TwoAgents, RecentScansKeepTheirPointsWhereTheyWereSeen) {
   RecentScans one(config);
   one.add(scan(path.back(), &random), now);
   EXPECT_TRUE(one.view(now).empty());
+  // A step whose loop closure moved the frame starts them afresh with its own scan.
+  last.add(scan(path.front(), &random), b_frame_.inverse() * path.front(), true);
+  EXPECT_EQ(last.size(), 1u);
   recent.clear();
   EXPECT_EQ(recent.size(), 0u);
   EXPECT_TRUE(recent.view(now).empty());

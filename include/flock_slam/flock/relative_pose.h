@@ -87,11 +87,13 @@ struct RelativePoseConfig {
 class RecentScans {
  public:
   explicit RecentScans(const RelativePoseConfig& config) : config_(config) {}
-  void add(const geometry::LaserScan& scan, const geometry::Pose2& pose);
-  // The agent's frame moved under its past poses (a loop closure moved the
-  // pose graph): the scans kept so far are at poses of the old frame, and
-  // the relative poses to them are no longer what the SLAM holds: dropped.
-  void clear() { scans_.clear(); }
+  // A SLAM step's scan at the pose it gave. With `frame_moved` (the step
+  // closed a loop that moved the pose graph) the scans kept so far are at
+  // poses of the old frame, and the relative poses to them are no longer
+  // what the SLAM holds: dropped first. The node and flock offline both
+  // feed every step this way.
+  void add(const geometry::LaserScan& scan, const geometry::Pose2& pose, bool frame_moved = false);
+  void clear() { scans_.clear(); }  // the agent was reset
   // Their points in the frame of `now` (the agent's latest pose), newest scan first.
   std::vector<geometry::Point2> view(const geometry::Pose2& now) const;
   std::size_t size() const { return scans_.size(); }
