@@ -38,6 +38,9 @@ relative_pose:                # branch and bound over the whole window, then a f
   recent_turn_rad: 0.2        # ... or turned this much (a loop closure of the peer starts them afresh)
   hypothesis_tolerance_m: 0.25  # an ambiguous match is taken when its best alone puts the peer where the last merge with
   hypothesis_tolerance_rad: 0.1 # it does (before one: a candidate of the last attempt), within these (either 0: off)
+  range_tolerance_m: 0.3      # a proximity reading's distance (range beacon) limits the search to the peer's bases at
+  range_speed_mps: 1.5        # that distance from this agent's, ± this plus this per second of the reading's age
+  range_max_age_s: 1.0        # (the two move); older readings, and none at all, leave the search unlimited (0: off)
 
 merge:
   rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)

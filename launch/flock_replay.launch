@@ -21,6 +21,11 @@
        bag's ground truth on /robotK/proximity (scripts/flock_sim_proximity). -->
   <arg name="proximity" default="false"/>
   <arg name="proximity_m" default="4.0"/>  <!-- the simulator's meeting distance -->
+  <!-- The same readings as a range beacon's (both modes, unless false): each relative pose search is limited to the
+       peer at the measured distance (flock.yaml relative_pose.range_*), as flock offline does with the scenario's
+       proximity_rate_hz. With the schedule, a reading starts nothing (proximity_max_distance_m 0). -->
+  <arg name="ranges" default="true"/>
+  <arg name="proximity_rate" default="10"/>
   <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->
 
   <param name="/use_sim_time" value="true"/>
@@ -60,12 +65,14 @@
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 3 if int(arg('seed')) >= 0 else -1)"/>
   </include>
-  <param if="$(arg proximity)" name="/robot1/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
-  <param if="$(arg proximity)" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
-  <param if="$(arg proximity)" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
-  <param if="$(arg proximity)" name="/robot4/flock_slam/flock/proximity_max_distance_m" value="$(arg proximity_m)"/>
-  <node if="$(arg proximity)" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
+  <arg name="near_m" value="$(eval arg('proximity_m') if arg('proximity') else 0.0)"/>
+  <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot1/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
+  <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
+  <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
+  <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot4/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
+  <node if="$(eval arg('proximity') or arg('ranges'))" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
     <param name="robots" value="$(eval ' '.join('robot%d' % (k + 1) for k in range(int(arg('agents')))))"/>
+    <param name="rate" value="$(arg proximity_rate)"/>
   </node>
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(find flock_slam)/rviz/flock.rviz"/>
 </launch>

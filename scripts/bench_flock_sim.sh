@@ -22,7 +22,8 @@ for sim in sim_two sim_three; do
   if [[ -n ${FLOCK_CONFIG:-} ]]; then
     scenario=$out/$sim.flock.yaml
     sed -e "s#^flock_config: .*#flock_config: $(readlink -f "$FLOCK_CONFIG")#" -e "s#^slam_config: \.\./#slam_config: $root/#" \
-      -e "s#bag: #bag: $root/bags/#" -e "s#^rendezvous_file: #rendezvous_file: $root/bags/#" bags/$sim.flock.yaml > "$scenario"
+      -e "s#bag: #bag: $root/bags/#" -e "s#ground_truth: #ground_truth: $root/bags/#" \
+      -e "s#^rendezvous_file: #rendezvous_file: $root/bags/#" bags/$sim.flock.yaml > "$scenario"
   fi
   for seed in $seeds; do
     run="$out/$sim/seed$seed"

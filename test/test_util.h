@@ -4,9 +4,12 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <string>
+#include <system_error>
+#include <vector>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -15,10 +18,23 @@
 
 namespace flock_slam::testing {
 
+// Removed when the test program exits (kept with FLOCK_KEEP_TEST_DIRS set,
+// to look at a failure's files): a suite run left hundreds behind before.
 inline std::string temp_dir() {
+  struct Made {
+    std::vector<std::string> dirs;
+    ~Made() {
+      if (std::getenv("FLOCK_KEEP_TEST_DIRS")) return;
+      std::error_code ignored;
+      for (const std::string& d : dirs) std::filesystem::remove_all(d, ignored);
+    }
+  };
+  static Made made;
   char pattern[] = "/tmp/flock_test_XXXXXX";
   const char* dir = mkdtemp(pattern);
-  return dir ? dir : "/tmp";
+  if (!dir) return "/tmp";
+  made.dirs.push_back(dir);
+  return dir;
 }
 
 inline void write_file(const std::string& path, const std::string& text) {

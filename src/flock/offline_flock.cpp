@@ -41,6 +41,20 @@ struct Step {
   std::size_t record;
 };
 
+// A trajectory's position at a stamp (s), linear between its poses;
+// nullopt outside it.
+std::optional<geometry::Point2> position_at(const io::Trajectory& t, double stamp_s) {
+  const geometry::StampNs ns = geometry::from_seconds(stamp_s);
+  const auto after = std::lower_bound(t.begin(), t.end(), ns,
+                                      [](const io::StampedPose& p, geometry::StampNs s) { return p.stamp_ns < s; });
+  if (after == t.end() || (after == t.begin() && after->stamp_ns != ns)) return std::nullopt;
+  if (after->stamp_ns == ns || after == t.begin()) return geometry::Point2{after->pose.x(), after->pose.y()};
+  const auto before = after - 1;
+  const double f = static_cast<double>(ns - before->stamp_ns) / static_cast<double>(after->stamp_ns - before->stamp_ns);
+  return geometry::Point2{before->pose.x() + f * (after->pose.x() - before->pose.x()),
+                          before->pose.y() + f * (after->pose.y() - before->pose.y())};
+}
+
 struct AgentState {
   AgentPart part;
   std::vector<slam::ScanRecord> records;
@@ -55,6 +69,11 @@ struct AgentState {
   bool linked = false;  // to the first agent, by merges
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
+  io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
+  // The bag stamp of a flock clock instant (clock_of's inverse).
+  double bag_of(double clock_s) const {
+    return part.reverse ? part_end_s - (clock_s - part.delay_s) : part_begin_s + (clock_s - part.delay_s);
+  }
   // Flock clock of a stamp of this agent's bag.
   double clock_of(double bag_s) const {
     return std::max(0.0, part.delay_s + (part.reverse ? part_end_s - bag_s : bag_s - part_begin_s));
@@ -82,6 +101,7 @@ AgentState load_agent(const AgentPart& part, const slam::SlamConfig& slam, const
     const std::size_t r = part.reverse ? a.records.size() - 1 - i : i;
     a.steps.push_back({a.clock_of(geometry::to_seconds(a.records[r].scan.stamp_ns)), r});
   }
+  if (!part.ground_truth.empty()) a.truth = io::read_tum(part.ground_truth);
   slam::SlamConfig config = slam;
   if (seed >= 0) config.seed = static_cast<std::uint64_t>(seed) + k;
   a.agent = slam::make_agent(config);
@@ -278,6 +298,20 @@ class Run {
     inbox_.push_back(std::move(offer));
   }
 
+  // The last proximity reading of the pair before the peer's scan (flock
+  // clock k / rate): the distance of their true positions then.
+  std::optional<PeerRange> proximity(const AgentState& a, const AgentState& b, const geometry::LaserScan& scan) const {
+    const double rate = scenario_.proximity_rate_hz;
+    if (rate <= 0.0 || a.truth.empty() || b.truth.empty() || !b.last) return std::nullopt;
+    const double scan_clock = a.clock_of(geometry::to_seconds(scan.stamp_ns));
+    const double own_clock = b.clock_of(geometry::to_seconds(b.last->scan.stamp_ns));
+    const double reading = std::floor(scan_clock * rate + 1e-9) / rate;
+    const std::optional<geometry::Point2> pa = position_at(a.truth, a.bag_of(reading));
+    const std::optional<geometry::Point2> pb = position_at(b.truth, b.bag_of(reading));
+    if (!pa || !pb) return std::nullopt;
+    return range_reading(std::hypot(pa->x - pb->x, pa->y - pb->y), reading, scan_clock, own_clock);
+  }
+
   void compute(AgentState& b, const Message& offer, Instant now) {
     AgentState* a = &agents_[index_.at(offer.from)];
     json r = report_base(now, offer.from, b.part.name, offer.source);
@@ -293,8 +327,10 @@ class Run {
       // Read-only until a merge is accepted: the writable map tells the agent
       // it holds what its stored scans do not (no re-render after).
       const TbmGrid& own = *std::as_const(*b.agent).tbm_map();
+      const std::optional<PeerRange> range = proximity(*a, b, *offer.scan);
       alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose, offer.recent.get()},
-                             scenario_.flock, &b.hypotheses[offer.from]);
+                             scenario_.flock, &b.hypotheses[offer.from], range ? &*range : nullptr);
+      if (range) r["range_m"] = range->distance_m, r["range_age_s"] = range->age_s;
       // What would cross the link: the peer's scan, last scans' points and map, this map back.
       bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
               (offer.recent ? offer.recent->size() * 8 : 0);
@@ -459,7 +495,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
   s.path = path;
   if (!root.IsMap()) r.fail("scenario", "must be a mapping with 'agents'");
   r.check_keys(root, "scenario", {"slam_config", "flock_config", "agents", "rendezvous", "rendezvous_file", "merge_both",
-                                  "retry_period_s", "retry_window_s"});
+                                  "retry_period_s", "retry_window_s", "proximity_rate_hz"});
   if (root["slam_config"]) {
     s.slam = slam::load_slam_config(io::resolve_beside(path, root["slam_config"].as<std::string>()));
   }
@@ -467,6 +503,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
     s.flock = load_flock_config(io::resolve_beside(path, root["flock_config"].as<std::string>()));
   }
   r.get(root, "merge_both", "scenario", &s.merge_both);
+  s.proximity_rate_hz = r.non_negative(root, "proximity_rate_hz", "scenario", s.proximity_rate_hz);
   ProtocolConfig& protocol = s.flock.protocol;
   protocol.retry_period_s = r.positive(root, "retry_period_s", "scenario", protocol.retry_period_s);
   protocol.retry_window_s = r.non_negative(root, "retry_window_s", "scenario", protocol.retry_window_s);
@@ -475,7 +512,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
   for (std::size_t i = 0; i < agents.size(); ++i) {
     const YAML::Node n = agents[i];
     const std::string w = "agents[" + std::to_string(i) + "]";
-    r.check_keys(n, w, {"name", "bag", "scan_topic", "begin_s", "end_s", "reverse", "delay_s"});
+    r.check_keys(n, w, {"name", "bag", "scan_topic", "begin_s", "end_s", "reverse", "delay_s", "ground_truth"});
     AgentPart a;
     r.get(n, "name", w, &a.name);
     if (a.name.empty()) r.fail(w + ".name", "is required");
@@ -492,6 +529,11 @@ FlockScenario load_flock_scenario(const std::string& path) {
     if (a.end_s <= a.begin_s) r.fail(w, "end_s must be after begin_s");
     r.get(n, "reverse", w, &a.reverse);
     a.delay_s = r.non_negative(n, "delay_s", w, a.delay_s);
+    r.get(n, "ground_truth", w, &a.ground_truth);
+    if (!a.ground_truth.empty()) {
+      a.ground_truth = io::resolve_beside(path, a.ground_truth);
+      if (!exists(a.ground_truth)) r.fail(w + ".ground_truth", "'" + a.ground_truth + "' does not exist");
+    }
     s.agents.push_back(a);
   }
   if (const YAML::Node events = root["rendezvous"]) {

@@ -52,6 +52,9 @@ void validate(const RelativePoseConfig& c) {
   require(c.hypothesis_tolerance_m >= 0.0 && c.hypothesis_tolerance_m <= 5.0, "hypothesis_tolerance_m must be in [0, 5]");
   require(c.hypothesis_tolerance_rad >= 0.0 && c.hypothesis_tolerance_rad <= M_PI,
           "hypothesis_tolerance_rad must be in [0, pi]");
+  require(c.range_tolerance_m >= 0.0 && c.range_tolerance_m <= 10.0, "range_tolerance_m must be in [0, 10]");
+  require(c.range_speed_mps >= 0.0 && c.range_speed_mps <= 10.0, "range_speed_mps must be in [0, 10]");
+  require(c.range_max_age_s >= 0.0 && c.range_max_age_s <= 60.0, "range_max_age_s must be in [0, 60]");
   require(c.polish_evaluations >= 0 && c.polish_evaluations <= 100000, "polish_evaluations must be in [0, 100000]");
   require(c.polish_sigma_rad > 0.0 && c.polish_sigma_rad <= 1.0, "polish_sigma_rad must be in (0, 1]");
   require(c.polish_levels >= 1 && c.polish_levels <= 10, "polish_levels must be in [1, 10]");
@@ -204,9 +207,21 @@ QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::
   return query;
 }
 
+namespace {
+void set_ring(const RangeRing* ring, matching::BranchAndBoundConfig* c) {
+  if (!ring) return;
+  c->ring_x = ring->x;
+  c->ring_y = ring->y;
+  c->ring_min_m = ring->min_m;
+  c->ring_max_m = ring->max_m;
+}
+}  // namespace
+
 matching::BranchAndBoundResult RelativePoseEstimator::refine(const matching::ScanPoints& points,
-                                                             const geometry::Pose2& around) const {
+                                                             const geometry::Pose2& around,
+                                                             const RangeRing* ring) const {
   matching::BranchAndBoundConfig local;
+  set_ring(ring, &local);
   local.window_translation_m = config_.refine_window_m;
   local.window_rotation_rad = config_.refine_window_rad;
   local.levels = 2;
@@ -240,12 +255,14 @@ RelativePoseResult RelativePoseEstimator::estimate(const geometry::LaserScan& sc
   return estimate(make_query(&scan, nullptr, geometry::Pose2(), config_), prior);
 }
 
-RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, const geometry::Pose2& prior) const {
+RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, const geometry::Pose2& prior,
+                                                  const RangeRing* ring) const {
   const matching::ScanPoints& search_points = query.search;
   const matching::ScanPoints& refine_points = query.refine;
   RelativePoseResult result;
   result.pose = prior;
   result.points = static_cast<int>(search_points.size());
+  result.ringed = ring != nullptr;
   const double start = common::thread_cpu_ms();
   if (static_cast<int>(search_points.size()) < config_.min_points || refine_points.size() == 0) {
     result.verdict = MatchVerdict::kTooFewPoints;
@@ -264,6 +281,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   // The coarse grid's scores are max-pooled, about an upper bound of the
   // fine ones: nothing above min_score there, nothing to refine.
   global.min_score = config_.min_score;
+  set_ring(ring, &global);
   const matching::BranchAndBoundResult coarse = matching::branch_and_bound_match(*coarse_, search_points, prior, global);
   result.nodes = coarse.nodes;
   if (!coarse.found) {
@@ -271,19 +289,20 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     result.verdict = MatchVerdict::kWeak;
     result.reason = format("weak match: no pose in the window scores min_score %.3f (%.0f nodes)", config_.min_score,
                            static_cast<double>(coarse.nodes));
+    if (ring) result.reason += format(" at the measured range (%.2f-%.2f m)", ring->min_m, ring->max_m);
     return result;
   }
   result.coarse_score = coarse.score;
   // The best and every runner-up candidate at full resolution: the fine
   // scores decide (coarse cells blur a corridor's length).
-  matching::BranchAndBoundResult best = refine(refine_points, coarse.pose);
+  matching::BranchAndBoundResult best = refine(refine_points, coarse.pose, ring);
   result.nodes += best.nodes;
   result.candidates = static_cast<int>(coarse.candidates.size());
   double runner_up = 0.0;
   geometry::Pose2 runner_up_pose = coarse.pose;
   std::vector<matching::BranchAndBoundResult> refined;
   for (const auto& candidate : coarse.candidates) {
-    matching::BranchAndBoundResult r = refine(refine_points, candidate.pose);
+    matching::BranchAndBoundResult r = refine(refine_points, candidate.pose, ring);
     result.nodes += r.nodes;
     if (r.score > best.score) std::swap(r, best);
     const bool apart = matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m,

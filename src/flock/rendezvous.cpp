@@ -56,7 +56,8 @@ FlockConfig load_flock_config(const std::string& path) {
                   "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
                   "map_query_visible_only", "recent_scans", "recent_spacing_m", "recent_turn_rad", "score_observed_only", "min_observed_share",
-                  "hypothesis_tolerance_m", "hypothesis_tolerance_rad"});
+                  "hypothesis_tolerance_m", "hypothesis_tolerance_rad", "range_tolerance_m", "range_speed_mps",
+                  "range_max_age_s"});
     RelativePoseConfig& p = c.relative_pose;
     p.window_translation_m = r.positive(n, "window_translation_m", w, p.window_translation_m);
     p.window_rotation_rad = r.in_range(n, "window_rotation_rad", w, p.window_rotation_rad, 0.0, M_PI);
@@ -91,6 +92,9 @@ FlockConfig load_flock_config(const std::string& path) {
     p.recent_turn_rad = r.non_negative(n, "recent_turn_rad", w, p.recent_turn_rad);
     p.hypothesis_tolerance_m = r.non_negative(n, "hypothesis_tolerance_m", w, p.hypothesis_tolerance_m);
     p.hypothesis_tolerance_rad = r.non_negative(n, "hypothesis_tolerance_rad", w, p.hypothesis_tolerance_rad);
+    p.range_tolerance_m = r.non_negative(n, "range_tolerance_m", w, p.range_tolerance_m);
+    p.range_speed_mps = r.non_negative(n, "range_speed_mps", w, p.range_speed_mps);
+    p.range_max_age_s = r.non_negative(n, "range_max_age_s", w, p.range_max_age_s);
   }
   if (const YAML::Node n = root["merge"]) {
     r.check_keys(n, "merge", {"rule", "conflict_weight"});
@@ -203,8 +207,19 @@ std::string settle_by_memory(const geometry::Pose2& peer_pose, const RelativePos
 
 }  // namespace
 
+std::optional<RangeRing> range_ring(const geometry::Pose2& this_pose, const PeerRange& range,
+                                   const RelativePoseConfig& c) {
+  if (c.range_tolerance_m <= 0.0 || !std::isfinite(range.distance_m) || range.distance_m < 0.0 ||
+      !std::isfinite(range.age_s) || std::abs(range.age_s) > c.range_max_age_s) {
+    return std::nullopt;
+  }
+  const double tolerance = c.range_tolerance_m + c.range_speed_mps * std::abs(range.age_s);
+  return RangeRing{this_pose.x(), this_pose.y(), std::max(0.0, range.distance_m - tolerance),
+                   range.distance_m + tolerance};
+}
+
 Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
-                     const FlockConfig& config, PeerHypotheses* memory) {
+                     const FlockConfig& config, PeerHypotheses* memory, const PeerRange* range) {
   Alignment out;
   out.peer_map_in_this_map = geometry::Pose2();
   out.verdict = AlignVerdict::kBadPeerData;
@@ -231,7 +246,9 @@ Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, 
   out.grid_ms = common::thread_cpu_ms() - start;
   const QueryPoints query = make_query(peer.scan, peer.map, peer.pose, config.relative_pose,
                                       config.relative_pose.recent_scans > 0 ? peer.recent : nullptr);
-  out.match = estimator.estimate(query, this_pose);
+  const std::optional<RangeRing> ring =
+      range ? range_ring(this_pose, *range, config.relative_pose) : std::optional<RangeRing>();
+  out.match = estimator.estimate(query, this_pose, ring ? &*ring : nullptr);
   out.peer_map_in_this_map = out.match.pose * peer.pose.inverse();
   const std::string settled = memory ? settle_by_memory(peer.pose, config.relative_pose, memory, &out) : "";
   out.settled_by_memory = !settled.empty();

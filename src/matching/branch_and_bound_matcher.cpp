@@ -84,7 +84,22 @@ struct Search {
   const std::vector<Rotated>& rotations;
   int levels, w;
   double inv_weight;
+  // The ring, in cells of the grid relative to the window's centre
+  // translation (squared radii; an unbounded ring: `ringed` false).
+  bool ringed = false;
+  double ring_cx = 0.0, ring_cy = 0.0, ring_min_sq = 0.0, ring_max_sq = 0.0;
   long nodes = 0;
+
+  // Whether some translation of the node's square [u, u + 2^level) ×
+  // [v, v + 2^level) (cells, inclusive of its lowest corner) can lie in the ring.
+  bool in_ring(int u, int v, int level) const {
+    if (!ringed) return true;
+    const double hi = (1 << level) - 1;
+    const double x0 = u - ring_cx, x1 = u + hi - ring_cx, y0 = v - ring_cy, y1 = v + hi - ring_cy;
+    const double nx = x0 > 0.0 ? x0 : (x1 < 0.0 ? x1 : 0.0), ny = y0 > 0.0 ? y0 : (y1 < 0.0 ? y1 : 0.0);
+    const double fx = std::max(std::abs(x0), std::abs(x1)), fy = std::max(std::abs(y0), std::abs(y1));
+    return nx * nx + ny * ny <= ring_max_sq && fx * fx + fy * fy >= ring_min_sq;
+  }
 
   double bound(const Rotated& r, int u, int v, int level) {
     double sum = 0.0;
@@ -103,6 +118,7 @@ struct Search {
     for (int rotation = 0; rotation < static_cast<int>(rotations.size()); ++rotation) {
       for (int u = -w; u <= w; u += top_size) {
         for (int v = -w; v <= w; v += top_size) {
+          if (!in_ring(u, v, levels)) continue;
           top.push_back({rotation, u, v, levels, bound(rotations[static_cast<std::size_t>(rotation)], u, v, levels)});
         }
       }
@@ -126,7 +142,7 @@ struct Search {
         for (int du : {0, half}) {
           for (int dv : {0, half}) {
             const int u = n.u + du, v = n.v + dv;
-            if (u > w || v > w) continue;
+            if (u > w || v > w || !in_ring(u, v, n.level - 1)) continue;
             children[count++] = {n.rotation, u, v, n.level - 1,
                                  bound(rotations[static_cast<std::size_t>(n.rotation)], u, v, n.level - 1)};
           }
@@ -185,6 +201,15 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
     return poses_apart(a, b, config.runner_up_min_distance_m, config.runner_up_min_rotation_rad);
   };
   Search search{grid, points, rotations, levels, w, 1.0 / points.weight_sum};
+  if (config.ring_min_m > 0.0 || std::isfinite(config.ring_max_m)) {
+    if (!(config.ring_min_m <= config.ring_max_m)) return result;  // an empty ring: nothing to find
+    search.ringed = true;
+    search.ring_cx = (config.ring_x - prior.x()) / cell;
+    search.ring_cy = (config.ring_y - prior.y()) / cell;
+    const double lo = config.ring_min_m / cell, hi = config.ring_max_m / cell;
+    search.ring_min_sq = lo * lo;
+    search.ring_max_sq = hi * hi;
+  }
   double best = -1.0;
   geometry::Pose2 best_pose = prior;
   double runner_up = -1.0;

@@ -213,7 +213,7 @@ flock_slam::MergeReport blank_report(const FlockNodeParams& params, const std::s
 }
 
 Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
-                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory) {
+                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory, const RangeReading* reading) {
   const flock_slam::FlockExchange* offer = &offer_msg;
   const std::string& me = params.agent_id;
   const std::string peer = offer->from_agent;
@@ -238,8 +238,13 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
     }
   }
   if (theirs) {
+    std::optional<flock::PeerRange> range;
+    if (reading) {
+      range = flock::range_reading(reading->distance_m, reading->stamp_s, geometry::to_seconds(theirs->scan.stamp_ns),
+                                   own.scan_msg.header.stamp.toSec());
+    }
     alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose, &theirs->recent},
-                                 params.flock, memory);
+                                 params.flock, memory, range ? &*range : nullptr);
     fill_report(alignment, &report);
   }
   reply.kind = flock_slam::FlockExchange::REPLY;

@@ -129,6 +129,9 @@ void MultiAgentHandler::on_proximity(const flock_slam::Proximity::ConstPtr& msg)
     return;
   }
   std::unique_lock<std::mutex> lock(mutex_);
+  if (std::isfinite(msg->distance_m) && msg->distance_m >= 0.0) {
+    ranges_[msg->peer_id] = {msg->distance_m, msg->header.stamp.isZero() ? ros::Time::now().toSec() : msg->header.stamp.toSec()};
+  }
   const auto actions = exchange_.on_proximity(msg->peer_id, msg->distance_m, msg->signal_dbm, now());
   lock.unlock();
   perform(actions);
@@ -227,11 +230,14 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
   // under the lock; computes run one at a time on the worker thread, so no
   // update is lost between the two.
   flock::PeerHypotheses memory;
+  std::optional<RangeReading> reading;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     memory = hypotheses_[offer->from_agent];
+    const auto r = ranges_.find(offer->from_agent);
+    if (r != ranges_.end()) reading = r->second;
   }
-  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_, &memory);
+  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_, &memory, reading ? &*reading : nullptr);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     hypotheses_[offer->from_agent] = std::move(memory);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "../sim_scan.h"
 #include "../test_util.h"
@@ -293,6 +294,53 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &off).verdict, AlignVerdict::kAmbiguous);
 }
 
+// A proximity reading limits the search to the peer's bases at its
+// distance: at the true distance the ambiguous match above is found there
+// with every contender in the ring; at a distance 1.5 m off, whatever is
+// found is in that ring, not at the truth.
+TEST_F(TwoAgents, AMeasuredRangeLimitsTheSearchToItsRing) {
+  FlockConfig config;
+  config.relative_pose.max_ambiguity = 0.7;
+  config.relative_pose.coarse_share = 0.7;
+  config.relative_pose.max_candidates = 100;
+  const Alignment alone = align_peer(map_a_, a_pose_, peer(), config);
+  ASSERT_GT(alone.match.contenders.size(), 0u);
+  ASSERT_FALSE(alone.match.ringed);
+  const double d = std::hypot(b_world_.x() - a_pose_.x(), b_world_.y() - a_pose_.y());
+  const auto from_a = [&](const Pose2& p) { return std::hypot(p.x() - a_pose_.x(), p.y() - a_pose_.y()); };
+  const double tolerance = config.relative_pose.range_tolerance_m;
+  const PeerRange true_range{d, 0.0};
+  const Alignment ranged = align_peer(map_a_, a_pose_, peer(), config, nullptr, &true_range);
+  EXPECT_TRUE(ranged.match.ringed);
+  expect_near(b_world_, ranged.match.pose, 0.10, 1.0);
+  for (const auto& k : ranged.match.contenders) EXPECT_NEAR(from_a(k.pose), d, tolerance + 0.05);
+  EXPECT_LT(ranged.match.contenders.size(), alone.match.contenders.size());
+  EXPECT_LT(ranged.match.nodes, alone.match.nodes);
+  const PeerRange wrong{d + 1.5, 0.0};
+  const Alignment off = align_peer(map_a_, a_pose_, peer(), config, nullptr, &wrong);
+  EXPECT_FALSE(off.accepted && off.match.pose.between(b_world_).translation_norm() < 0.3) << off.reason;
+  if (off.verdict != AlignVerdict::kWeak) {
+    EXPECT_NEAR(from_a(off.match.pose), d + 1.5, tolerance + 0.05);
+  }
+
+  // The ring: the tolerance grows with the reading's age; unusable readings give none.
+  const RelativePoseConfig& c = config.relative_pose;
+  const std::optional<RangeRing> fresh = range_ring(a_pose_, {2.0, 0.0}, c);
+  ASSERT_TRUE(fresh);
+  EXPECT_DOUBLE_EQ(fresh->min_m, 2.0 - c.range_tolerance_m);
+  EXPECT_DOUBLE_EQ(fresh->max_m, 2.0 + c.range_tolerance_m);
+  const std::optional<RangeRing> older = range_ring(a_pose_, range_reading(0.2, 10.0, 10.4, 10.1), c);
+  ASSERT_TRUE(older);
+  EXPECT_DOUBLE_EQ(older->min_m, 0.0);
+  EXPECT_NEAR(older->max_m, 0.2 + c.range_tolerance_m + 0.4 * c.range_speed_mps, 1e-12);
+  EXPECT_FALSE(range_ring(a_pose_, {std::numeric_limits<double>::quiet_NaN(), 0.0}, c));
+  EXPECT_FALSE(range_ring(a_pose_, {-1.0, 0.0}, c));
+  EXPECT_FALSE(range_ring(a_pose_, {2.0, c.range_max_age_s + 0.1}, c));
+  RelativePoseConfig unused = c;
+  unused.range_tolerance_m = 0.0;
+  EXPECT_FALSE(range_ring(a_pose_, {2.0, 0.0}, unused));
+}
+
 TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   const FlockConfig shipped = load_flock_config(flock_slam::testing::source_dir() + "/config/flock.yaml");
   const FlockConfig defaults;
@@ -304,6 +352,7 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   const std::string dir = flock_slam::testing::temp_dir();
   for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
                                  "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
+                                 "relative_pose: {range_tolerance_m: -1}\n", "relative_pose: {range_max_age_s: 100}\n",
                                  "conflicts: {min_cluster_matches: 1}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);
     EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;

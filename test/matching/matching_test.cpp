@@ -295,6 +295,48 @@ TEST_F(OfficeMatch, BranchAndBoundEqualsExhaustiveSearch) {
   EXPECT_LT(pruned.nodes, exhaustive.nodes / 4) << "the bounds should cut most of the window";
 }
 
+// A ring of translations (a measured range from a point): the search finds
+// the best pose whose translation lies in it, the same as the exhaustive
+// search over the ring, and cuts the rest of the window unscored.
+TEST_F(OfficeMatch, BranchAndBoundSearchesOnlyTheRing) {
+  BranchAndBoundConfig config;
+  config.window_translation_m = 1.0;
+  config.window_rotation_rad = 0.1;
+  config.angular_step_rad = 0.01;
+  const Pose2 prior = truth_ * Pose2(0.2, -0.15, 0.05);
+  const MatchGrid grid(map_, 4, 40);
+  const BranchAndBoundResult free_search = branch_and_bound_match(grid, points_, prior, config);
+  const double cx = truth_.x() + 2.0, cy = truth_.y() - 1.0;  // the truth is sqrt(5) m from (cx, cy)
+  const double d = std::hypot(2.0, 1.0);
+  const auto distance = [&](const Pose2& p) { return std::hypot(p.x() - cx, p.y() - cy); };
+  config.ring_x = cx;
+  config.ring_y = cy;
+  // Around the truth: the same pose, fewer nodes.
+  config.ring_min_m = d - 0.2;
+  config.ring_max_m = d + 0.2;
+  const BranchAndBoundResult around = branch_and_bound_match(grid, points_, prior, config);
+  EXPECT_EQ(around.pose.x(), free_search.pose.x());
+  EXPECT_EQ(around.pose.y(), free_search.pose.y());
+  EXPECT_DOUBLE_EQ(around.score, free_search.score);
+  EXPECT_LT(around.nodes, free_search.nodes);
+  // Away from it: the best of the ring, in the ring, as the exhaustive search finds it.
+  config.ring_min_m = d + 0.4;
+  config.ring_max_m = d + 0.7;
+  const BranchAndBoundResult away = branch_and_bound_match(grid, points_, prior, config);
+  ASSERT_TRUE(away.found);
+  EXPECT_GE(distance(away.pose), config.ring_min_m - 1e-9);
+  EXPECT_LE(distance(away.pose), config.ring_max_m + 1e-9);
+  EXPECT_GT(truth_.between(away.pose).translation_norm(), 0.3);
+  EXPECT_LT(away.score, free_search.score);
+  config.levels = 0;
+  const BranchAndBoundResult exhaustive = branch_and_bound_match(grid, points_, prior, config);
+  EXPECT_DOUBLE_EQ(away.score, exhaustive.score);
+  // An empty ring finds nothing.
+  config.ring_min_m = 2.0;
+  config.ring_max_m = 1.0;
+  EXPECT_FALSE(branch_and_bound_match(grid, points_, prior, config).found);
+}
+
 TEST(ScanPoints, WeightsAndSpacing) {
   std::vector<float> ranges = {1.0f, NAN, 4.0f, INFINITY, 4.0f};
   const geometry::LaserScan scan =

@@ -53,7 +53,15 @@ def test_flock_replay_starts_one_agent_per_robot():
     assert all(near["/%s/flock_slam/flock/rendezvous_file" % r] == "" for r in ["robot1", "robot2", "robot3"])
     assert any(n.type == "flock_sim_proximity" for n in nodes)
     assert near["/robot2/flock_slam/flock/proximity_max_distance_m"] == 4.0
-    assert not any(n.type == "flock_sim_proximity" for n in load("flock_replay.launch", [])[1])
+    # With the schedule, the same readings are ranges only: they start nothing (0 m), at 10 Hz.
+    sched, nodes = load("flock_replay.launch", [])
+    prox = [n for n in nodes if n.type == "flock_sim_proximity"]
+    assert len(prox) == 1 and sched["/proximity/rate"] == 10
+    assert sched["/robot1/flock_slam/flock/proximity_max_distance_m"] == 0.0
+    assert sched["/robot1/flock_slam/flock/rendezvous_file"].endswith("sim_three.rendezvous.yaml")
+    bare, nodes = load("flock_replay.launch", ["ranges:=false"])
+    assert not any(n.type == "flock_sim_proximity" for n in nodes)
+    assert "/robot1/flock_slam/flock/proximity_max_distance_m" not in bare
 
 
 def test_single_robot_launch_has_no_flock():

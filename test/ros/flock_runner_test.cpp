@@ -8,6 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -103,6 +105,83 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   EXPECT_TRUE(flock_slam::testing::exists(dir + "/out/merged/map.pgm"));
 }
 
+namespace {
+
+// One attempt of a sim_two run, from its merge_reports.json.
+struct Attempt {
+  double time_s;
+  bool accepted, settled_by_memory;
+  std::string verdict, reason;
+  geometry::Pose2 relation;  // robot1's map frame in robot2's
+  double range_m;            // the proximity reading used (NaN: none)
+};
+
+// sim_two offline, seed 1, with `flock_yaml` as its flock config; with
+// `ranges`, the robots' ground truth gives proximity readings at 10 Hz.
+std::vector<Attempt> sim_two_attempts(const std::string& flock_yaml, bool ranges) {
+  const std::string bags = source_dir() + "/bags";
+  const std::string dir = flock_slam::testing::temp_dir();
+  write_file(dir + "/flock.yaml", flock_yaml);
+  const std::string truth1 = ranges ? ", ground_truth: " + bags + "/sim_two.robot1.gt.tum" : "";
+  const std::string truth2 = ranges ? ", ground_truth: " + bags + "/sim_two.robot2.gt.tum" : "";
+  write_file(dir + "/scenario.yaml",
+             "slam_config: " + source_dir() + "/config/slam.yaml\n"
+             "flock_config: " + dir + "/flock.yaml\n"
+             "agents:\n"
+             "  - {name: robot1, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan" + truth1 + "}\n"
+             "  - {name: robot2, bag: " + bags + "/sim_two.bag, scan_topic: /robot2/scan" + truth2 + "}\n" +
+             (ranges ? "proximity_rate_hz: 10\n" : "") +
+             "rendezvous_file: " + bags + "/sim_two.rendezvous.yaml\n");
+  run_flock_scenario(load_flock_scenario(dir + "/scenario.yaml"), dir + "/out", 1);
+  std::vector<Attempt> out;
+  for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
+    const YAML::Node p = r["relative_pose"];
+    out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["settled_by_memory"].as<bool>(false),
+                   r["verdict"].as<std::string>(""), r["reason"].as<std::string>(),
+                   geometry::Pose2(p[0].as<double>(), p[1].as<double>(), p[2].as<double>()),
+                   r["range_m"] ? r["range_m"].as<double>() : std::numeric_limits<double>::quiet_NaN()});
+  }
+  return out;
+}
+
+// The truth: robot1's map frame (its first pose) in robot2's.
+geometry::Pose2 sim_two_truth() {
+  const std::string bags = source_dir() + "/bags";
+  geometry::PoseTimeline gt1, gt2;
+  for (const auto& p : io::read_tum(bags + "/sim_two.robot1.gt.tum")) gt1.add(p.stamp_ns, p.pose);
+  for (const auto& p : io::read_tum(bags + "/sim_two.robot2.gt.tum")) gt2.add(p.stamp_ns, p.pose);
+  const std::int64_t first = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns;
+  return gt2.at(first, 0)->inverse() * *gt1.at(first, 0);
+}
+
+// The meetings' first attempts (on the runner's clock: s from the bag's first scan).
+std::vector<const Attempt*> first_attempts(const std::vector<Attempt>& attempts) {
+  const std::string bags = source_dir() + "/bags";
+  const double start_s = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns * 1e-9;
+  std::vector<const Attempt*> out;
+  for (const flock::Meeting& m : flock::read_rendezvous_file(bags + "/sim_two.rendezvous.yaml")) {
+    const auto a = std::find_if(attempts.begin(), attempts.end(),
+                                [&](const Attempt& x) { return std::abs(x.time_s - (m.at_s - start_s)) < 0.05; });
+    out.push_back(a == attempts.end() ? nullptr : &*a);
+  }
+  return out;
+}
+
+void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
+  const geometry::Pose2 truth = sim_two_truth();
+  int merged = 0;
+  for (const Attempt& a : attempts) {
+    if (!a.accepted) continue;
+    ++merged;
+    const geometry::Pose2 error = truth.between(a.relation);
+    EXPECT_LT(error.translation_norm(), 0.3) << "at " << a.time_s << " s: truth " << truth << ", found " << a.relation;
+    EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
+  }
+  EXPECT_EQ(merged, merges) << "every meeting merges";
+}
+
+}  // namespace
+
 // sim_two's office is its own mirror image about its centre, and the two
 // robots start at mirrored poses: "each map's frame where the other's is"
 // fits nearly as well as the truth, at every meeting. The first meeting
@@ -110,71 +189,44 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
 // at their first attempt, at the true relation; without it they do not.
 // (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
-  const std::string bags = source_dir() + "/bags";
-  struct Attempt {
-    double time_s;
-    bool accepted, settled_by_memory;
-    std::string verdict, reason;
-    geometry::Pose2 relation;  // robot1's map frame in robot2's
-  };
-  const auto run = [&](const std::string& tolerance_m) {
-    const std::string dir = flock_slam::testing::temp_dir();
-    write_file(dir + "/flock.yaml", "relative_pose: {hypothesis_tolerance_m: " + tolerance_m + "}\n");
-    write_file(dir + "/scenario.yaml",
-               "slam_config: " + source_dir() + "/config/slam.yaml\n"
-               "flock_config: " + dir + "/flock.yaml\n"
-               "agents:\n"
-               "  - {name: robot1, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan}\n"
-               "  - {name: robot2, bag: " + bags + "/sim_two.bag, scan_topic: /robot2/scan}\n"
-               "rendezvous_file: " + bags + "/sim_two.rendezvous.yaml\n");
-    run_flock_scenario(load_flock_scenario(dir + "/scenario.yaml"), dir + "/out", 1);
-    std::vector<Attempt> out;
-    for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
-      const YAML::Node p = r["relative_pose"];
-      out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["settled_by_memory"].as<bool>(false),
-                     r["verdict"].as<std::string>(""),
-                     r["reason"].as<std::string>(),
-                     geometry::Pose2(p[0].as<double>(), p[1].as<double>(), p[2].as<double>())});
-    }
-    return out;
-  };
-  // The truth: robot1's map frame (its first pose) in robot2's.
-  geometry::PoseTimeline gt1, gt2;
-  for (const auto& p : io::read_tum(bags + "/sim_two.robot1.gt.tum")) gt1.add(p.stamp_ns, p.pose);
-  for (const auto& p : io::read_tum(bags + "/sim_two.robot2.gt.tum")) gt2.add(p.stamp_ns, p.pose);
-  const std::int64_t first = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns;
-  const geometry::Pose2 truth = gt2.at(first, 0)->inverse() * *gt1.at(first, 0);
-
-  // The meetings on the runner's clock (s from the bag's first scan).
-  const double start_s = io::read_tum(bags + "/sim_two.robot1.gt.tum").front().stamp_ns * 1e-9;
-  const std::vector<flock::Meeting> meetings = flock::read_rendezvous_file(bags + "/sim_two.rendezvous.yaml");
-  ASSERT_EQ(meetings.size(), 3u);
-  const auto first_attempt = [&](const std::vector<Attempt>& attempts, const flock::Meeting& m) {
-    return std::find_if(attempts.begin(), attempts.end(),
-                        [&](const Attempt& a) { return std::abs(a.time_s - (m.at_s - start_s)) < 0.05; });
-  };
-
-  const std::vector<Attempt> with_memory = run("0.25");
-  int merged = 0;
-  for (const Attempt& a : with_memory) {
-    if (!a.accepted) continue;
-    ++merged;
-    const geometry::Pose2 error = truth.between(a.relation);
-    EXPECT_LT(error.translation_norm(), 0.3) << "at " << a.time_s << " s: truth " << truth << ", found " << a.relation;
-    EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
-  }
-  EXPECT_EQ(merged, 3) << "every meeting merges";
-  for (std::size_t k = 1; k < meetings.size(); ++k) {
-    const auto a = first_attempt(with_memory, meetings[k]);
-    ASSERT_NE(a, with_memory.end()) << "no attempt at meeting " << k;
-    EXPECT_TRUE(a->accepted && a->settled_by_memory) << "meeting " << k << ": " << a->reason;
+  const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
+  expect_true_relations(with_memory, 3);
+  const std::vector<const Attempt*> firsts = first_attempts(with_memory);
+  ASSERT_EQ(firsts.size(), 3u);
+  for (std::size_t k = 1; k < firsts.size(); ++k) {
+    ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
+    EXPECT_TRUE(firsts[k]->accepted && firsts[k]->settled_by_memory) << "meeting " << k << ": " << firsts[k]->reason;
   }
 
-  const std::vector<Attempt> without = run("0");
-  const auto later = first_attempt(without, meetings[1]);
-  ASSERT_NE(later, without.end());
-  EXPECT_EQ(later->verdict, "ambiguous") << "the second meeting's first attempt, alone: " << later->reason;
-  EXPECT_FALSE(later->settled_by_memory);
+  const std::vector<Attempt> without = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
+  const std::vector<const Attempt*> alone = first_attempts(without);
+  ASSERT_EQ(alone.size(), 3u);
+  ASSERT_NE(alone[1], nullptr);
+  EXPECT_EQ(alone[1]->verdict, "ambiguous") << "the second meeting's first attempt, alone: " << alone[1]->reason;
+  EXPECT_FALSE(alone[1]->settled_by_memory);
+}
+
+// The mirror puts robot2 where robot1 itself is (0 m away); the range
+// beacon says 0.6 m. With the readings (and no memory), every meeting
+// merges at its first attempt at the true relation, the reading in its
+// report; with the range search off (tolerance 0), the first meeting's
+// first attempt is the same ambiguous match as without readings.
+TEST(FlockRunner, AMeasuredRangeTellsTheTruthFromTheMirror) {
+  const std::vector<Attempt> ranged =
+      sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0, range_tolerance_m: 0.3}\n", true);
+  expect_true_relations(ranged, 3);
+  EXPECT_EQ(ranged.size(), 3u) << "one attempt a meeting";
+  for (const Attempt* a : first_attempts(ranged)) {
+    ASSERT_NE(a, nullptr);
+    EXPECT_TRUE(a->accepted && !a->settled_by_memory) << a->time_s << " s: " << a->reason;
+    EXPECT_NEAR(a->range_m, 0.6, 0.1) << "the reading at the closest approach (0.59-0.60 m)";
+  }
+  const std::vector<Attempt> off =
+      sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0, range_tolerance_m: 0}\n", true);
+  const std::vector<const Attempt*> firsts = first_attempts(off);
+  ASSERT_FALSE(firsts.empty());
+  ASSERT_NE(firsts[0], nullptr);
+  EXPECT_EQ(firsts[0]->verdict, "ambiguous") << firsts[0]->reason;
 }
 
 TEST(FlockRunner, BadScenariosNameTheFileAndKey) {

@@ -33,6 +33,7 @@ struct AgentPart {
   double end_s = std::numeric_limits<double>::infinity();
   bool reverse = false;    // played backwards: from end_s to begin_s
   double delay_s = 0.0;    // starts this late on the flock clock
+  std::string ground_truth;  // TUM file of the robot's true poses (bag stamps): its proximity readings
 };
 
 // A meeting of the scenario: announced at time_s by the computing agent (the
@@ -53,6 +54,11 @@ struct FlockScenario {
   std::vector<AgentPart> agents;
   std::vector<RendezvousEvent> events;
   bool merge_both = true;  // false: the sending agent does not merge the reply (a one-sided experiment)
+  // > 0: every agent with a ground_truth gets the distance to every other
+  // such agent at this rate (flock clock k / rate), what a range beacon
+  // gives (flock_sim_proximity online); an attempt uses the last reading
+  // before the peer's scan (flock.relative_pose's range_*). 0: none.
+  double proximity_rate_hz = 0.0;
 };
 
 // Paths in the file are relative to it. Throws std::runtime_error naming the

@@ -79,6 +79,21 @@ struct RelativePoseConfig {
   // symmetry of all either map holds stays put too, and stays ambiguous.
   double hypothesis_tolerance_m = 0.25;
   double hypothesis_tolerance_rad = 0.1;
+  // A measured distance between the two robots (a proximity reading, the
+  // meeting's own evidence; align_peer with a PeerRange) limits the search
+  // to the peer's bases at that distance from this agent's, within
+  // range_tolerance_m plus range_speed_mps for every second between the
+  // reading and the scans (the two may have moved; 0: ranges unused).
+  // Readings older than range_max_age_s are not used.
+  double range_tolerance_m = 0.3;
+  double range_speed_mps = 1.5;
+  double range_max_age_s = 1.0;
+};
+
+// Where the peer's base may be: between min_m and max_m of (x, y), this map.
+struct RangeRing {
+  double x = 0.0, y = 0.0;
+  double min_m = 0.0, max_m = 0.0;
 };
 
 // What an agent keeps of its own last scans for the query it offers: their
@@ -155,6 +170,7 @@ struct RelativePoseResult {
   int candidates = 0;            // refined runner-up candidates
   double ambiguity = 1.0;
   int points = 0;
+  bool ringed = false;  // searched only at a measured range (RangeRing)
   long nodes = 0;
   double cpu_ms = 0.0;      // thread CPU time of the search (not of building the grids)
 };
@@ -170,7 +186,9 @@ class RelativePoseEstimator {
   // `scan` seen from a base that is near `prior` in this map (within the window).
   RelativePoseResult estimate(const geometry::LaserScan& scan, const geometry::Pose2& prior) const;
   // The same for a prepared query (make_query).
-  RelativePoseResult estimate(const QueryPoints& query, const geometry::Pose2& prior) const;
+  // With `ring`, only poses of the peer's base in it are searched.
+  RelativePoseResult estimate(const QueryPoints& query, const geometry::Pose2& prior,
+                              const RangeRing* ring = nullptr) const;
 
   // The fine score of the query's refine points at `pose` (the acceptance score).
   double score_at(const QueryPoints& query, const geometry::Pose2& pose) const;
@@ -184,7 +202,8 @@ class RelativePoseEstimator {
   std::unique_ptr<matching::MatchGrid> coarse_;
   const map::GridMap<map::TbmCell>* map_;
   std::unique_ptr<matching::MatchGrid> fine_;
-  matching::BranchAndBoundResult refine(const matching::ScanPoints& points, const geometry::Pose2& around) const;
+  matching::BranchAndBoundResult refine(const matching::ScanPoints& points, const geometry::Pose2& around,
+                                        const RangeRing* ring) const;
   struct Fit {
     double score = 0.0, observed_share = 0.0, observed_score = 0.0;
   };

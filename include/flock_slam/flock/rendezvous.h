@@ -7,6 +7,8 @@
 // conflict detection, and the merge into one or both maps.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
@@ -69,6 +71,20 @@ struct PeerHypotheses {
   std::optional<geometry::Pose2> merged;
 };
 
+// A proximity reading of the peer: the distance between the two robots'
+// bases, taken age_s before (or after: its absolute value counts) the
+// scans of the attempt.
+struct PeerRange {
+  double distance_m = 0.0;
+  double age_s = 0.0;
+};
+// A reading taken at reading_s, for an attempt that matches the peer's scan
+// of peer_scan_s from this agent's pose of own_s (one clock): its age is
+// the larger of the two gaps.
+inline PeerRange range_reading(double distance_m, double reading_s, double peer_scan_s, double own_s) {
+  return {distance_m, std::max(std::abs(peer_scan_s - reading_s), std::abs(own_s - reading_s))};
+}
+
 // Checks the peer's data (a map of the same cell size, not empty, a scan),
 // then finds the relative pose and the conflicts. Never throws on bad peer
 // data: it comes back rejected with the reason. With `memory` (the
@@ -80,8 +96,16 @@ struct PeerHypotheses {
 // wrong is what later attempts are held to, and a peer that restarts with
 // a new map under the same name is held to its old map's relation (which
 // its new one agrees with only by chance).
+// With `range` (a measured distance between the two, see PeerRange), only
+// relations that put the peer's base at that distance from `this_pose`
+// are searched (RelativePoseConfig's range_*).
 Alignment align_peer(const TbmGrid& this_map, const geometry::Pose2& this_pose, const PeerView& peer,
-                     const FlockConfig& config, PeerHypotheses* memory = nullptr);
+                     const FlockConfig& config, PeerHypotheses* memory = nullptr, const PeerRange* range = nullptr);
+
+// The ring a range allows (nullopt: ranges off, or the reading unusable:
+// not finite, negative, older than range_max_age_s).
+std::optional<RangeRing> range_ring(const geometry::Pose2& this_pose, const PeerRange& range,
+                                   const RelativePoseConfig& config);
 
 // A deep copy (grids own their tiles).
 TbmGrid copy_map(const TbmGrid& map);

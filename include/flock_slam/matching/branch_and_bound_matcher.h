@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "flock_slam/geometry/pose2.h"
@@ -42,6 +43,14 @@ struct BranchAndBoundConfig {
   // Only poses scoring above this are searched for: nothing better means no
   // result (score 0), found fast, since the bounds cut almost everything.
   double min_score = 0.0;
+  // Only translations whose distance from (ring_x, ring_y) (map frame) lies
+  // in [ring_min_m, ring_max_m]: a node whose square of translations lies
+  // wholly inside or outside the ring is cut before its bound is computed
+  // (a measured range between two robots, flock's relative pose). The
+  // default ring holds every translation.
+  double ring_x = 0.0, ring_y = 0.0;
+  double ring_min_m = 0.0;
+  double ring_max_m = std::numeric_limits<double>::infinity();
 };
 
 struct BranchAndBoundResult {

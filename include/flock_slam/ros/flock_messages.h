@@ -94,8 +94,15 @@ struct Answer {
 // The computing agent's step: decode and check the offer, match it against
 // a snapshot of the owner's map (with `memory`, the caller's of this peer:
 // flock::align_peer), merge it on acceptance.
+// With `reading` (this agent's last proximity reading of the peer, its
+// distance and stamp), the search is limited to that distance (flock::PeerRange).
+struct RangeReading {
+  double distance_m = 0.0;
+  double stamp_s = 0.0;
+};
 Answer answer_offer(const flock_slam::FlockExchange& offer, FlockMapOwner* owner, const FlockNodeParams& params,
-                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory = nullptr);
+                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory = nullptr,
+                    const RangeReading* reading = nullptr);
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);

@@ -89,13 +89,14 @@ class MultiAgentHandler {
   ros::WallTimer timer_, presence_timer_;
   tf2_ros::StaticTransformBroadcaster static_tf_;
 
-  std::mutex mutex_;  // guards exchange_, holds_ and hypotheses_
+  std::mutex mutex_;  // guards exchange_, holds_, hypotheses_ and ranges_
   flock::Exchange exchange_;
   // By peer, while an exchange step with it runs (from the offer sent, or the
   // offer taken, to the merge): the map's stamp then and the wall time the
   // hold ends at the latest (protocol.hold_max_s: a silent peer stalls nothing longer).
   std::map<std::string, std::pair<double, double>> holds_;
   std::map<std::string, flock::PeerHypotheses> hypotheses_;  // by peer, as its computing agent (under mutex_)
+  std::map<std::string, RangeReading> ranges_;  // by peer: its last proximity reading with a distance (under mutex_)
   // Holds the owner's scans after the earliest live stamp of holds_ (holds mutex_); NaN ends `peer`'s.
   void hold(const std::string& peer, double stamp_s);
   std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
