@@ -39,8 +39,8 @@ relative_pose:                # branch and bound over the whole window, then a f
   hypothesis_tolerance_m: 0.25  # an ambiguous match is taken when its best alone puts the peer where the last merge with
   hypothesis_tolerance_rad: 0.1 # it does (before one: a candidate of the last attempt), within these (either 0: off)
   range_tolerance_m: 0.3      # a proximity reading's distance (range beacon) limits the search to the peer's bases at
-  range_speed_mps: 1.5        # that distance from this agent's, ± this plus this per second of the reading's age
-  range_max_age_s: 1.0        # (the two move); older readings, and none at all, leave the search unlimited (0: off)
+  range_speed_mps: 1.0        # that distance from this agent's, ± this (0: readings unused) plus this per second either
+  range_max_age_s: 1.0        # robot moved since the reading; older readings, and none at all, leave it unlimited
 
 merge:
   rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)

@@ -23,7 +23,8 @@
   <arg name="proximity_m" default="4.0"/>  <!-- the simulator's meeting distance -->
   <!-- The same readings as a range beacon's (both modes, unless false): each relative pose search is limited to the
        peer at the measured distance (flock.yaml relative_pose.range_*), as flock offline does with the scenario's
-       proximity_rate_hz. With the schedule, a reading starts nothing (proximity_max_distance_m 0). -->
+       proximity_rate_hz (the last reading before the peer's scan). With the schedule, a reading starts nothing
+       (proximity_max_distance_m 0). -->
   <arg name="ranges" default="true"/>
   <arg name="proximity_rate" default="10"/>
   <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->

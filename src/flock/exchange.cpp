@@ -128,7 +128,10 @@ bool Exchange::cooling(const std::string& peer, double now_s) const {
 
 std::vector<Action> Exchange::on_proximity(const std::string& peer, double distance_m, double signal_dbm, Instant now) {
   if (peer.empty() || peer == me_) return {};
-  const bool near_by_distance = std::isfinite(distance_m) && distance_m <= config_.proximity_max_distance_m;
+  // proximity_max_distance_m 0: distances start nothing (the readings only
+  // give the relative pose search its ranges).
+  const bool near_by_distance =
+      config_.proximity_max_distance_m > 0.0 && std::isfinite(distance_m) && distance_m <= config_.proximity_max_distance_m;
   const bool near_by_signal = std::isfinite(signal_dbm) && signal_dbm >= config_.proximity_min_signal_dbm;
   const bool near = near_by_distance || near_by_signal;
   proximity_[peer] = {now.steady_s, near};

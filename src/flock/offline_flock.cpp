@@ -331,6 +331,7 @@ class Run {
       alignment = align_peer(own, b.agent->pose(), {offer.from, offer.map.get(), offer.scan.get(), offer.pose, offer.recent.get()},
                              scenario_.flock, &b.hypotheses[offer.from], range ? &*range : nullptr);
       if (range) r["range_m"] = range->distance_m, r["range_age_s"] = range->age_s;
+      r["range_used"] = alignment.match.ringed;
       // What would cross the link: the peer's scan, last scans' points and map, this map back.
       bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
               (offer.recent ? offer.recent->size() * 8 : 0);

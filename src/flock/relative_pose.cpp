@@ -332,7 +332,12 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     common::Random random(config_.polish_seed);
     const matching::MatchResult m = matching::monte_carlo_match(*map_, refine_points, best.pose, polish, &random);
     const geometry::Pose2 step = best.pose.between(m.pose);
-    if (step.translation_norm() <= map_->cell_size_m() && std::abs(step.theta()) <= config_.polish_max_turn_rad) result.pose = m.pose;
+    const double from_centre = ring ? std::hypot(m.pose.x() - ring->x, m.pose.y() - ring->y) : 0.0;
+    const bool in_ring = !ring || (from_centre >= ring->min_m && from_centre <= ring->max_m);
+    if (step.translation_norm() <= map_->cell_size_m() && std::abs(step.theta()) <= config_.polish_max_turn_rad &&
+        in_ring) {
+      result.pose = m.pose;
+    }
   }
   result.runner_up_score = runner_up;
   result.runner_up = runner_up_pose;

@@ -206,7 +206,7 @@ BranchAndBoundResult branch_and_bound_match(const MatchGrid& grid, const ScanPoi
     search.ringed = true;
     search.ring_cx = (config.ring_x - prior.x()) / cell;
     search.ring_cy = (config.ring_y - prior.y()) / cell;
-    const double lo = config.ring_min_m / cell, hi = config.ring_max_m / cell;
+    const double lo = std::max(0.0, config.ring_min_m) / cell, hi = config.ring_max_m / cell;
     search.ring_min_sq = lo * lo;
     search.ring_max_sq = hi * hi;
   }

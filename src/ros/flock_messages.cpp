@@ -212,8 +212,18 @@ flock_slam::MergeReport blank_report(const FlockNodeParams& params, const std::s
   return r;
 }
 
+const RangeReading* reading_for(const std::vector<RangeReading>& readings, double scan_s) {
+  if (readings.empty()) return nullptr;
+  const RangeReading* pick = &readings.front();
+  for (const RangeReading& r : readings) {
+    if (r.stamp_s <= scan_s + flock::kStampTolerance_s) pick = &r;
+  }
+  return pick;
+}
+
 Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
-                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory, const RangeReading* reading) {
+                    const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory,
+                    const std::vector<RangeReading>* readings) {
   const flock_slam::FlockExchange* offer = &offer_msg;
   const std::string& me = params.agent_id;
   const std::string peer = offer->from_agent;
@@ -239,9 +249,9 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   }
   if (theirs) {
     std::optional<flock::PeerRange> range;
-    if (reading) {
-      range = flock::range_reading(reading->distance_m, reading->stamp_s, geometry::to_seconds(theirs->scan.stamp_ns),
-                                   own.scan_msg.header.stamp.toSec());
+    const double peer_scan_s = geometry::to_seconds(theirs->scan.stamp_ns);
+    if (const RangeReading* reading = readings ? reading_for(*readings, peer_scan_s) : nullptr) {
+      range = flock::range_reading(reading->distance_m, reading->stamp_s, peer_scan_s, own.scan_msg.header.stamp.toSec());
     }
     alignment = flock::align_peer(*own.map, own.pose, {peer, &theirs->map, &theirs->scan, theirs->pose, &theirs->recent},
                                  params.flock, memory, range ? &*range : nullptr);

@@ -1,5 +1,6 @@
 #include "flock_slam/ros/multi_agent_handler.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -130,7 +131,15 @@ void MultiAgentHandler::on_proximity(const flock_slam::Proximity::ConstPtr& msg)
   }
   std::unique_lock<std::mutex> lock(mutex_);
   if (std::isfinite(msg->distance_m) && msg->distance_m >= 0.0) {
-    ranges_[msg->peer_id] = {msg->distance_m, msg->header.stamp.isZero() ? ros::Time::now().toSec() : msg->header.stamp.toSec()};
+    // Kept for a few seconds: an attempt takes the one of its peer's scan
+    // (answer_offer), which the offer brings a moment later.
+    const double stamp = msg->header.stamp.isZero() ? ros::Time::now().toSec() : msg->header.stamp.toSec();
+    std::vector<RangeReading>& kept = ranges_[msg->peer_id];
+    if (!kept.empty() && stamp < kept.back().stamp_s) kept.clear();  // time went back (a replay restarted)
+    kept.push_back({msg->distance_m, stamp});
+    const double keep_s = std::max(3.0, 2.0 * params_.flock.relative_pose.range_max_age_s);
+    const auto old = std::find_if(kept.begin(), kept.end(), [&](const RangeReading& r) { return r.stamp_s >= stamp - keep_s; });
+    kept.erase(kept.begin(), old);
   }
   const auto actions = exchange_.on_proximity(msg->peer_id, msg->distance_m, msg->signal_dbm, now());
   lock.unlock();
@@ -230,14 +239,14 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
   // under the lock; computes run one at a time on the worker thread, so no
   // update is lost between the two.
   flock::PeerHypotheses memory;
-  std::optional<RangeReading> reading;
+  std::vector<RangeReading> readings;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     memory = hypotheses_[offer->from_agent];
     const auto r = ranges_.find(offer->from_agent);
-    if (r != ranges_.end()) reading = r->second;
+    if (r != ranges_.end()) readings = r->second;
   }
-  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_, &memory, reading ? &*reading : nullptr);
+  Answer answer = answer_offer(*offer, owner_, params_, peer_limits_, &memory, &readings);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     hypotheses_[offer->from_agent] = std::move(memory);

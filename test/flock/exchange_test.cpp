@@ -103,6 +103,12 @@ TEST(Exchange, ProximityRetriesNeedAFreshReadingAndProximityCoolsDown) {
   EXPECT_EQ(announce[0].source, Source::kProximity);
   EXPECT_TRUE(b.on_proximity("c", 9.0, -80.0, at(0)).empty()) << "far and weak";
   EXPECT_EQ(b.on_proximity("c", std::numeric_limits<double>::quiet_NaN(), -40.0, at(0)).size(), 1u) << "strong signal";
+  // proximity_max_distance_m 0: no distance starts one, not even 0 m (the readings only give ranges).
+  ProtocolConfig ranges_only = config();
+  ranges_only.proximity_max_distance_m = 0.0;
+  Exchange r("r", ranges_only);
+  EXPECT_TRUE(r.on_proximity("a", 0.0, std::numeric_limits<double>::quiet_NaN(), at(0)).empty());
+  EXPECT_TRUE(r.on_proximity("a", 0.5, std::numeric_limits<double>::quiet_NaN(), at(0)).empty());
   b.on_rendezvous("b", "a", Source::kProximity, at(0));
   b.on_offer("a", 1, at(0.1));
   EXPECT_TRUE(b.finished("a", Outcome::kRetryable, at(0.2)).retry) << "the reading is fresh";

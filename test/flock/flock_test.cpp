@@ -313,15 +313,15 @@ TEST_F(TwoAgents, AMeasuredRangeLimitsTheSearchToItsRing) {
   const Alignment ranged = align_peer(map_a_, a_pose_, peer(), config, nullptr, &true_range);
   EXPECT_TRUE(ranged.match.ringed);
   expect_near(b_world_, ranged.match.pose, 0.10, 1.0);
-  for (const auto& k : ranged.match.contenders) EXPECT_NEAR(from_a(k.pose), d, tolerance + 0.05);
+  for (const auto& k : ranged.match.contenders) EXPECT_NEAR(from_a(k.pose), d, tolerance + 1e-6);
   EXPECT_LT(ranged.match.contenders.size(), alone.match.contenders.size());
   EXPECT_LT(ranged.match.nodes, alone.match.nodes);
   const PeerRange wrong{d + 1.5, 0.0};
   const Alignment off = align_peer(map_a_, a_pose_, peer(), config, nullptr, &wrong);
   EXPECT_FALSE(off.accepted && off.match.pose.between(b_world_).translation_norm() < 0.3) << off.reason;
-  if (off.verdict != AlignVerdict::kWeak) {
-    EXPECT_NEAR(from_a(off.match.pose), d + 1.5, tolerance + 0.05);
-  }
+  EXPECT_EQ(off.verdict, AlignVerdict::kAmbiguous) << off.reason;  // corridor poses in the ring, none standing out
+  EXPECT_NEAR(from_a(off.match.pose), d + 1.5, tolerance + 1e-6);
+  for (const auto& k : off.match.contenders) EXPECT_NEAR(from_a(k.pose), d + 1.5, tolerance + 1e-6);
 
   // The ring: the tolerance grows with the reading's age; unusable readings give none.
   const RelativePoseConfig& c = config.relative_pose;
@@ -332,7 +332,7 @@ TEST_F(TwoAgents, AMeasuredRangeLimitsTheSearchToItsRing) {
   const std::optional<RangeRing> older = range_ring(a_pose_, range_reading(0.2, 10.0, 10.4, 10.1), c);
   ASSERT_TRUE(older);
   EXPECT_DOUBLE_EQ(older->min_m, 0.0);
-  EXPECT_NEAR(older->max_m, 0.2 + c.range_tolerance_m + 0.4 * c.range_speed_mps, 1e-12);
+  EXPECT_NEAR(older->max_m, 0.2 + c.range_tolerance_m + (0.4 + 0.1) * c.range_speed_mps, 1e-12);  // both gaps
   EXPECT_FALSE(range_ring(a_pose_, {std::numeric_limits<double>::quiet_NaN(), 0.0}, c));
   EXPECT_FALSE(range_ring(a_pose_, {-1.0, 0.0}, c));
   EXPECT_FALSE(range_ring(a_pose_, {2.0, c.range_max_age_s + 0.1}, c));

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <functional>
+#include <vector>
 
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/map/scan_update.h"
@@ -50,7 +51,9 @@ void expect_rejected(const std::function<void(flock_slam::TbmMap*)>& spoil, cons
   flock_slam::TbmMap msg = to_map_msg(sample_map(), "robot2", 7, "robot2/map", ros::Time(5, 0));
   spoil(&msg);
   const std::string what = rejection([&] { from_map_msg(msg, MapMsgLimits()); }, reason);
-  if (!what.empty()) EXPECT_NE(what.find("robot2"), std::string::npos) << "names the sender: " << what;
+  if (!what.empty()) {
+    EXPECT_NE(what.find("robot2"), std::string::npos) << "names the sender: " << what;
+  }
 }
 
 TEST(TbmMapMsg, RoundTripKeepsEveryCell) {
@@ -150,6 +153,18 @@ TEST(FlockOffer, RecentPointsCrossAndBadOnesAreRejected) {
   // An agent that keeps none offers none.
   owner.recent.clear();
   EXPECT_TRUE(decode_offer(make_offer(&owner, params, "robot2", 5), MapMsgLimits()).recent.empty());
+}
+
+// The node keeps a peer's readings of the last seconds; an attempt takes the
+// last one at or before the peer's scan (what flock offline takes), else the
+// first, and none without readings.
+TEST(RangeReadings, TheAttemptTakesTheLastReadingBeforeThePeersScan) {
+  const std::vector<RangeReading> kept = {{2.0, 10.0}, {1.5, 10.1}, {1.0, 10.2}};
+  EXPECT_EQ(reading_for(kept, 10.15)->distance_m, 1.5);
+  EXPECT_EQ(reading_for(kept, 10.2)->distance_m, 1.0);  // at the scan's stamp
+  EXPECT_EQ(reading_for(kept, 11.0)->distance_m, 1.0);
+  EXPECT_EQ(reading_for(kept, 9.0)->distance_m, 2.0);   // all later: the first
+  EXPECT_EQ(reading_for({}, 10.0), nullptr);
 }
 
 }  // namespace

@@ -38,7 +38,7 @@ std::optional<Source> parse_source(const std::string& name);
 // Every timing of the protocol (config/flock.yaml, `protocol:`).
 struct ProtocolConfig {
   double exchange_timeout_s = 10.0;        // a peer's offer or reply must come this soon (steady clock)
-  double proximity_max_distance_m = 3.0;   // a proximity reading this near starts a rendezvous ...
+  double proximity_max_distance_m = 3.0;   // a proximity reading this near starts a rendezvous (0: none does) ...
   double proximity_min_signal_dbm = -50.0; // ... or a signal this strong
   double proximity_fresh_s = 2.0;          // a reading counts this long (retries need a fresh one)
   double cooldown_s = 30.0;                // proximity starts nothing with a peer this long after a merge

@@ -82,11 +82,11 @@ struct RelativePoseConfig {
   // A measured distance between the two robots (a proximity reading, the
   // meeting's own evidence; align_peer with a PeerRange) limits the search
   // to the peer's bases at that distance from this agent's, within
-  // range_tolerance_m plus range_speed_mps for every second between the
-  // reading and the scans (the two may have moved; 0: ranges unused).
-  // Readings older than range_max_age_s are not used.
+  // range_tolerance_m (0: ranges unused) plus range_speed_mps (a robot's
+  // top speed) for every second either robot moved between the reading
+  // and its scan. Readings older than range_max_age_s are not used.
   double range_tolerance_m = 0.3;
-  double range_speed_mps = 1.5;
+  double range_speed_mps = 1.0;
   double range_max_age_s = 1.0;
 };
 

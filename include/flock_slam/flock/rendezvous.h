@@ -72,17 +72,18 @@ struct PeerHypotheses {
 };
 
 // A proximity reading of the peer: the distance between the two robots'
-// bases, taken age_s before (or after: its absolute value counts) the
-// scans of the attempt.
+// bases, and age_s, the time either robot could move between the reading
+// and the scans of the attempt (each at up to range_speed_mps).
 struct PeerRange {
   double distance_m = 0.0;
   double age_s = 0.0;
 };
 // A reading taken at reading_s, for an attempt that matches the peer's scan
-// of peer_scan_s from this agent's pose of own_s (one clock): its age is
-// the larger of the two gaps.
+// of peer_scan_s from this agent's pose of own_s (one clock): the peer may
+// have moved for the one gap, this agent for the other, so the age is
+// their sum.
 inline PeerRange range_reading(double distance_m, double reading_s, double peer_scan_s, double own_s) {
-  return {distance_m, std::max(std::abs(peer_scan_s - reading_s), std::abs(own_s - reading_s))};
+  return {distance_m, std::abs(peer_scan_s - reading_s) + std::abs(own_s - reading_s)};
 }
 
 // Checks the peer's data (a map of the same cell size, not empty, a scan),

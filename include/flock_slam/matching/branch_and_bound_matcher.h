@@ -45,7 +45,8 @@ struct BranchAndBoundConfig {
   double min_score = 0.0;
   // Only translations whose distance from (ring_x, ring_y) (map frame) lies
   // in [ring_min_m, ring_max_m]: a node whose square of translations lies
-  // wholly inside or outside the ring is cut before its bound is computed
+  // wholly inside the inner circle or outside the outer one is cut before
+  // its bound is computed
   // (a measured range between two robots, flock's relative pose). The
   // default ring holds every translation.
   double ring_x = 0.0, ring_y = 0.0;

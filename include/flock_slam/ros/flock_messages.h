@@ -94,15 +94,20 @@ struct Answer {
 // The computing agent's step: decode and check the offer, match it against
 // a snapshot of the owner's map (with `memory`, the caller's of this peer:
 // flock::align_peer), merge it on acceptance.
-// With `reading` (this agent's last proximity reading of the peer, its
-// distance and stamp), the search is limited to that distance (flock::PeerRange).
+// With `readings` (this agent's recent proximity readings of the peer, in
+// stamp order), the search is limited to the distance of the last one at
+// or before the peer's scan (the first one when all are later), as flock
+// offline takes it (flock::PeerRange).
 struct RangeReading {
   double distance_m = 0.0;
   double stamp_s = 0.0;
 };
 Answer answer_offer(const flock_slam::FlockExchange& offer, FlockMapOwner* owner, const FlockNodeParams& params,
                     const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory = nullptr,
-                    const RangeReading* reading = nullptr);
+                    const std::vector<RangeReading>* readings = nullptr);
+// Which of `readings` (stamp order) an attempt on a peer scan of scan_s
+// uses: the last at or before it, else the first; nullptr when none.
+const RangeReading* reading_for(const std::vector<RangeReading>& readings, double scan_s);
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);

@@ -96,7 +96,8 @@ class MultiAgentHandler {
   // hold ends at the latest (protocol.hold_max_s: a silent peer stalls nothing longer).
   std::map<std::string, std::pair<double, double>> holds_;
   std::map<std::string, flock::PeerHypotheses> hypotheses_;  // by peer, as its computing agent (under mutex_)
-  std::map<std::string, RangeReading> ranges_;  // by peer: its last proximity reading with a distance (under mutex_)
+  // By peer: its proximity readings with a distance of the last few seconds, in stamp order (under mutex_).
+  std::map<std::string, std::vector<RangeReading>> ranges_;
   // Holds the owner's scans after the earliest live stamp of holds_ (holds mutex_); NaN ends `peer`'s.
   void hold(const std::string& peer, double stamp_s);
   std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
