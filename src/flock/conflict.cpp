@@ -58,7 +58,11 @@ bool wall_near(const TbmGrid& map, int x, int y, double occupied) {
 // belong to the displaced region; it becomes their box (2-98 % of them, to
 // drop strays) and that box moved back, where a holds the same content.
 // False if the walls do not bear it out: inside the cluster's own box,
-// fewer of b's walls sit on a's walls moved back than where they are.
+// fewer of b's walls sit on a's walls moved back than where they are. A
+// wall of b counts as displaced only where a has observed the cell (and
+// holds no wall near it): a cell a never saw can neither confirm nor
+// contradict b, and repeated structure seen by one map only (doors along a
+// corridor the other never entered) would otherwise look moved.
 bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config, ConflictRegion* region) {
   const double cell = a.cell_size_m();
   const int grow = static_cast<int>(std::ceil(config.grow_m / cell));
@@ -71,7 +75,7 @@ bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
     for (int x = w.min_x; x <= w.max_x; ++x) {
       if (b.at(x, y).probability() <= config.occupied) continue;
       const bool moved = wall_near(a, x - ox, y - oy, config.occupied), here = wall_near(a, x, y, config.occupied);
-      displaced += moved && !here;
+      displaced += moved && !here && a.at(x, y).known();
       in_place += here && !moved;
     }
   }

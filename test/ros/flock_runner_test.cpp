@@ -113,6 +113,7 @@ struct Attempt {
   std::string verdict, reason;
   geometry::Pose2 relation;  // robot1's map frame in robot2's
   double range_m;            // the proximity reading used (NaN: none)
+  double flagged_share;      // of the maps' cells, inside regions conflict detection flagged
 };
 
 // sim_two offline, seed 1, with `flock_yaml` as its flock config; with
@@ -138,7 +139,8 @@ std::vector<Attempt> sim_two_attempts(const std::string& flock_yaml, bool ranges
     out.push_back({r["time_s"].as<double>(), r["accepted"].as<bool>(), r["settled_by_memory"].as<bool>(false),
                    r["verdict"].as<std::string>(""), r["reason"].as<std::string>(),
                    geometry::Pose2(p[0].as<double>(), p[1].as<double>(), p[2].as<double>()),
-                   r["range_m"] ? r["range_m"].as<double>() : std::numeric_limits<double>::quiet_NaN()});
+                   r["range_m"] ? r["range_m"].as<double>() : std::numeric_limits<double>::quiet_NaN(),
+                   r["flagged_share"].as<double>(0.0)});
   }
   return out;
 }
@@ -219,6 +221,10 @@ TEST(FlockRunner, AMeasuredRangeTellsTheTruthFromTheMirror) {
     ASSERT_NE(a, nullptr);
     EXPECT_TRUE(a->accepted && !a->settled_by_memory) << a->time_s << " s: " << a->reason;
     EXPECT_NEAR(a->range_m, 0.6, 0.1) << "the reading at the closest approach (0.59-0.60 m)";
+    // Nothing in the simulator moves: a merge at the true relation is clean.
+    // (The first one flagged 12.6 % of the maps when walls robot1 had
+    // never looked at counted as displaced.)
+    EXPECT_LT(a->flagged_share, 0.02) << a->time_s << " s";
   }
   const std::vector<Attempt> off =
       sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0, range_tolerance_m: 0}\n", true);
