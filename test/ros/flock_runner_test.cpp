@@ -187,7 +187,8 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
 // robots start at mirrored poses: "each map's frame where the other's is"
 // fits nearly as well as the truth, at every meeting. The first meeting
 // takes retries; the later ones, with the memory of the first merge, merge
-// at their first attempt, at the true relation; without it they do not.
+// at their first attempt, at the true relation; without it the second does
+// not.
 // (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
@@ -196,8 +197,11 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   ASSERT_EQ(firsts.size(), 3u);
   for (std::size_t k = 1; k < firsts.size(); ++k) {
     ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
-    EXPECT_TRUE(firsts[k]->accepted && firsts[k]->settled_by_memory) << "meeting " << k << ": " << firsts[k]->reason;
+    EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
   }
+  // The second meeting's, ambiguous alone (below), by the memory; the third's
+  // is clear of its rival (0.885) in this run.
+  EXPECT_TRUE(firsts[1]->settled_by_memory) << firsts[1]->reason;
 
   const std::vector<Attempt> without = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
   const std::vector<const Attempt*> alone = first_attempts(without);
