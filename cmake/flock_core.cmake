@@ -19,6 +19,7 @@ set(FLOCK_CORE_SOURCES
   src/flock/relative_pose.cpp
   src/flock/map_merge.cpp
   src/flock/conflict.cpp
+  src/flock/place_recognition.cpp
   src/flock/rendezvous.cpp
   src/flock/exchange.cpp
   src/flock/offline_flock.cpp

@@ -61,6 +61,26 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   ratio: 0.8                  # ... and this share of the next best within reach
   grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints
 
+places:                       # place recognition between agents, no meeting needed (place_recognition.h)
+  enabled: false              # flock offline: the scenario's place_recognition key too; the node: not yet
+  spacing_m: 4.0              # a place every this many metres driven: ORB on this agent's walls ...
+  radius_m: 8.0               # ... within this of its pose (a descriptor: 32 B + 36 B a keypoint)
+  orb_features: 200           # keypoints kept, the strongest
+  min_keypoints: 30           # fewer: the place is not described
+  occupied: 0.65              # a cell drawn as wall
+  max_hamming: 64             # a match: mutual best, at most this Hamming distance ...
+  ratio: 0.8                  # ... and this share of the next best
+  max_matches: 100            # the best this many enter the transform search (every pair of them)
+  inlier_tolerance_m: 0.25    # a match agrees with a transform within this
+  min_inliers: 12             # a candidate: at least this many matches agree
+  agree_m: 0.5                # verified (relative_pose search around the candidate) only when it puts the peer this
+  agree_rad: 0.15             # near where the candidate does, and turned at most this
+  max_verifications_per_min: 4.0  # per agent: each costs a meeting's search
+  confirm_m: 2.0              # a verified place merges when a second one confirms it: another own place, a peer
+  confirm_rad: 0.1            # place this far from the first's, the peer put within these of the first's relation
+  confirm_separation_m: 8.0   # at both (a symmetric corridor passes the search alone)
+  max_flagged_share: 0.02     # a place relation whose conflict check flags more of the maps is not taken
+
 protocol:                     # the rendezvous protocol (include/flock_slam/flock/exchange.h); offline on the flock clock
   exchange_timeout_s: 10.0    # a peer's offer or reply must come this soon (wall time on a robot)
   proximity_max_distance_m: 3.0   # a proximity reading this near starts a rendezvous ...

@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "flock_slam/common/cpu_time.h"
+#include "wall_image.h"
 
 namespace flock_slam::flock {
 namespace {
@@ -20,21 +21,6 @@ map::CellBounds join(const map::CellBounds& a, const map::CellBounds& b) {
   if (b.empty()) return a;
   return {std::min(a.min_x, b.min_x), std::min(a.min_y, b.min_y), std::max(a.max_x, b.max_x),
           std::max(a.max_y, b.max_y)};
-}
-
-// Walls black on white, row 0 = the top (max y), slightly blurred so that
-// corners are corners at ORB's scales.
-cv::Mat draw(const TbmGrid& map, const map::CellBounds& b, double occupied) {
-  cv::Mat image(b.height(), b.width(), CV_8UC1, cv::Scalar(255));
-  for (int y = b.min_y; y <= b.max_y; ++y) {
-    unsigned char* row = image.ptr<unsigned char>(b.max_y - y);
-    for (int x = b.min_x; x <= b.max_x; ++x) {
-      const map::TbmCell& cell = map.at(x, y);
-      if (cell.known() && cell.probability() > occupied) row[x - b.min_x] = 0;
-    }
-  }
-  cv::GaussianBlur(image, image, cv::Size(3, 3), 0.0);
-  return image;
 }
 
 struct Match {
@@ -133,7 +119,7 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
   const map::CellBounds bounds = join(a.bounds(), b.bounds());
   if (bounds.empty()) return report;
   const double cell = a.cell_size_m();
-  const cv::Mat image_a = draw(a, bounds, config.occupied), image_b = draw(b, bounds, config.occupied);
+  const cv::Mat image_a = draw_walls(a, bounds, config.occupied), image_b = draw_walls(b, bounds, config.occupied);
   cv::Ptr<cv::ORB> orb = cv::ORB::create(config.orb_features);
   std::vector<cv::KeyPoint> keys_a, keys_b;
   cv::Mat desc_a, desc_b;

@@ -11,9 +11,11 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <set>
 #include <stdexcept>
 #include <utility>
 
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/io/config_reader.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/paths.h"
@@ -70,6 +72,27 @@ struct AgentState {
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
   io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
+  // Place recognition (place_recognition.h): what it described, what it
+  // heard from peers, the candidates waiting for a verification, counts.
+  struct Places {
+    double driven_m = 0.0, described_at_m = 0.0;
+    std::optional<Pose2> last_pose;
+    std::vector<PlaceDescriptor> own;
+    std::vector<geometry::LaserScan> own_scans;  // the scan at each own place (sent when a peer asks)
+    std::vector<PlaceDescriptor> heard;
+    struct Candidate {
+      std::string peer;
+      int peer_place = 0, own_place = 0;
+      PlaceMatch match;
+    };
+    std::vector<Candidate> pending;
+    std::map<std::string, std::vector<VerifiedPlace>> verified;  // by peer: borne out, waiting for a confirmation
+    double next_verification_s = 0.0;
+    int described = 0, featureless = 0, candidates = 0, verifications = 0, merges = 0;
+    long comparisons = 0;
+    std::size_t descriptor_bytes = 0, request_bytes = 0;
+    double describe_ms = 0.0, compare_ms = 0.0, verify_ms = 0.0;
+  } places;
   // The bag stamp of a flock clock instant (clock_of's inverse).
   double bag_of(double clock_s) const {
     return part.reverse ? part_end_s - (clock_s - part.delay_s) : part_begin_s + (clock_s - part.delay_s);
@@ -235,7 +258,186 @@ class Run {
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});
       a.last = &record;
       a.recent->add(record.scan, result.pose, result.loop_closed);
+      if (scenario_.flock.place_recognition) {
+        describe(a, record.scan, result.pose);
+        verify_next(a, step.clock_s);
+      }
     }
+  }
+
+  // ---- place recognition (place_recognition.h) ----
+  static std::pair<std::string, std::string> pair_of(const std::string& x, const std::string& y) {
+    return x < y ? std::make_pair(x, y) : std::make_pair(y, x);
+  }
+  bool merged(const std::string& x, const std::string& y) const { return merged_pairs_.count(pair_of(x, y)) > 0; }
+
+  // Every spacing_m driven: the place around the agent, sent to every peer
+  // it has not merged with; each compares it with its own places.
+  void describe(AgentState& a, const geometry::LaserScan& scan, const Pose2& pose) {
+    const PlaceConfig& config = scenario_.flock.places;
+    AgentState::Places& p = a.places;
+    if (p.last_pose) p.driven_m += p.last_pose->between(pose).translation_norm();
+    p.last_pose = pose;
+    if (p.driven_m - p.described_at_m < config.spacing_m) return;
+    p.described_at_m = p.driven_m;
+    const double start = common::thread_cpu_ms();
+    PlaceDescriptor d = describe_place(*std::as_const(*a.agent).tbm_map(), pose, config);
+    p.describe_ms += common::thread_cpu_ms() - start;
+    if (d.keypoints.empty()) {
+      ++p.featureless;
+      return;
+    }
+    d.agent = a.part.name;
+    d.id = static_cast<int>(p.own.size());
+    ++p.described;
+    p.own.push_back(d);
+    p.own_scans.push_back(scan);
+    for (AgentState& c : agents_) {
+      if (&c == &a || merged(a.part.name, c.part.name)) continue;
+      p.descriptor_bytes += d.encoded_bytes();
+      c.places.heard.push_back(d);
+      compare(c, c.places.heard.back());
+    }
+  }
+
+  // A peer's place against every own place: the best transform, a
+  // candidate when enough matches agree.
+  void compare(AgentState& c, const PlaceDescriptor& heard) {
+    const PlaceConfig& config = scenario_.flock.places;
+    AgentState::Places& p = c.places;
+    const double start = common::thread_cpu_ms();
+    std::optional<AgentState::Places::Candidate> best;
+    for (const PlaceDescriptor& own : p.own) {
+      ++p.comparisons;
+      const PlaceMatch m = match_places(own, heard, config);
+      if (m.candidate(config) && (!best || m.inliers > best->match.inliers)) best = {heard.agent, heard.id, own.id, m};
+    }
+    p.compare_ms += common::thread_cpu_ms() - start;
+    if (!best) return;
+    ++p.candidates;
+    p.pending.push_back(*best);
+  }
+
+  // The candidate with the most agreeing matches, when the budget allows:
+  // the peer's map and place scan are requested and searched as a meeting is.
+  void verify_next(AgentState& c, double clock_s) {
+    AgentState::Places& p = c.places;
+    p.pending.erase(std::remove_if(p.pending.begin(), p.pending.end(),
+                                   [&](const AgentState::Places::Candidate& k) { return merged(c.part.name, k.peer); }),
+                    p.pending.end());
+    if (p.pending.empty() || clock_s < p.next_verification_s) return;
+    // First a candidate that would confirm a verified place, then the most agreeing matches (ties: the earliest).
+    const auto rank = [&](const AgentState::Places::Candidate& k) {
+      const Pose2& at = agents_[index_.at(k.peer)].places.own[static_cast<std::size_t>(k.peer_place)].pose;
+      const bool confirms = confirmed_by(verified(c, agents_[index_.at(k.peer)]),
+                                         {k.own_place, k.peer_place, at, k.match.peer_map_in_this_map},
+                                         scenario_.flock.places) >= 0;
+      return std::make_pair(confirms, k.match.inliers);
+    };
+    const auto pick = std::max_element(p.pending.begin(), p.pending.end(),
+                                       [&](const auto& x, const auto& y) { return rank(x) < rank(y); });
+    const AgentState::Places::Candidate k = *pick;
+    p.pending.erase(pick);
+    p.next_verification_s = clock_s + 60.0 / scenario_.flock.places.max_verifications_per_min;
+    verify(c, k, clock_s);
+  }
+
+  // What c and a verified of each other, from c's side (a's own as the
+  // peer's: they tell each other, a few bytes).
+  static std::vector<VerifiedPlace> verified(const AgentState& c, const AgentState& a) {
+    std::vector<VerifiedPlace> out;
+    if (const auto v = c.places.verified.find(a.part.name); v != c.places.verified.end()) out = v->second;
+    if (const auto v = a.places.verified.find(c.part.name); v != a.places.verified.end()) {
+      for (const VerifiedPlace& w : v->second) {
+        out.push_back({w.peer_place, w.own_place, a.places.own[static_cast<std::size_t>(w.own_place)].pose,
+                       w.relation.inverse()});
+      }
+    }
+    return out;
+  }
+
+  void verify(AgentState& c, const AgentState::Places::Candidate& k, double clock_s) {
+    const FlockConfig& config = scenario_.flock;
+    AgentState& a = agents_[index_.at(k.peer)];
+    const PlaceDescriptor& place = a.places.own[static_cast<std::size_t>(k.peer_place)];
+    const geometry::LaserScan& scan = a.places.own_scans[static_cast<std::size_t>(k.peer_place)];
+    ++c.places.verifications;
+    const double start = common::thread_cpu_ms();
+    const TbmGrid peer_map = copy_map(*std::as_const(*a.agent).tbm_map());
+    const std::size_t request = map::encoded_size(peer_map) + scan.beams.size() * 4 + 64;
+    c.places.request_bytes += request;
+    const TbmGrid& own = *std::as_const(*c.agent).tbm_map();
+    const Pose2 prior = k.match.peer_map_in_this_map * place.pose;
+    Alignment alignment = align_peer(own, prior, {a.part.name, &peer_map, &scan, place.pose, nullptr}, config);
+    const Pose2 off = (k.match.peer_map_in_this_map * place.pose).between(alignment.peer_map_in_this_map * place.pose);
+    if (alignment.accepted && !relations_agree(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, place.pose,
+                                               config.places)) {
+      char why[200];
+      std::snprintf(why, sizeof(why), "the search puts the peer %.2f m and %.3f rad from where the place match does",
+                    off.translation_norm(), off.theta());
+      alignment.accepted = false;
+      alignment.reason = why;
+    }
+    if (alignment.accepted && config.detect_conflicts &&
+        alignment.conflicts.flagged_share > config.places.max_flagged_share) {
+      char why[200];
+      std::snprintf(why, sizeof(why), "the maps disagree at that relation: %.1f %% of them flagged (max_flagged_share %.1f %%)",
+                    100.0 * alignment.conflicts.flagged_share, 100.0 * config.places.max_flagged_share);
+      alignment.accepted = false;
+      alignment.reason = why;
+    }
+    // Borne out by the search: merged when an earlier verification confirms it, else kept for one.
+    bool to_confirm = false;
+    if (alignment.accepted) {
+      const std::vector<VerifiedPlace> earlier = verified(c, a);
+      const VerifiedPlace now{k.own_place, k.peer_place, place.pose, alignment.peer_map_in_this_map};
+      const int by = confirmed_by(earlier, now, config.places);
+      if (by < 0) {
+        c.places.verified[a.part.name].push_back(now);
+        alignment.accepted = false;
+        to_confirm = true;
+        alignment.reason = "verified, waiting for a second place to confirm it";
+      } else {
+        const VerifiedPlace& e = earlier[static_cast<std::size_t>(by)];
+        alignment.reason = "merged: confirmed by " + a.part.name + "#" + std::to_string(e.peer_place) + " -> " +
+                           c.part.name + "#" + std::to_string(e.own_place);
+      }
+    }
+    const Instant now{clock_s, clock_s};
+    json r = report_base(now, a.part.name, c.part.name, Source::kCommand);
+    r["source"] = "place";
+    MergeStats stats;
+    std::size_t bytes = request;
+    if (alignment.accepted) {
+      const CellRegions conflicts = alignment.conflicts.cells();
+      const TbmGrid before = copy_map(own);
+      bytes += map::encoded_size(before);
+      stats = merge_maps(c.agent->tbm_map(), peer_map, alignment.peer_map_in_this_map, config.merge, conflicts);
+      if (scenario_.merge_both) {
+        const MergeStats back = merge_maps(a.agent->tbm_map(), before, alignment.peer_map_in_this_map.inverse(),
+                                           config.merge, {}, conflicts);
+        stats.cpu_ms += back.cpu_ms;
+        r["merged_by_" + a.part.name] = true;
+      }
+      link(a, c, alignment.peer_map_in_this_map);
+      merged_pairs_.insert(pair_of(a.part.name, c.part.name));
+      c.hypotheses[a.part.name].merged = alignment.peer_map_in_this_map;
+      a.hypotheses[c.part.name].merged = alignment.peer_map_in_this_map.inverse();
+      ++c.places.merges;
+    }
+    fill(&r, alignment, stats, bytes);
+    if (to_confirm) r["verdict"] = "to be confirmed";
+    c.places.verify_ms += common::thread_cpu_ms() - start;
+    const Pose2& t = k.match.peer_map_in_this_map;
+    r["place"] = {{"peer_place", k.peer_place}, {"own_place", k.own_place},
+                  {"peer_place_pose", {place.pose.x(), place.pose.y(), place.pose.theta()}}, {"matches", k.match.matches},
+                  {"inliers", k.match.inliers}, {"rms_m", k.match.rms_m},
+                  {"candidate_relative_pose", {t.x(), t.y(), t.theta()}},
+                  {"search_from_candidate", {off.x(), off.y(), off.theta()}}};
+    add_report(std::move(r), alignment.accepted);
+    std::fprintf(stderr, "flock_offline: %.1f s: place %s#%d -> %s#%d (%d of %d matches agree): %s (score %.3f, ambiguity %.3f)\n",
+                 clock_s, a.part.name.c_str(), k.peer_place, c.part.name.c_str(), k.own_place, k.match.inliers,
+                 k.match.matches, alignment.reason.c_str(), alignment.match.score, alignment.match.ambiguity);
   }
 
   void deliver(const Message& m, Instant now) {
@@ -344,6 +546,7 @@ class Run {
         merged = merge_maps(b.agent->tbm_map(), *offer.map, alignment.peer_map_in_this_map, scenario_.flock.merge,
                             reply.conflicts);
         link(*a, b, alignment.peer_map_in_this_map);
+        merged_pairs_.insert(pair_of(a->part.name, b.part.name));
       }
     }
     const Outcome outcome = alignment.accepted ? Outcome::kMerged
@@ -374,14 +577,22 @@ class Run {
     a.exchange->finished(reply.from, merged ? Outcome::kMerged : Outcome::kRejected, now);
   }
 
-  // The link to the first agent's frame, when one side has it.
-  static void link(AgentState& a, AgentState& b, const Pose2& a_map_in_b_map) {
-    if (a.linked && !b.linked) {
-      b.map_in_root = a.map_in_root * a_map_in_b_map.inverse();
-      b.linked = true;
-    } else if (b.linked && !a.linked) {
-      a.map_in_root = b.map_in_root * a_map_in_b_map;
-      a.linked = true;
+  // The link to the first agent's frame, when one side has it; a merge of
+  // two unlinked agents waits until either is linked (then both are, and
+  // whoever they merged with before).
+  void link(AgentState& a, AgentState& b, const Pose2& a_map_in_b_map) {
+    relations_.push_back({&a, &b, a_map_in_b_map});
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const Relation& r : relations_) {
+        if (r.a->linked && !r.b->linked) {
+          r.b->map_in_root = r.a->map_in_root * r.a_map_in_b_map.inverse();
+          r.b->linked = changed = true;
+        } else if (r.b->linked && !r.a->linked) {
+          r.a->map_in_root = r.b->map_in_root * r.a_map_in_b_map;
+          r.a->linked = changed = true;
+        }
+      }
     }
   }
 
@@ -437,6 +648,13 @@ class Run {
   std::deque<Message> inbox_;
   std::vector<json> reports_;
   FlockRunSummary summary_;
+  std::set<std::pair<std::string, std::string>> merged_pairs_;  // by a meeting or a place
+  struct Relation {
+    AgentState* a;
+    AgentState* b;
+    Pose2 a_map_in_b_map;
+  };
+  std::vector<Relation> relations_;  // every merge, for the links to the first agent
 };
 
 // ---- write --------------------------------------------------------------------
@@ -467,7 +685,18 @@ void Run::write(const std::string& out) const {
       io::write_tum(out + "/merged/" + a.part.name + ".tum", in_root);
       merged.insert(merged.end(), in_root.begin(), in_root.end());
     }
+    json places;
+    if (scenario_.flock.place_recognition) {
+      const AgentState::Places& p = a.places;
+      const double minutes = std::max(1e-9, (a.part_end_s - a.part_begin_s) / 60.0);
+      places = {{"described", p.described}, {"featureless", p.featureless}, {"descriptor_bytes_sent", p.descriptor_bytes},
+                {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"comparisons", p.comparisons},
+                {"candidates", p.candidates}, {"verifications", p.verifications}, {"merges", p.merges},
+                {"request_bytes", p.request_bytes}, {"describe_ms", p.describe_ms}, {"compare_ms", p.compare_ms},
+                {"verify_ms", p.verify_ms}};
+    }
     agents.push_back({{"name", a.part.name},
+                      {"places", places},
                       {"scans", a.records.size()},
                       {"linked_to_first", a.linked},
                       {"map_in_first", {a.map_in_root.x(), a.map_in_root.y(), a.map_in_root.theta()}}});
@@ -496,7 +725,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
   s.path = path;
   if (!root.IsMap()) r.fail("scenario", "must be a mapping with 'agents'");
   r.check_keys(root, "scenario", {"slam_config", "flock_config", "agents", "rendezvous", "rendezvous_file", "merge_both",
-                                  "retry_period_s", "retry_window_s", "proximity_rate_hz"});
+                                  "retry_period_s", "retry_window_s", "proximity_rate_hz", "place_recognition"});
   if (root["slam_config"]) {
     s.slam = slam::load_slam_config(io::resolve_beside(path, root["slam_config"].as<std::string>()));
   }
@@ -504,6 +733,7 @@ FlockScenario load_flock_scenario(const std::string& path) {
     s.flock = load_flock_config(io::resolve_beside(path, root["flock_config"].as<std::string>()));
   }
   r.get(root, "merge_both", "scenario", &s.merge_both);
+  r.get(root, "place_recognition", "scenario", &s.flock.place_recognition);
   s.proximity_rate_hz = r.non_negative(root, "proximity_rate_hz", "scenario", s.proximity_rate_hz);
   ProtocolConfig& protocol = s.flock.protocol;
   protocol.retry_period_s = r.positive(root, "retry_period_s", "scenario", protocol.retry_period_s);

@@ -40,6 +40,7 @@ void validate(const FlockConfig& config) {
   validate(config.merge);
   validate(config.conflicts);
   validate(config.protocol);
+  validate(config.places);
 }
 
 FlockConfig load_flock_config(const std::string& path) {
@@ -47,7 +48,7 @@ FlockConfig load_flock_config(const std::string& path) {
   const YAML::Node root = r.load();
   FlockConfig c;
   if (root.IsNull()) return c;
-  r.check_keys(root, "flock", {"relative_pose", "merge", "conflicts", "protocol"});
+  r.check_keys(root, "flock", {"relative_pose", "merge", "conflicts", "protocol", "places"});
   if (const YAML::Node n = root["relative_pose"]) {
     const std::string w = "relative_pose";
     r.check_keys(n, w,
@@ -139,6 +140,33 @@ FlockConfig load_flock_config(const std::string& path) {
     t.tick_period_s = r.positive(n, "tick_period_s", w, t.tick_period_s);
     t.offer_wait_s = r.non_negative(n, "offer_wait_s", w, t.offer_wait_s);
     t.hold_max_s = r.non_negative(n, "hold_max_s", w, t.hold_max_s);
+  }
+  if (const YAML::Node n = root["places"]) {
+    const std::string w = "places";
+    r.check_keys(n, w,
+                 {"enabled", "spacing_m", "radius_m", "orb_features", "min_keypoints", "occupied", "max_hamming", "ratio",
+                  "max_matches", "inlier_tolerance_m", "min_inliers", "agree_m", "agree_rad",
+                  "max_verifications_per_min", "confirm_m", "confirm_rad", "confirm_separation_m",
+                  "max_flagged_share"});
+    PlaceConfig& p = c.places;
+    r.get(n, "enabled", w, &c.place_recognition);
+    p.spacing_m = r.positive(n, "spacing_m", w, p.spacing_m);
+    p.radius_m = r.positive(n, "radius_m", w, p.radius_m);
+    r.get(n, "orb_features", w, &p.orb_features);
+    r.get(n, "min_keypoints", w, &p.min_keypoints);
+    p.occupied = r.in_range(n, "occupied", w, p.occupied, 0.5, 1.0);
+    r.get(n, "max_hamming", w, &p.max_hamming);
+    p.ratio = r.in_range(n, "ratio", w, p.ratio, 0.0, 1.0);
+    r.get(n, "max_matches", w, &p.max_matches);
+    p.inlier_tolerance_m = r.positive(n, "inlier_tolerance_m", w, p.inlier_tolerance_m);
+    r.get(n, "min_inliers", w, &p.min_inliers);
+    p.agree_m = r.positive(n, "agree_m", w, p.agree_m);
+    p.agree_rad = r.positive(n, "agree_rad", w, p.agree_rad);
+    p.max_verifications_per_min = r.positive(n, "max_verifications_per_min", w, p.max_verifications_per_min);
+    p.confirm_m = r.positive(n, "confirm_m", w, p.confirm_m);
+    p.confirm_rad = r.positive(n, "confirm_rad", w, p.confirm_rad);
+    p.confirm_separation_m = r.non_negative(n, "confirm_separation_m", w, p.confirm_separation_m);
+    p.max_flagged_share = r.in_range(n, "max_flagged_share", w, p.max_flagged_share, 0.0, 1.0);
   }
   try {
     validate(c);

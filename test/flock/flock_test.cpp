@@ -11,6 +11,7 @@
 #include "../test_util.h"
 #include "flock_slam/flock/conflict.h"
 #include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/place_recognition.h"
 #include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/flock/rendezvous.h"
 #include "flock_slam/map/scan_update.h"
@@ -349,11 +350,16 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   EXPECT_EQ(shipped.relative_pose.map_query_radius_m, defaults.relative_pose.map_query_radius_m);
   EXPECT_EQ(shipped.merge.rule, defaults.merge.rule);
   EXPECT_EQ(shipped.conflicts.min_cluster_matches, defaults.conflicts.min_cluster_matches);
+  EXPECT_EQ(shipped.place_recognition, defaults.place_recognition);
+  EXPECT_EQ(shipped.places.min_inliers, defaults.places.min_inliers);
+  EXPECT_EQ(shipped.places.spacing_m, defaults.places.spacing_m);
+  EXPECT_EQ(shipped.places.max_verifications_per_min, defaults.places.max_verifications_per_min);
   const std::string dir = flock_slam::testing::temp_dir();
   for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
                                  "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
                                  "relative_pose: {range_tolerance_m: -1}\n", "relative_pose: {range_max_age_s: 100}\n",
-                                 "conflicts: {min_cluster_matches: 1}\n"}) {
+                                 "conflicts: {min_cluster_matches: 1}\n", "places: {spacing_m: 0}\n",
+                                 "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);
     EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;
   }
@@ -463,6 +469,92 @@ TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   // A clean copy: nothing (or almost) flagged.
   const ConflictReport clean = detect_conflicts(map_a_, copy_map(map_a_), ConflictConfig());
   EXPECT_LT(clean.flagged_share, 0.02);
+}
+
+// Place recognition: B has driven A's loop too, an hour later (its own
+// noise, its own map frame). The place each describes on the loop, in its
+// own map frame and a metre apart, gives B's map frame in A's from the
+// descriptors alone (no prior), and verified by the relative pose search
+// around where it puts B, the same.
+TEST_F(TwoAgents, PlacesOfTheSameLoopGiveThePeersMapFrame) {
+  const PlaceConfig config;
+  common::Random random(5);
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}, {9, 5, 0}}, 0.4)) {
+    map::add_scan(&map_b_, scan(p, &random), b_frame_.inverse() * p, map::ScanUpdateConfig());
+  }
+  // On the west corridor (x = 5), which only the loop passes; near the
+  // cross corridor B's own loop adds walls A never saw (9 of 23 agree there).
+  const Pose2 a_here(5.0, 11.0, M_PI / 2), b_here = b_frame_.inverse() * Pose2(5.0, 12.0, M_PI / 2);
+  const PlaceDescriptor own = describe_place(map_a_, a_here, config);
+  const PlaceDescriptor peer = describe_place(map_b_, b_here, config);
+  ASSERT_GE(own.keypoints.size(), static_cast<std::size_t>(config.min_keypoints));
+  ASSERT_EQ(own.keypoints.size(), own.descriptors.size());
+  EXPECT_LE(own.keypoints.size(), static_cast<std::size_t>(config.orb_features));
+  EXPECT_LT(own.encoded_bytes(), 8000u) << "a few kB a place";
+  const PlaceMatch m = match_places(own, peer, config);
+  ASSERT_TRUE(m.candidate(config)) << m.inliers << " of " << m.matches << " matches agree";
+  EXPECT_LT(m.rms_m, config.inlier_tolerance_m);
+  // Compared where B was (a frame's origin is metres away: a turn moves it).
+  expect_near(b_frame_ * b_here, m.peer_map_in_this_map * b_here, 0.3, 2.0);
+  EXPECT_TRUE(relations_agree(m.peer_map_in_this_map, b_frame_, b_here, config));
+  EXPECT_FALSE(relations_agree(Pose2(0.7, 0.0, 0.0) * m.peer_map_in_this_map, b_frame_, b_here, config));
+  // The verification: B's scan at its place, searched around where the candidate puts it.
+  random = common::Random(11);
+  const geometry::LaserScan at_place = scan(b_frame_ * b_here, &random);
+  const Alignment a = align_peer(map_a_, m.peer_map_in_this_map * b_here, {"b", &map_b_, &at_place, b_here}, FlockConfig());
+  ASSERT_TRUE(a.accepted) << a.reason;
+  expect_near(b_frame_ * b_here, a.peer_map_in_this_map * b_here, 0.1, 1.0);
+  EXPECT_TRUE(relations_agree(a.peer_map_in_this_map, m.peer_map_in_this_map, b_here, config));
+  // The same place matched with itself: the identity, every match agreeing
+  // (the best max_matches of them enter the transform search).
+  const PlaceMatch self = match_places(own, own, config);
+  EXPECT_EQ(self.inliers, std::min(self.matches, config.max_matches));
+  EXPECT_GT(self.matches, static_cast<int>(own.keypoints.size()) * 9 / 10);
+  expect_near(Pose2(), self.peer_map_in_this_map, 1e-6, 1e-6);
+}
+
+// A verified place merges when a second, independent one bears out the same
+// relation: another own place, a peer place 8 m away, within 2 m / 0.1 rad
+// at both peer places; the ghost of a corridor turned 180° does not.
+TEST(Places, ASecondIndependentPlaceConfirmsAVerifiedOne) {
+  const PlaceConfig config;
+  const Pose2 relation(3.0, -2.0, 1.0);
+  const std::vector<VerifiedPlace> earlier{{4, 10, Pose2(0, 0, 0), relation}};
+  const auto now = [&](int own, const Pose2& at, const Pose2& r) { return VerifiedPlace{own, 20, at, r}; };
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), relation), config), 0);
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), Pose2(0.5, 0.0, 0.05) * relation), config), 0)
+      << "the two maps' drift between the places";
+  EXPECT_EQ(confirmed_by(earlier, now(4, Pose2(12, 0, 0), relation), config), -1) << "the same own place";
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(5, 0, 0), relation), config), -1) << "places 5 m apart: one region";
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), Pose2(2.5, 0.0, 0.0) * relation), config), -1);
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), Pose2(0, 0, 0.2) * relation), config), -1);
+  const Pose2 turned = relation * Pose2(12, 0, M_PI);  // maps place (12, 0) onto where the truth puts (0, 0), turned
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), turned), config), -1);
+  EXPECT_EQ(confirmed_by({}, now(5, Pose2(12, 0, 0), relation), config), -1);
+}
+
+// A place of another building (the hall) is no candidate for any place of
+// A's office, and a place with too little on its walls is not described.
+TEST_F(TwoAgents, APlaceOfAnotherBuildingIsNoCandidate) {
+  const PlaceConfig config;
+  const sim::World hall = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/hall.yaml");
+  common::Random random(3);
+  TbmGrid hall_map(0.05);
+  for (const Pose2& p : route({{6, 6, 0}, {14, 6, 0}, {14, 12, 0}, {6, 12, 0}}, 0.4)) {
+    map::add_scan(&hall_map, flock_slam::testing::simulated_scan(hall, lidar_, p, &random), p, map::ScanUpdateConfig());
+  }
+  const PlaceDescriptor stranger = describe_place(hall_map, Pose2(10, 9, 0), config);
+  ASSERT_FALSE(stranger.keypoints.empty());
+  int compared = 0;
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 2.0)) {
+    const PlaceDescriptor own = describe_place(map_a_, p, config);
+    if (own.keypoints.empty()) continue;
+    ++compared;
+    const PlaceMatch m = match_places(own, stranger, config);
+    EXPECT_FALSE(m.candidate(config)) << "at " << p << ": " << m.inliers << " of " << m.matches << " agree";
+  }
+  EXPECT_GT(compared, 10);
+  EXPECT_TRUE(describe_place(map_a_, Pose2(100, 100, 0), config).keypoints.empty()) << "nothing mapped there";
 }
 
 }  // namespace

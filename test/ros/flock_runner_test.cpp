@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -236,6 +237,74 @@ TEST(FlockRunner, AMeasuredRangeTellsTheTruthFromTheMirror) {
   ASSERT_FALSE(firsts.empty());
   ASSERT_NE(firsts[0], nullptr);
   EXPECT_EQ(firsts[0]->verdict, "ambiguous") << firsts[0]->reason;
+}
+
+// Place recognition alone (no meeting, no schedule, no proximity): robot1
+// of sim_two passes the same places twice (its first 120 s forwards, its
+// last 117 s backwards, as two agents); they merge by places one described
+// and the other verified and confirmed, at the true relation. A robot of
+// the hall (sim_three, another building) merges with neither. (sim_two's
+// two robots are not used: their office is its own mirror and they drive
+// mirrored routes, so every place of one fits the other's mirrored place:
+// no map evidence can tell that relation from the truth, only a meeting's
+// range can; docs/benchmarks.md, issue 19, fourth step.)
+TEST(FlockRunner, PlacesMergeAgentsThatNeverMeetAndNotAnotherBuilding) {
+  const std::string bags = source_dir() + "/bags";
+  const std::string dir = flock_slam::testing::temp_dir();
+  write_file(dir + "/scenario.yaml",
+             "slam_config: " + source_dir() + "/config/slam.yaml\n"
+             "flock_config: " + source_dir() + "/config/flock.yaml\n"
+             "place_recognition: true\n"
+             "agents:\n"
+             "  - {name: first, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan, end_s: 120}\n"
+             "  - {name: second, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan, begin_s: 80, reverse: true}\n"
+             "  - {name: stranger, bag: " + bags + "/sim_three.bag, scan_topic: /robot2/scan}\n");
+  const FlockRunSummary summary = run_flock_scenario(load_flock_scenario(dir + "/scenario.yaml"), dir + "/out", 1);
+  // Each agent's map frame is its base at its first scan (the second's: its last stamp).
+  geometry::PoseTimeline truth;
+  for (const auto& p : io::read_tum(bags + "/sim_two.robot1.gt.tum")) truth.add(p.stamp_ns, p.pose);
+  const auto first_stamp = [&](const std::string& agent, bool reverse) {
+    const auto t = io::read_tum(dir + "/out/" + agent + "/trajectory.tum");
+    return reverse ? t.back().stamp_ns : t.front().stamp_ns;
+  };
+  const geometry::Pose2 first_frame = *truth.at(first_stamp("first", false), 0);
+  const geometry::Pose2 second_frame = *truth.at(first_stamp("second", true), 0);
+  int accepted = 0, to_confirm = 0;
+  for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
+    EXPECT_EQ(r["source"].as<std::string>(), "place");
+    const std::string a = r["agent_a"].as<std::string>(), b = r["agent_b"].as<std::string>();
+    to_confirm += r["verdict"].as<std::string>() == "to be confirmed";
+    if (!r["accepted"].as<bool>()) continue;
+    ++accepted;
+    ASSERT_TRUE(a != "stranger" && b != "stranger") << r["reason"];
+    const YAML::Node p = r["relative_pose"];
+    const geometry::Pose2 found(p[0].as<double>(), p[1].as<double>(), p[2].as<double>());
+    // The peer's map frame in the computing agent's, compared where the peer was at its place.
+    const geometry::Pose2 relation =
+        b == "second" ? second_frame.inverse() * first_frame : first_frame.inverse() * second_frame;
+    const YAML::Node at = r["place"]["peer_place_pose"];
+    const geometry::Pose2 place(at[0].as<double>(), at[1].as<double>(), at[2].as<double>());
+    const geometry::Pose2 error = (relation * place).between(found * place);
+    EXPECT_LT(error.translation_norm(), 0.2) << a << " in " << b << ": found " << found << ", truth " << relation;
+    EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
+    EXPECT_GE(r["place"]["inliers"].as<int>(), 12);
+    EXPECT_NE(r["reason"].as<std::string>().find("confirmed by"), std::string::npos) << r["reason"];
+  }
+  EXPECT_EQ(accepted, 1) << "one merge: then the pair stops comparing";
+  EXPECT_GE(to_confirm, 1) << "a first verification waits for its confirmation";
+  EXPECT_EQ(summary.merges_accepted, accepted);
+  const YAML::Node agents = YAML::LoadFile(dir + "/out/summary.json")["agents"];
+  ASSERT_EQ(agents.size(), 3u);
+  for (const YAML::Node& a : agents) {
+    const YAML::Node places = a["places"];
+    EXPECT_GT(places["described"].as<int>(), 3) << a["name"];
+    EXPECT_GT(places["descriptor_kb_per_min"].as<double>(), 0.0);
+    EXPECT_LT(places["descriptor_kb_per_min"].as<double>(), 200.0) << "bounded traffic";
+    // The budget: one verification every 15 s of the agent's clock at most.
+    EXPECT_LE(places["verifications"].as<int>(), 120 / 15 + 1) << a["name"];
+  }
+  EXPECT_TRUE(agents[1]["linked_to_first"].as<bool>());
+  EXPECT_FALSE(agents[2]["linked_to_first"].as<bool>()) << "the hall's robot merged with the office";
 }
 
 TEST(FlockRunner, BadScenariosNameTheFileAndKey) {

@@ -59,6 +59,12 @@ struct FlockScenario {
   // gives (flock_sim_proximity online); an attempt uses the last reading
   // before the peer's scan (flock.relative_pose's range_*). 0: none.
   double proximity_rate_hz = 0.0;
+  // Place recognition (flock.places, place_recognition.h) from the
+  // scenario's place_recognition key (else the flock config's places.enabled):
+  // every agent describes its places, compares its peers', and merges what
+  // a verification bears out, with or without meetings. summary.json
+  // counts it per agent; merge_reports.json has each verification
+  // (source "place").
 };
 
 // Paths in the file are relative to it. Throws std::runtime_error naming the

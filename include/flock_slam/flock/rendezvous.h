@@ -16,6 +16,7 @@
 #include "flock_slam/flock/conflict.h"
 #include "flock_slam/flock/exchange.h"
 #include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/place_recognition.h"
 #include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/geometry/laser_scan.h"
 
@@ -27,6 +28,10 @@ struct FlockConfig {
   bool detect_conflicts = true;
   ConflictConfig conflicts;
   ProtocolConfig protocol;  // the rendezvous protocol's timings (exchange.h)
+  // Place recognition between agents, no meeting needed (place_recognition.h);
+  // off by default (flock offline: the scenario's place_recognition key too).
+  bool place_recognition = false;
+  PlaceConfig places;
 };
 
 // Reads config/flock.yaml (every key optional; unknown keys and bad values
