@@ -64,7 +64,7 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
 places:                       # place recognition between agents, no meeting needed (place_recognition.h)
   enabled: false              # flock offline: the scenario's place_recognition key too; the node: not yet
   spacing_m: 4.0              # a place every this many metres driven: ORB on this agent's walls ...
-  radius_m: 8.0               # ... within this of its pose (a descriptor: 32 B + 36 B a keypoint)
+  radius_m: 8.0               # ... in a square of ± this around its pose (a descriptor: 32 B + 36 B a keypoint)
   orb_features: 200           # keypoints kept, the strongest
   min_keypoints: 30           # fewer: the place is not described
   occupied: 0.65              # a cell drawn as wall

@@ -72,14 +72,14 @@ struct AgentState {
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
   io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
-  // Place recognition (place_recognition.h): what it described, what it
-  // heard from peers, the candidates waiting for a verification, counts.
+  // Place recognition (place_recognition.h): what it described, the
+  // candidates waiting for a verification, what it verified, counts.
   struct Places {
     double driven_m = 0.0, described_at_m = 0.0;
     std::optional<Pose2> last_pose;
     std::vector<PlaceDescriptor> own;
     std::vector<geometry::LaserScan> own_scans;  // the scan at each own place (sent when a peer asks)
-    std::vector<PlaceDescriptor> heard;
+    std::vector<geometry::StampNs> own_stamps;   // its stamp as processed (the pose graph's key)
     struct Candidate {
       std::string peer;
       int peer_place = 0, own_place = 0;
@@ -259,8 +259,9 @@ class Run {
       a.last = &record;
       a.recent->add(record.scan, result.pose, result.loop_closed);
       if (scenario_.flock.place_recognition) {
-        describe(a, record.scan, result.pose);
-        verify_next(a, step.clock_s);
+        describe(a, record.scan, scan.stamp_ns, result.pose);
+        // Every agent's queue, the finished ones' too (a robot that stopped still answers).
+        for (AgentState& c : agents_) verify_next(c, step.clock_s);
       }
     }
   }
@@ -273,7 +274,7 @@ class Run {
 
   // Every spacing_m driven: the place around the agent, sent to every peer
   // it has not merged with; each compares it with its own places.
-  void describe(AgentState& a, const geometry::LaserScan& scan, const Pose2& pose) {
+  void describe(AgentState& a, const geometry::LaserScan& scan, geometry::StampNs stamp, const Pose2& pose) {
     const PlaceConfig& config = scenario_.flock.places;
     AgentState::Places& p = a.places;
     if (p.last_pose) p.driven_m += p.last_pose->between(pose).translation_norm();
@@ -292,11 +293,11 @@ class Run {
     ++p.described;
     p.own.push_back(d);
     p.own_scans.push_back(scan);
+    p.own_stamps.push_back(stamp);
     for (AgentState& c : agents_) {
       if (&c == &a || merged(a.part.name, c.part.name)) continue;
       p.descriptor_bytes += d.encoded_bytes();
-      c.places.heard.push_back(d);
-      compare(c, c.places.heard.back());
+      compare(c, d);
     }
   }
 
@@ -342,6 +343,17 @@ class Run {
     verify(c, k, clock_s);
   }
 
+  // Where an agent's place is now: its scan's pose after the agent's last
+  // optimisation (a loop closure may have moved it and re-rendered the map
+  // since it was described), else the pose it was described at.
+  static Pose2 place_pose(const AgentState& a, int id) {
+    const geometry::StampNs stamp = a.places.own_stamps[static_cast<std::size_t>(id)];
+    const std::vector<slam::TimedPose> t = a.agent->optimized_trajectory();
+    const auto at = std::lower_bound(t.begin(), t.end(), stamp,
+                                     [](const slam::TimedPose& x, geometry::StampNs s) { return x.stamp_ns < s; });
+    return at != t.end() && at->stamp_ns == stamp ? at->pose : a.places.own[static_cast<std::size_t>(id)].pose;
+  }
+
   // What c and a verified of each other, from c's side (a's own as the
   // peer's: they tell each other, a few bytes).
   static std::vector<VerifiedPlace> verified(const AgentState& c, const AgentState& a) {
@@ -349,8 +361,7 @@ class Run {
     if (const auto v = c.places.verified.find(a.part.name); v != c.places.verified.end()) out = v->second;
     if (const auto v = a.places.verified.find(c.part.name); v != a.places.verified.end()) {
       for (const VerifiedPlace& w : v->second) {
-        out.push_back({w.peer_place, w.own_place, a.places.own[static_cast<std::size_t>(w.own_place)].pose,
-                       w.relation.inverse()});
+        out.push_back({w.peer_place, w.own_place, w.own_place_pose, w.relation.inverse(), w.peer_place_pose});
       }
     }
     return out;
@@ -359,7 +370,6 @@ class Run {
   void verify(AgentState& c, const AgentState::Places::Candidate& k, double clock_s) {
     const FlockConfig& config = scenario_.flock;
     AgentState& a = agents_[index_.at(k.peer)];
-    const PlaceDescriptor& place = a.places.own[static_cast<std::size_t>(k.peer_place)];
     const geometry::LaserScan& scan = a.places.own_scans[static_cast<std::size_t>(k.peer_place)];
     ++c.places.verifications;
     const double start = common::thread_cpu_ms();
@@ -367,30 +377,36 @@ class Run {
     const std::size_t request = map::encoded_size(peer_map) + scan.beams.size() * 4 + 64;
     c.places.request_bytes += request;
     const TbmGrid& own = *std::as_const(*c.agent).tbm_map();
-    const Pose2 prior = k.match.peer_map_in_this_map * place.pose;
-    Alignment alignment = align_peer(own, prior, {a.part.name, &peer_map, &scan, place.pose, nullptr}, config);
-    const Pose2 off = (k.match.peer_map_in_this_map * place.pose).between(alignment.peer_map_in_this_map * place.pose);
-    if (alignment.accepted && !relations_agree(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, place.pose,
+    const Pose2 at = place_pose(a, k.peer_place);
+    const Pose2 prior = k.match.peer_map_in_this_map * at;
+    // The conflict check decides here even when merges keep no regions out (conflicts.enabled false).
+    FlockConfig search = config;
+    search.detect_conflicts = true;
+    Alignment alignment = align_peer(own, prior, {a.part.name, &peer_map, &scan, at, nullptr}, search);
+    const Pose2 off = (k.match.peer_map_in_this_map * at).between(alignment.peer_map_in_this_map * at);
+    std::string refused;
+    if (alignment.accepted && !relations_agree(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, at,
                                                config.places)) {
       char why[200];
       std::snprintf(why, sizeof(why), "the search puts the peer %.2f m and %.3f rad from where the place match does",
                     off.translation_norm(), off.theta());
       alignment.accepted = false;
       alignment.reason = why;
+      refused = "disagrees with the place match";
     }
-    if (alignment.accepted && config.detect_conflicts &&
-        alignment.conflicts.flagged_share > config.places.max_flagged_share) {
+    if (alignment.accepted && alignment.conflicts.flagged_share > config.places.max_flagged_share) {
       char why[200];
       std::snprintf(why, sizeof(why), "the maps disagree at that relation: %.1f %% of them flagged (max_flagged_share %.1f %%)",
                     100.0 * alignment.conflicts.flagged_share, 100.0 * config.places.max_flagged_share);
       alignment.accepted = false;
       alignment.reason = why;
+      refused = "conflicting";
     }
     // Borne out by the search: merged when an earlier verification confirms it, else kept for one.
     bool to_confirm = false;
     if (alignment.accepted) {
       const std::vector<VerifiedPlace> earlier = verified(c, a);
-      const VerifiedPlace now{k.own_place, k.peer_place, place.pose, alignment.peer_map_in_this_map};
+      const VerifiedPlace now{k.own_place, k.peer_place, at, alignment.peer_map_in_this_map, place_pose(c, k.own_place)};
       const int by = confirmed_by(earlier, now, config.places);
       if (by < 0) {
         c.places.verified[a.part.name].push_back(now);
@@ -409,7 +425,7 @@ class Run {
     MergeStats stats;
     std::size_t bytes = request;
     if (alignment.accepted) {
-      const CellRegions conflicts = alignment.conflicts.cells();
+      const CellRegions conflicts = config.detect_conflicts ? alignment.conflicts.cells() : CellRegions();
       const TbmGrid before = copy_map(own);
       bytes += map::encoded_size(before);
       stats = merge_maps(c.agent->tbm_map(), peer_map, alignment.peer_map_in_this_map, config.merge, conflicts);
@@ -427,10 +443,11 @@ class Run {
     }
     fill(&r, alignment, stats, bytes);
     if (to_confirm) r["verdict"] = "to be confirmed";
+    if (!refused.empty()) r["verdict"] = refused;
     c.places.verify_ms += common::thread_cpu_ms() - start;
     const Pose2& t = k.match.peer_map_in_this_map;
     r["place"] = {{"peer_place", k.peer_place}, {"own_place", k.own_place},
-                  {"peer_place_pose", {place.pose.x(), place.pose.y(), place.pose.theta()}}, {"matches", k.match.matches},
+                  {"peer_place_pose", {at.x(), at.y(), at.theta()}}, {"matches", k.match.matches},
                   {"inliers", k.match.inliers}, {"rms_m", k.match.rms_m},
                   {"candidate_relative_pose", {t.x(), t.y(), t.theta()}},
                   {"search_from_candidate", {off.x(), off.y(), off.theta()}}};

@@ -17,15 +17,15 @@ void validate(const PlaceConfig& c) {
     if (!ok) throw std::invalid_argument(std::string("place recognition: ") + what);
   };
   require(c.spacing_m > 0.0, "spacing_m must be > 0");
-  require(c.radius_m >= 1.0, "radius_m must be >= 1");
+  require(c.radius_m >= 1.0 && c.radius_m <= 50.0, "radius_m must be in [1, 50]");
   require(c.orb_features >= 10, "orb_features must be >= 10");
-  require(c.min_keypoints >= 2, "min_keypoints must be >= 2");
+  require(c.min_keypoints >= 2 && c.min_keypoints <= c.orb_features, "min_keypoints must be in [2, orb_features]");
   require(c.occupied > 0.5 && c.occupied < 1.0, "occupied must be in (0.5, 1)");
   require(c.max_hamming > 0 && c.max_hamming <= 256, "max_hamming must be in (0, 256]");
   require(c.ratio > 0.0 && c.ratio <= 1.0, "ratio must be in (0, 1]");
   require(c.max_matches >= 2, "max_matches must be >= 2");
   require(c.inlier_tolerance_m > 0.0, "inlier_tolerance_m must be > 0");
-  require(c.min_inliers >= 3, "min_inliers must be >= 3");
+  require(c.min_inliers >= 3 && c.min_inliers <= c.max_matches, "min_inliers must be in [3, max_matches]");
   require(c.agree_m > 0.0 && c.agree_rad > 0.0, "agree_m and agree_rad must be > 0");
   require(c.max_verifications_per_min > 0.0, "max_verifications_per_min must be > 0");
   require(c.confirm_m > 0.0 && c.confirm_rad > 0.0, "confirm_m and confirm_rad must be > 0");

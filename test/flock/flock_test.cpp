@@ -359,7 +359,9 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
                                  "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
                                  "relative_pose: {range_tolerance_m: -1}\n", "relative_pose: {range_max_age_s: 100}\n",
                                  "conflicts: {min_cluster_matches: 1}\n", "places: {spacing_m: 0}\n",
-                                 "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n"}) {
+                                 "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n",
+                                 "places: {radius_m: 60}\n", "places: {min_inliers: 120}\n",
+                                 "places: {min_keypoints: 300}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);
     EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;
   }
@@ -530,6 +532,10 @@ TEST(Places, ASecondIndependentPlaceConfirmsAVerifiedOne) {
   EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), Pose2(0, 0, 0.2) * relation), config), -1);
   const Pose2 turned = relation * Pose2(12, 0, M_PI);  // maps place (12, 0) onto where the truth puts (0, 0), turned
   EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), turned), config), -1);
+  // Turned 0.09 rad about the earlier place: the same there, 2.7 m off at a place 30 m away.
+  const Pose2 pivoted = relation * Pose2(0, 0, 0.09);
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(30, 0, 0), pivoted), config), -1);
+  EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(8, 0, 0), pivoted), config), 0) << "0.7 m off at 8 m";
   EXPECT_EQ(confirmed_by({}, now(5, Pose2(12, 0, 0), relation), config), -1);
 }
 

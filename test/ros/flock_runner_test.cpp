@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -270,9 +271,13 @@ TEST(FlockRunner, PlacesMergeAgentsThatNeverMeetAndNotAnotherBuilding) {
   const geometry::Pose2 first_frame = *truth.at(first_stamp("first", false), 0);
   const geometry::Pose2 second_frame = *truth.at(first_stamp("second", true), 0);
   int accepted = 0, to_confirm = 0;
+  std::map<std::string, double> last_verification;  // by computing agent: the budget, one every 15 s
   for (const YAML::Node& r : YAML::LoadFile(dir + "/out/merge_reports.json")) {
     EXPECT_EQ(r["source"].as<std::string>(), "place");
     const std::string a = r["agent_a"].as<std::string>(), b = r["agent_b"].as<std::string>();
+    const double t = r["time_s"].as<double>();
+    if (last_verification.count(b)) EXPECT_GE(t - last_verification[b], 15.0 - 1e-6) << b << " at " << t << " s";
+    last_verification[b] = t;
     to_confirm += r["verdict"].as<std::string>() == "to be confirmed";
     if (!r["accepted"].as<bool>()) continue;
     ++accepted;
@@ -300,8 +305,6 @@ TEST(FlockRunner, PlacesMergeAgentsThatNeverMeetAndNotAnotherBuilding) {
     EXPECT_GT(places["described"].as<int>(), 3) << a["name"];
     EXPECT_GT(places["descriptor_kb_per_min"].as<double>(), 0.0);
     EXPECT_LT(places["descriptor_kb_per_min"].as<double>(), 200.0) << "bounded traffic";
-    // The budget: one verification every 15 s of the agent's clock at most.
-    EXPECT_LE(places["verifications"].as<int>(), 120 / 15 + 1) << a["name"];
   }
   EXPECT_TRUE(agents[1]["linked_to_first"].as<bool>());
   EXPECT_FALSE(agents[2]["linked_to_first"].as<bool>()) << "the hall's robot merged with the office";

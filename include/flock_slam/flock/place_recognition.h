@@ -1,8 +1,9 @@
 // Place recognition between robots (issue 19, item 3): two robots that
 // mapped the same place find each other's maps without meeting. Every
 // `spacing_m` driven, an agent describes the place it is in: ORB keypoints
-// and descriptors of its own map's walls within `radius_m` of its pose (the
-// image conflict detection draws), positions in its map frame. Descriptors
+// and descriptors of its own map's walls in a square of ± `radius_m` around
+// its pose (the image conflict detection draws; ORB keeps none within its
+// 31-pixel border), positions in its map frame. Descriptors
 // are a few kB and go to every peer it has not merged with. A peer compares
 // each one with the descriptors of its own places: mutual best Hamming
 // matches with a distinct best (Lowe's ratio), then the rigid 2D transform
@@ -31,7 +32,7 @@ namespace flock_slam::flock {
 
 struct PlaceConfig {
   double spacing_m = 4.0;     // a place every this many metres driven
-  double radius_m = 8.0;      // the map around the pose it describes
+  double radius_m = 8.0;      // the map around the pose it describes (a square of ± this, at most 50 m)
   int orb_features = 200;     // keypoints kept, the strongest
   int min_keypoints = 30;     // a place with fewer is not described (nothing distinct)
   double occupied = 0.65;     // a cell drawn as wall
@@ -54,7 +55,8 @@ struct PlaceConfig {
   double confirm_separation_m = 8.0;
   // A relation the conflict detection flags more of the maps for than a
   // clean merge does (the conflict bar: clean merges < 2 % flagged) is not
-  // taken by place recognition: without a meeting nothing but the maps
+  // taken by place recognition (checked even with conflicts.enabled false,
+  // whose merges then keep no region out): without a meeting nothing but the maps
   // speaks for it, and the maps disagree. (A meeting's merge keeps its
   // conflicts out instead.) A rotated or shifted ghost of repeated
   // structure agrees where it repeats and contradicts elsewhere.
@@ -95,6 +97,7 @@ struct VerifiedPlace {
   int own_place = 0, peer_place = 0;
   geometry::Pose2 peer_place_pose;  // the peer's base at its place (its map)
   geometry::Pose2 relation;         // the peer's map frame in this agent's
+  geometry::Pose2 own_place_pose;   // this agent's base at its place (its map; for the peer's view of it)
 };
 
 // The index of the earlier verification (of the same peer) that confirms
