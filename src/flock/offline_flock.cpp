@@ -323,20 +323,26 @@ class Run {
   // the peer's map and place scan are requested and searched as a meeting is.
   void verify_next(AgentState& c, double clock_s) {
     AgentState::Places& p = c.places;
+    // Called after every scan of every agent: nothing to do until the budget allows one.
+    if (p.pending.empty() || clock_s < p.next_verification_s) return;
     p.pending.erase(std::remove_if(p.pending.begin(), p.pending.end(),
                                    [&](const AgentState::Places::Candidate& k) { return merged(c.part.name, k.peer); }),
                     p.pending.end());
-    if (p.pending.empty() || clock_s < p.next_verification_s) return;
-    // First a candidate that would confirm a verified place, then the most agreeing matches (ties: the earliest).
-    const auto rank = [&](const AgentState::Places::Candidate& k) {
-      const Pose2& at = agents_[index_.at(k.peer)].places.own[static_cast<std::size_t>(k.peer_place)].pose;
-      const bool confirms = confirmed_by(verified(c, agents_[index_.at(k.peer)]),
-                                         {k.own_place, k.peer_place, at, k.match.peer_map_in_this_map},
-                                         scenario_.flock.places) >= 0;
-      return std::make_pair(confirms, k.match.inliers);
-    };
-    const auto pick = std::max_element(p.pending.begin(), p.pending.end(),
-                                       [&](const auto& x, const auto& y) { return rank(x) < rank(y); });
+    if (p.pending.empty()) return;
+    // First a candidate that would confirm a verified place (judged at the
+    // peer's place as described: an ordering, the verification looks the pose
+    // up), then the most agreeing matches (ties: the earliest).
+    std::map<std::string, std::vector<VerifiedPlace>> earlier;
+    std::vector<std::pair<bool, int>> rank;
+    for (const AgentState::Places::Candidate& k : p.pending) {
+      const AgentState& a = agents_[index_.at(k.peer)];
+      if (!earlier.count(k.peer)) earlier[k.peer] = verified(c, a);
+      const Pose2& at = a.places.own[static_cast<std::size_t>(k.peer_place)].pose;
+      rank.emplace_back(confirmed_by(earlier[k.peer], {k.own_place, k.peer_place, at, k.match.peer_map_in_this_map},
+                                     scenario_.flock.places) >= 0,
+                        k.match.inliers);
+    }
+    const auto pick = p.pending.begin() + (std::max_element(rank.begin(), rank.end()) - rank.begin());
     const AgentState::Places::Candidate k = *pick;
     p.pending.erase(pick);
     p.next_verification_s = clock_s + 60.0 / scenario_.flock.places.max_verifications_per_min;
@@ -385,8 +391,8 @@ class Run {
     Alignment alignment = align_peer(own, prior, {a.part.name, &peer_map, &scan, at, nullptr}, search);
     const Pose2 off = (k.match.peer_map_in_this_map * at).between(alignment.peer_map_in_this_map * at);
     std::string refused;
-    if (alignment.accepted && !relations_agree(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, at,
-                                               config.places)) {
+    if (alignment.accepted && !relations_within(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, at,
+                                                config.places.agree_m, config.places.agree_rad)) {
       char why[200];
       std::snprintf(why, sizeof(why), "the search puts the peer %.2f m and %.3f rad from where the place match does",
                     off.translation_norm(), off.theta());

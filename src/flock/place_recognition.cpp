@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/features2d.hpp>
 
+#include "flock_slam/flock/relative_pose.h"
 #include "wall_image.h"
 
 namespace flock_slam::flock {
@@ -180,8 +181,7 @@ PlaceMatch match_places(const PlaceDescriptor& own, const PlaceDescriptor& peer,
 
 int confirmed_by(const std::vector<VerifiedPlace>& earlier, const VerifiedPlace& now, const PlaceConfig& config) {
   const auto close = [&](const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& at) {
-    const geometry::Pose2 d = (a * at).between(b * at);
-    return d.translation_norm() <= config.confirm_m && std::abs(d.theta()) <= config.confirm_rad;
+    return relations_within(a, b, at, config.confirm_m, config.confirm_rad);
   };
   for (std::size_t i = 0; i < earlier.size(); ++i) {
     const VerifiedPlace& e = earlier[i];
@@ -192,12 +192,6 @@ int confirmed_by(const std::vector<VerifiedPlace>& earlier, const VerifiedPlace&
     }
   }
   return -1;
-}
-
-bool relations_agree(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
-                     const PlaceConfig& config) {
-  const geometry::Pose2 d = (a * peer_pose).between(b * peer_pose);
-  return d.translation_norm() <= config.agree_m && std::abs(d.theta()) <= config.agree_rad;
 }
 
 }  // namespace flock_slam::flock

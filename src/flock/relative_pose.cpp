@@ -31,6 +31,12 @@ const char* to_string(MatchVerdict verdict) {
   return "unknown";
 }
 
+bool relations_within(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
+                      double metres, double radians) {
+  const geometry::Pose2 d = (a * peer_pose).between(b * peer_pose);
+  return d.translation_norm() <= metres && std::abs(d.theta()) <= radians;
+}
+
 void validate(const RelativePoseConfig& c) {
   const auto require = [](bool ok, const std::string& what) {
     if (!ok) throw std::invalid_argument("relative pose: " + what);

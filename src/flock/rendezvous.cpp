@@ -184,13 +184,10 @@ TbmGrid copy_map(const TbmGrid& map) {
 
 namespace {
 
-// Two relations (the peer's map frame in this map) agree when they put the
-// peer where it is now within the tolerances: compared at its pose, not at
-// its map's origin (a turn there moves an origin 50 m away by 50 × the turn).
+// Two relations agree when they put the peer where it is now within the hypothesis tolerances.
 bool agree(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
            const RelativePoseConfig& c) {
-  const geometry::Pose2 d = (a * peer_pose).between(b * peer_pose);
-  return d.translation_norm() <= c.hypothesis_tolerance_m && std::abs(d.theta()) <= c.hypothesis_tolerance_rad;
+  return relations_within(a, b, peer_pose, c.hypothesis_tolerance_m, c.hypothesis_tolerance_rad);
 }
 
 // An ambiguous match is taken when, of the poses that make it ambiguous,

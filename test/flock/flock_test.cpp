@@ -498,15 +498,16 @@ TEST_F(TwoAgents, PlacesOfTheSameLoopGiveThePeersMapFrame) {
   EXPECT_LT(m.rms_m, config.inlier_tolerance_m);
   // Compared where B was (a frame's origin is metres away: a turn moves it).
   expect_near(b_frame_ * b_here, m.peer_map_in_this_map * b_here, 0.3, 2.0);
-  EXPECT_TRUE(relations_agree(m.peer_map_in_this_map, b_frame_, b_here, config));
-  EXPECT_FALSE(relations_agree(Pose2(0.7, 0.0, 0.0) * m.peer_map_in_this_map, b_frame_, b_here, config));
+  EXPECT_TRUE(relations_within(m.peer_map_in_this_map, b_frame_, b_here, config.agree_m, config.agree_rad));
+  EXPECT_FALSE(relations_within(Pose2(0.7, 0.0, 0.0) * m.peer_map_in_this_map, b_frame_, b_here, config.agree_m,
+                                config.agree_rad));
   // The verification: B's scan at its place, searched around where the candidate puts it.
   random = common::Random(11);
   const geometry::LaserScan at_place = scan(b_frame_ * b_here, &random);
   const Alignment a = align_peer(map_a_, m.peer_map_in_this_map * b_here, {"b", &map_b_, &at_place, b_here}, FlockConfig());
   ASSERT_TRUE(a.accepted) << a.reason;
   expect_near(b_frame_ * b_here, a.peer_map_in_this_map * b_here, 0.1, 1.0);
-  EXPECT_TRUE(relations_agree(a.peer_map_in_this_map, m.peer_map_in_this_map, b_here, config));
+  EXPECT_TRUE(relations_within(a.peer_map_in_this_map, m.peer_map_in_this_map, b_here, config.agree_m, config.agree_rad));
   // The same place matched with itself: the identity, every match agreeing
   // (the best max_matches of them enter the transform search).
   const PlaceMatch self = match_places(own, own, config);

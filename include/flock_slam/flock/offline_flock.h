@@ -59,8 +59,9 @@ struct FlockScenario {
   // gives (flock_sim_proximity online); an attempt uses the last reading
   // before the peer's scan (flock.relative_pose's range_*). 0: none.
   double proximity_rate_hz = 0.0;
-  // Place recognition (flock.places, place_recognition.h) from the
-  // scenario's place_recognition key (else the flock config's places.enabled):
+  // Place recognition (flock.place_recognition and flock.places,
+  // place_recognition.h): on with the scenario's place_recognition key or
+  // the flock config's places.enabled;
   // every agent describes its places, compares its peers', and merges what
   // a verification bears out, with or without meetings. summary.json
   // counts it per agent; merge_reports.json has each verification

@@ -104,9 +104,4 @@ struct VerifiedPlace {
 // `now` (PlaceConfig's confirm_*), -1 when none does.
 int confirmed_by(const std::vector<VerifiedPlace>& earlier, const VerifiedPlace& now, const PlaceConfig& config);
 
-// Whether a verified relation agrees with the candidate's, compared where
-// the peer was at its place (not at its map's origin).
-bool relations_agree(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
-                     const PlaceConfig& config);
-
 }  // namespace flock_slam::flock

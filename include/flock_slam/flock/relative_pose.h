@@ -213,4 +213,12 @@ class RelativePoseEstimator {
 
 void validate(const RelativePoseConfig& config);
 
+// Whether two relations (a peer's map frame in this map) put the peer, at
+// `peer_pose` in its own map, within `metres` and `radians` of each other:
+// compared where the peer is, not at its map's origin (a turn there moves
+// an origin 50 m away by 50 × the turn). The memory of a meeting's
+// attempts and place recognition's checks both ask this.
+bool relations_within(const geometry::Pose2& a, const geometry::Pose2& b, const geometry::Pose2& peer_pose,
+                      double metres, double radians);
+
 }  // namespace flock_slam::flock
