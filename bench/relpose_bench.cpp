@@ -63,6 +63,9 @@ struct Run {
   std::vector<ros_bridge::ScanRecord> records;
   std::vector<Pose2> poses;
   std::vector<int> frames;  // per record: loop closures that moved the graph so far (a new frame each)
+  // per record: its pose after the run's last optimisation (the step's
+  // pose without the global layer): one frame for the whole run
+  std::vector<Pose2> final_poses;
 };
 
 // Agent B's side of a case: its scan, its own map and its pose in it.
@@ -84,6 +87,12 @@ struct Source {
   std::vector<Query> positives;  // candidates with an answer in A's map
   std::vector<Query> queries;    // every B scan (negatives elsewhere)
   std::vector<std::unique_ptr<Run>> runs;  // B's runs
+  // The halves at the run's final poses, for conflict detection: they agree
+  // wherever the run's loops were closed (the step poses of the first half
+  // predate the corrections of the second: aces's halves sat up to a metre
+  // apart there, and every box "displaced" in them was lost among the
+  // halves' own disagreements).
+  std::unique_ptr<Grid> final_a, final_b;
 };
 
 // What B would offer as its recent scans at the query: its scans of the
@@ -161,11 +170,16 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
   io::Trajectory cached;
   struct stat st;
   std::vector<int> cached_frames;
-  if (!cache.empty() && stat(cache.c_str(), &st) == 0 && stat((cache + ".frames").c_str(), &st) == 0) {
+  io::Trajectory cached_final;
+  if (!cache.empty() && stat(cache.c_str(), &st) == 0 && stat((cache + ".frames").c_str(), &st) == 0 &&
+      stat((cache + ".final.tum").c_str(), &st) == 0) {
     cached = io::read_tum(cache);
+    cached_final = io::read_tum(cache + ".final.tum");
     std::ifstream in(cache + ".frames");
     for (int f; in >> f;) cached_frames.push_back(f);
-    if (cached_frames.size() != cached.size()) cached.clear(), cached_frames.clear();
+    if (cached_frames.size() != cached.size() || cached_final.size() != cached.size()) {
+      cached.clear(), cached_frames.clear(), cached_final.clear();
+    }
   }
   std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
   Run run;
@@ -174,6 +188,7 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
     if (!cached.empty()) {
       if (k < cached.size() && cached[k].stamp_ns == record->scan.stamp_ns) {
         run.frames.push_back(cached_frames[k]);
+        run.final_poses.push_back(cached_final[k].pose);
         run.poses.push_back(cached[k++].pose);
         run.records.push_back(std::move(*record));
       }
@@ -186,10 +201,23 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
     run.poses.push_back(step.pose);
     run.frames.push_back((run.frames.empty() ? 0 : run.frames.back()) + (step.loop_closed ? 1 : 0));
   }
+  if (cached.empty()) {
+    run.final_poses = run.poses;
+    const std::vector<slam::TimedPose> optimized = agent->optimized_trajectory();
+    std::size_t j = 0;
+    for (std::size_t i = 0; i < run.records.size(); ++i) {
+      while (j < optimized.size() && optimized[j].stamp_ns < run.records[i].scan.stamp_ns) ++j;
+      if (j < optimized.size() && optimized[j].stamp_ns == run.records[i].scan.stamp_ns) run.final_poses[i] = optimized[j].pose;
+    }
+  }
   if (!cache.empty() && cached.empty()) {
-    io::Trajectory t;
-    for (std::size_t i = 0; i < run.records.size(); ++i) t.push_back({run.records[i].scan.stamp_ns, run.poses[i]});
+    io::Trajectory t, final;
+    for (std::size_t i = 0; i < run.records.size(); ++i) {
+      t.push_back({run.records[i].scan.stamp_ns, run.poses[i]});
+      final.push_back({run.records[i].scan.stamp_ns, run.final_poses[i]});
+    }
     io::write_tum(cache, t);
+    io::write_tum(cache + ".final.tum", final);
     std::ofstream frames(cache + ".frames");
     for (int f : run.frames) frames << f << "\n";
   }
@@ -215,6 +243,12 @@ Source freiburg_source(const std::string& name, const std::string& bag, const sl
   source.own_maps.push_back(std::make_unique<Grid>(config.cell_size_m));
   for (std::size_t i = half; i < run.records.size(); ++i) {
     map::add_scan(source.own_maps.back().get(), run.records[i].scan, run.poses[i], config.map_update);
+  }
+  source.final_a = std::make_unique<Grid>(config.cell_size_m);
+  source.final_b = std::make_unique<Grid>(config.cell_size_m);
+  for (std::size_t i = 0; i < run.records.size(); ++i) {
+    map::add_scan(i < half ? source.final_a.get() : source.final_b.get(), run.records[i].scan, run.final_poses[i],
+                  config.map_update);
   }
   for (std::size_t i = half; i < run.records.size(); ++i) {
     const Pose2& p = run.poses[i];
@@ -455,19 +489,25 @@ int main(int argc, char** argv) {
                 mean_std(recovered_share).c_str(), mean_std(false_share).c_str(), mean_std(medians).c_str());
     if (conflict_boxes > 0) {
       // Conflict detection on the Freiburg halves: A's map (first half) and
-      // B's (second half) are in one frame and agree; then a box of B's is
-      // displaced 0.5-1.0 m, as a wrong match would leave it.
+      // B's (second half), both at the run's final poses, are in one frame
+      // and agree where the run is right; then a box of B's is displaced
+      // 0.5-1.0 m, as a wrong match would leave it.
       std::vector<double> iou_means, detected_shares, clean_flags, excluded_shares;
+      const flock::ConflictConfig cc;
       for (std::uint64_t seed : seeds) {
         common::Random random(seed * 7919);
         double iou_sum = 0.0, clean_sum = 0.0, excluded_sum = 0.0;
         int boxes = 0, detected = 0, cleans = 0;
         for (const Source& source : sources) {
           if (source.name.rfind("sim_", 0) == 0) continue;
-          const Grid& a = *source.map;
-          const Grid& b = *source.own_maps.front();
-          const flock::ConflictReport clean = flock::detect_conflicts(a, b, flock::ConflictConfig());
+          const Grid& a = *source.final_a;
+          const Grid& b = *source.final_b;
+          const flock::ConflictReport clean = flock::detect_conflicts(a, b, cc);
           clean_sum += clean.flagged_share;
+          if (seed == seeds.front()) {
+            std::fprintf(stderr, "bench_relpose: conflicts: %s's clean halves: %zu regions, %.2f %% of the map flagged\n",
+                         source.name.c_str(), clean.regions.size(), 100.0 * clean.flagged_share);
+          }
           ++cleans;
           const map::CellBounds bounds = b.bounds();
           for (int k = 0; k < conflict_boxes; ++k) {
@@ -497,7 +537,7 @@ int main(int argc, char** argv) {
             for (int y = box.min_y; y <= box.max_y; ++y) {
               for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x + sx, y + sy) = b.at(x, y);
             }
-            const flock::ConflictReport report = flock::detect_conflicts(a, wrong, flock::ConflictConfig());
+            const flock::ConflictReport report = flock::detect_conflicts(a, wrong, cc);
             const flock::CellRegions flagged = report.cells();
             flock::CellRegions truth;
             truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};

@@ -55,11 +55,12 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   max_offset_m: 3.0
   cluster_tolerance_m: 0.15
   cluster_radius_m: 6.0
-  min_cluster_matches: 4
+  min_cluster_matches: 2       # the walls around a cluster decide whether it is a region, not its size
   region_margin_m: 0.6
   max_hamming: 64             # matches: within max_offset_m, mutual best, at most this Hamming distance ...
-  ratio: 0.8                  # ... and this share of the next best within reach
-  grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints
+  ratio: 1.0                  # ... and this share of the next best within reach (1: no ratio test; the walls decide)
+  grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints ...
+  block_m: 2.0                # ... in blocks of this size where they outnumber the walls in place (0: all of them)
 
 places:                       # place recognition between agents, no meeting needed (place_recognition.h)
   enabled: false              # flock offline: the scenario's place_recognition key too; the node: not yet

@@ -29,9 +29,9 @@ struct Match {
   bool used = false;
 };
 
-bool wall_near(const TbmGrid& map, int x, int y, double occupied) {
-  for (int dy = -1; dy <= 1; ++dy) {
-    for (int dx = -1; dx <= 1; ++dx) {
+bool wall_near(const TbmGrid& map, int x, int y, double occupied, int reach = 1) {
+  for (int dy = -reach; dy <= reach; ++dy) {
+    for (int dx = -reach; dx <= reach; ++dx) {
       if (map.at(x + dx, y + dy).probability() > occupied) return true;
     }
   }
@@ -43,6 +43,10 @@ bool wall_near(const TbmGrid& map, int x, int y, double occupied) {
 // a's walls once moved back by the cluster's offset, and not where they are,
 // belong to the displaced region; it becomes their box (2-98 % of them, to
 // drop strays) and that box moved back, where a holds the same content.
+// Those walls count only in blocks (block_m) where they outnumber b's walls
+// that sit on a's where they are: elsewhere they are chance coincidences of
+// repeated structure amid content in place, and a box grown to reach them
+// covered twice the displaced region.
 // False if the walls do not bear it out: inside the cluster's own box,
 // fewer of b's walls sit on a's walls moved back than where they are. A
 // wall of b counts as displaced only where a has observed the cell (and
@@ -54,26 +58,53 @@ bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
   const int grow = static_cast<int>(std::ceil(config.grow_m / cell));
   const int ox = static_cast<int>(std::lround(region->offset_x_m / cell));
   const int oy = static_cast<int>(std::lround(region->offset_y_m / cell));
+  // A wall "in place" for the test: within the tolerance a match needs to
+  // agree with the relative pose. A merge's relation is a few centimetres
+  // off; with one cell, walls along the slide of a chance offset counted as
+  // displaced, and true merges of sim_two flagged 4-8 % of the maps.
+  const int in_place_reach = std::max(1, static_cast<int>(std::ceil(config.consistent_tolerance_m / cell - 1e-9)));
   std::vector<int> xs, ys;
   const map::CellBounds w = region->cells;
   int displaced = 0, in_place = 0;
   for (int y = w.min_y; y <= w.max_y; ++y) {
     for (int x = w.min_x; x <= w.max_x; ++x) {
       if (b.at(x, y).probability() <= config.occupied) continue;
-      const bool moved = wall_near(a, x - ox, y - oy, config.occupied), here = wall_near(a, x, y, config.occupied);
+      const bool moved = wall_near(a, x - ox, y - oy, config.occupied), here = wall_near(a, x, y, config.occupied, in_place_reach);
       displaced += moved && !here && a.at(x, y).known();
       in_place += here && !moved;
     }
   }
   if (displaced <= in_place) return false;
-  for (int y = w.min_y - grow; y <= w.max_y + grow; ++y) {
-    for (int x = w.min_x - grow; x <= w.max_x + grow; ++x) {
+  const map::CellBounds area{w.min_x - grow, w.min_y - grow, w.max_x + grow, w.max_y + grow};
+  const int block = config.block_m > 0.0 ? std::max(1, static_cast<int>(std::lround(config.block_m / cell)))
+                                         : std::max(area.width(), area.height());
+  const int blocks_x = (area.width() + block - 1) / block, blocks_y = (area.height() + block - 1) / block;
+  std::vector<int> block_displaced(static_cast<std::size_t>(blocks_x) * blocks_y, 0),
+      block_in_place(block_displaced.size(), 0);
+  const auto block_of = [&](int x, int y) {
+    return static_cast<std::size_t>((y - area.min_y) / block) * blocks_x + (x - area.min_x) / block;
+  };
+  for (int y = area.min_y; y <= area.max_y; ++y) {
+    for (int x = area.min_x; x <= area.max_x; ++x) {
       if (b.at(x, y).probability() <= config.occupied) continue;
-      if (wall_near(a, x - ox, y - oy, config.occupied) && !wall_near(a, x, y, config.occupied)) {
+      const bool moved = wall_near(a, x - ox, y - oy, config.occupied), here = wall_near(a, x, y, config.occupied);
+      if (moved && !here) {
         xs.push_back(x);
         ys.push_back(y);
       }
+      if (config.block_m > 0.0) {
+        block_displaced[block_of(x, y)] += moved && !here && a.at(x, y).known();
+        block_in_place[block_of(x, y)] += here && !moved;
+      }
     }
+  }
+  if (config.block_m > 0.0) {
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < xs.size(); ++i) {
+      const std::size_t k = block_of(xs[i], ys[i]);
+      if (block_displaced[k] > block_in_place[k]) xs[kept] = xs[i], ys[kept++] = ys[i];
+    }
+    xs.resize(kept), ys.resize(kept);
   }
   if (xs.size() < 20) return true;
   std::sort(xs.begin(), xs.end());
@@ -106,6 +137,7 @@ void validate(const ConflictConfig& c) {
   require(c.cluster_tolerance_m > 0.0 && c.cluster_radius_m > 0.0, "cluster sizes must be > 0");
   require(c.min_cluster_matches >= 2, "min_cluster_matches must be >= 2");
   require(c.region_margin_m >= 0.0, "region_margin_m must be >= 0");
+  require(c.grow_m >= 0.0 && c.block_m >= 0.0, "grow_m and block_m must be >= 0");
   require(c.max_hamming > 0 && c.max_hamming <= 256, "max_hamming must be in (0, 256]");
 }
 
@@ -176,7 +208,8 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
       const int j = best_for_a[i];
       if (j < 0 || best_for_b[static_cast<std::size_t>(j)] != static_cast<int>(i)) continue;
       if (best_a_dist[i] > config.max_hamming) continue;
-      // Distinct (Lowe's ratio): repeated structure nearby matches anything.
+      // Distinct (Lowe's ratio; off by default: a match is only a hypothesis, the
+      // walls around its cluster decide in grow_region).
       if (best_a_dist[i] > config.ratio * second_a_dist[i]) continue;
       ++report.matches;
       Match d;

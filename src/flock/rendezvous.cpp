@@ -107,7 +107,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.check_keys(n, w,
                  {"enabled", "orb_features", "occupied", "consistent_tolerance_m", "min_offset_m", "max_offset_m",
                   "cluster_tolerance_m", "cluster_radius_m", "min_cluster_matches", "region_margin_m", "max_hamming",
-                  "ratio", "grow_m"});
+                  "ratio", "grow_m", "block_m"});
     ConflictConfig& k = c.conflicts;
     r.get(n, "enabled", w, &c.detect_conflicts);
     r.get(n, "orb_features", w, &k.orb_features);
@@ -122,6 +122,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.get(n, "max_hamming", w, &k.max_hamming);
     k.ratio = r.in_range(n, "ratio", w, k.ratio, 0.0, 1.0);
     k.grow_m = r.non_negative(n, "grow_m", w, k.grow_m);
+    k.block_m = r.non_negative(n, "block_m", w, k.block_m);
   }
   if (const YAML::Node n = root["protocol"]) {
     const std::string w = "protocol";

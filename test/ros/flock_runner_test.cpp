@@ -189,28 +189,38 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
 // robots start at mirrored poses: "each map's frame where the other's is"
 // fits nearly as well as the truth, at every meeting. The first meeting
 // takes retries; the later ones, with the memory of the first merge, merge
-// at their first attempt, at the true relation; without it the second does
-// not.
+// at their first attempt, at the true relation; a later meeting ambiguous
+// alone (the third, 0.905, in this run; the second one's is clear, 0.878)
+// is settled by the memory.
 // (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
+// Nothing in the simulator moves, so no merge flags a conflict (the first
+// one flagged 10.6 % of the maps when a wall counted as in place only within
+// a cell of the peer's; its region left out changed every later meeting).
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
   expect_true_relations(with_memory, 3);
+  for (const Attempt& a : with_memory) {
+    if (a.accepted) EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
+  }
   const std::vector<const Attempt*> firsts = first_attempts(with_memory);
   ASSERT_EQ(firsts.size(), 3u);
   for (std::size_t k = 1; k < firsts.size(); ++k) {
     ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
     EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
   }
-  // The second meeting's, ambiguous alone (below), by the memory; the third's
-  // is clear of its rival (0.885) in this run.
-  EXPECT_TRUE(firsts[1]->settled_by_memory) << firsts[1]->reason;
 
   const std::vector<Attempt> without = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
   const std::vector<const Attempt*> alone = first_attempts(without);
   ASSERT_EQ(alone.size(), 3u);
-  ASSERT_NE(alone[1], nullptr);
-  EXPECT_EQ(alone[1]->verdict, "ambiguous") << "the second meeting's first attempt, alone: " << alone[1]->reason;
-  EXPECT_FALSE(alone[1]->settled_by_memory);
+  int settled = 0;
+  for (std::size_t k = 1; k < alone.size(); ++k) {
+    ASSERT_NE(alone[k], nullptr);
+    EXPECT_FALSE(alone[k]->settled_by_memory);
+    if (alone[k]->verdict != "ambiguous") continue;
+    EXPECT_TRUE(firsts[k]->settled_by_memory) << "meeting " << k << " is ambiguous alone: " << firsts[k]->reason;
+    ++settled;
+  }
+  EXPECT_GE(settled, 1) << "a later meeting ambiguous alone, for the memory to settle";
 }
 
 // The mirror puts robot2 where robot1 itself is (0 m away); the range
