@@ -55,7 +55,7 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   max_offset_m: 3.0
   cluster_tolerance_m: 0.15
   cluster_radius_m: 6.0
-  min_cluster_matches: 2       # the walls around a cluster decide whether it is a region, not its size
+  min_cluster_matches: 4
   region_margin_m: 0.6
   max_hamming: 64             # matches: within max_offset_m, mutual best, at most this Hamming distance ...
   ratio: 1.0                  # ... and this share of the next best within reach (1: no ratio test; the walls decide)

@@ -471,6 +471,22 @@ TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   // A clean copy: nothing (or almost) flagged.
   const ConflictReport clean = detect_conflicts(map_a_, copy_map(map_a_), ConflictConfig());
   EXPECT_LT(clean.flagged_share, 0.02);
+  // A copy 0.1 m off, as a merge's relation a little wrong leaves it: still
+  // clean (its walls are in place within the matches' tolerance).
+  TbmGrid off(0.05);
+  const map::CellBounds all = map_a_.bounds();
+  for (int y = all.min_y; y <= all.max_y; ++y) {
+    for (int x = all.min_x; x <= all.max_x; ++x) {
+      if (map_a_.at(x, y).known()) off.mutable_at(x + 2, y - 1) = map_a_.at(x, y);
+    }
+  }
+  const ConflictReport slightly_off = detect_conflicts(map_a_, off, ConflictConfig());
+  EXPECT_LT(slightly_off.flagged_share, 0.02) << slightly_off.regions.size() << " regions";
+  ConflictConfig one_cell;
+  one_cell.consistent_tolerance_m = 0.05;
+  one_cell.min_offset_m = 0.3;
+  // ... where a wall in place only within a cell flagged the slide of a chance offset (4.7 %).
+  EXPECT_GT(detect_conflicts(map_a_, off, one_cell).flagged_share, 0.02);
 }
 
 // Place recognition: B has driven A's loop too, an hour later (its own

@@ -20,7 +20,7 @@ struct ConflictConfig {
   double max_offset_m = 3.0;          // ... and at most this (further: chance matches)
   double cluster_tolerance_m = 0.15;  // displacements within this are "the same offset"
   double cluster_radius_m = 6.0;      // and their keypoints within this of the first
-  int min_cluster_matches = 2;       // few: the walls decide (grow_region), not the count of keypoints
+  int min_cluster_matches = 4;       // fewer: chance clusters in repeated rooms, which the walls then bear out
   double region_margin_m = 0.6;       // the region: the cluster's keypoints (both ends), grown by this
   double grow_m = 3.0;                // then fitted to the displaced walls found this far around (0: off) ...
   double block_m = 2.0;               // ... counted in blocks of this size where they outnumber b's walls in place (0: all)
