@@ -22,6 +22,7 @@
 #include <memory>
 #include <numeric>
 #include <sstream>
+#include <stdexcept>
 #include <sys/stat.h>
 
 #include "flock_slam/common/cpu_time.h"
@@ -187,6 +188,10 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
   while (auto record = reader.next()) {
     if (!cached.empty()) {
       if (k < cached.size() && cached[k].stamp_ns == record->scan.stamp_ns) {
+        if (cached_final[k].stamp_ns != cached[k].stamp_ns) {
+          throw std::runtime_error("bench_relpose: cache '" + cache + ".final.tum' does not match '" + cache +
+                                   "' (delete both to rerun the SLAM)");
+        }
         run.frames.push_back(cached_frames[k]);
         run.final_poses.push_back(cached_final[k].pose);
         run.poses.push_back(cached[k++].pose);

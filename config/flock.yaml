@@ -60,7 +60,7 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   max_hamming: 64             # matches: within max_offset_m, mutual best, at most this Hamming distance ...
   ratio: 1.0                  # ... and this share of the next best within reach (1: no ratio test; the walls decide)
   grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints ...
-  block_m: 2.0                # ... in blocks of this size where they outnumber the walls in place (0: all of them)
+  block_m: 2.0                # ... in blocks of this size where they outnumber the walls in place (0: every displaced wall counts)
 
 places:                       # place recognition between agents, no meeting needed (place_recognition.h)
   enabled: false              # flock offline: the scenario's place_recognition key too; the node: not yet

@@ -61,7 +61,11 @@ bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
   // A wall "in place" for the test: within the tolerance a match needs to
   // agree with the relative pose. A merge's relation is a few centimetres
   // off; with one cell, walls along the slide of a chance offset counted as
-  // displaced, and true merges of sim_two flagged 4-8 % of the maps.
+  // displaced, and sim_two's first true merge (no ranges) flagged 10.6 % of
+  // the maps. The extent below keeps one cell: it is fitted once the region
+  // is borne out, and within the tolerance walls at a shallow angle to the
+  // offset would count as in place and cut the region short (bench IoU
+  // 0.63 -> 0.56 measured with both at the tolerance).
   const int in_place_reach = std::max(1, static_cast<int>(std::ceil(config.consistent_tolerance_m / cell - 1e-9)));
   std::vector<int> xs, ys;
   const map::CellBounds w = region->cells;

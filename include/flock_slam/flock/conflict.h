@@ -23,7 +23,8 @@ struct ConflictConfig {
   int min_cluster_matches = 4;       // fewer: chance clusters in repeated rooms, which the walls then bear out
   double region_margin_m = 0.6;       // the region: the cluster's keypoints (both ends), grown by this
   double grow_m = 3.0;                // then fitted to the displaced walls found this far around (0: off) ...
-  double block_m = 2.0;               // ... counted in blocks of this size where they outnumber b's walls in place (0: all)
+  double block_m = 2.0;               // ... counted in blocks of this size where they outnumber b's walls in place
+                                      // (0: every displaced wall counts; the region test is unchanged by it)
   int max_hamming = 64;               // descriptor distance of an accepted match
   double ratio = 1.0;                 // ... at most this share of the next best one within reach (1: any)
 };
