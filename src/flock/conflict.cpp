@@ -65,7 +65,7 @@ bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
   // the maps. The extent below keeps one cell: it is fitted once the region
   // is borne out, and within the tolerance walls at a shallow angle to the
   // offset would count as in place and cut the region short (bench IoU
-  // 0.63 -> 0.56 measured with both at the tolerance).
+  // 0.60 -> 0.56 with both at the tolerance, measured with clusters of two).
   const int in_place_reach = std::max(1, static_cast<int>(std::ceil(config.consistent_tolerance_m / cell - 1e-9)));
   std::vector<int> xs, ys;
   const map::CellBounds w = region->cells;
