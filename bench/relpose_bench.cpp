@@ -512,6 +512,15 @@ int main(int argc, char** argv) {
           if (seed == seeds.front()) {
             std::fprintf(stderr, "bench_relpose: conflicts: %s's clean halves: %zu regions, %.2f %% of the map flagged\n",
                          source.name.c_str(), clean.regions.size(), 100.0 * clean.flagged_share);
+            // The same halves at a relation a little wrong, as a real merge's is:
+            // B moved 0.1 m and turned 0.5 degrees about its centre.
+            const map::CellBounds all = b.bounds();
+            const double cx = 0.5 * (all.min_x + all.max_x) * b.cell_size_m(), cy = 0.5 * (all.min_y + all.max_y) * b.cell_size_m();
+            const Pose2 about(cx, cy, 0.0), off = about * Pose2(0.0707, 0.0707, 0.5 * M_PI / 180) * about.inverse();
+            const flock::ConflictReport slightly =
+                flock::detect_conflicts(a, flock::transform_map(b, off, b.cell_size_m()), cc);
+            std::fprintf(stderr, "bench_relpose: conflicts: %s's clean halves 0.1 m and 0.5 deg off: %zu regions, %.2f %% flagged\n",
+                         source.name.c_str(), slightly.regions.size(), 100.0 * slightly.flagged_share);
           }
           ++cleans;
           const map::CellBounds bounds = b.bounds();
