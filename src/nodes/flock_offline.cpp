@@ -39,7 +39,8 @@ constexpr const char* kUsage =
     "  list of as_recorded, odom_noise, drop_half, beams_third, range20, start_middle\n"
     "       flock offline --scenario SCENARIO.yaml --out DIR [--seed N]\n"
     "  a flock: N agents from bags or parts of them, with a rendezvous schedule; writes\n"
-    "  DIR/<agent>/{trajectory.tum,map.*}, DIR/merged/{map.*,trajectory.tum}, DIR/merge_reports.json\n";
+    "  DIR/<agent>/{trajectory.tum,map.*}, DIR/merged/{map.*,trajectory.tum}, DIR/merge_reports.json\n"
+    "  DIR is replaced when the run succeeds, and only when it is new, empty or an earlier result\n";
 
 constexpr long long kMaxInt = std::numeric_limits<long long>::max();
 

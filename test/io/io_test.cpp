@@ -221,5 +221,48 @@ TEST(StagedFolder, ReplacesTheFolderOnlyOnCommit) {
   EXPECT_THROW(StagedFolder(parent + "/file"), std::runtime_error);
 }
 
+TEST(StagedFolder, RefusesAFolderThatIsNotAnEarlierResult) {
+  namespace fs = std::filesystem;
+  const std::string parent = temp_dir() + "/staged_refuse";
+  // Someone's folder (`--out ~`): refused before the run, left as it was.
+  const std::string work = parent + "/work";
+  fs::create_directories(work + "/src");
+  write_file(work + "/notes.txt", "mine");
+  const std::string error = error_of([&] { StagedFolder staged(work); });
+  EXPECT_NE(error.find("'" + work + "'"), std::string::npos) << error;
+  EXPECT_NE(error.find("not replacing it"), std::string::npos) << error;
+  EXPECT_EQ(read_file(work + "/notes.txt"), "mine");
+  EXPECT_TRUE(fs::is_directory(work + "/src"));
+  int entries = 0;
+  for (const auto& entry : fs::directory_iterator(parent)) entries += entry.path().filename() != "work";
+  EXPECT_EQ(entries, 0);  // no staging folder left behind
+  // Filled with someone's files while the run went on: the commit refuses too.
+  const std::string late = parent + "/late";
+  {
+    StagedFolder staged(late);
+    write_file(staged.path() + "/summary.json", "{}");
+    fs::create_directories(late);
+    write_file(late + "/notes.txt", "mine");
+    EXPECT_THROW(staged.commit(), std::runtime_error);
+  }
+  EXPECT_EQ(read_file(late + "/notes.txt"), "mine");
+  EXPECT_FALSE(fs::exists(late + "/summary.json"));
+  // A result without the marker (a version before it, or anyone's
+  // summary.json) is refused; an empty folder and a result are replaced.
+  const std::string old = parent + "/old";
+  fs::create_directories(old);
+  write_file(old + "/summary.json", "{}");
+  EXPECT_THROW(StagedFolder{old}, std::runtime_error);
+  const std::string empty = parent + "/empty";
+  fs::create_directories(empty);
+  for (const char* content : {"first", "second"}) {
+    StagedFolder staged(empty);
+    write_file(staged.path() + "/trajectory.tum", content);
+    staged.commit();
+    EXPECT_EQ(read_file(empty + "/trajectory.tum"), content);
+    EXPECT_TRUE(fs::exists(empty + "/" + StagedFolder::kMarker));
+  }
+}
+
 }  // namespace
 }  // namespace flock_slam::io
