@@ -29,14 +29,31 @@ PreparedObservation::PreparedObservation(const Masses& m)
   // cells near the robot, crossed by every scan's beams).
   TbmCell cell;
   constexpr int kMaxIterations = 1 << 16;
+  chain.push_back({cell.occupied_, cell.empty_, cell.probability_});
   for (int i = 0; i < kMaxIterations; ++i) {
     const std::uint16_t o = cell.raw_occupied(), e = cell.raw_empty();
     cell.combine_prepared(*this);
     if (cell.raw_occupied() == o && cell.raw_empty() == e) {
       settled_occupied = o;
       settled_empty = e;
-      return;
+      break;
     }
+    chain.push_back({cell.occupied_, cell.empty_, cell.probability_});
+  }
+  // Every state but the last has its successor on the chain; index those by
+  // their empty mass, where it names one state alone.
+  constexpr std::uint16_t kShared = 0xFFFF;
+  if (chain.size() < 2 || chain.size() >= kShared) {
+    chain.clear();
+    return;
+  }
+  chain_by_empty.assign(65536, 0);
+  for (std::size_t i = 0; i + 1 < chain.size(); ++i) {
+    std::uint16_t& at = chain_by_empty[chain[i].empty];
+    at = at == 0 ? static_cast<std::uint16_t>(i + 1) : kShared;
+  }
+  for (std::uint16_t& at : chain_by_empty) {
+    if (at == kShared) at = 0;
   }
 }
 

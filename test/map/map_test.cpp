@@ -123,6 +123,51 @@ TEST(Tbm, PreparedObservationCombinesAsDempstersRule) {
   }
 }
 
+// A cell on the prepared observation's chain from unknown takes its next
+// state from the chain: bit for bit what the arithmetic gives, along the
+// whole way to the settled state and in any mix with other observations
+// (hits and blur knock a cell off the chain; the arithmetic takes over).
+TEST(Tbm, PreparedChainIsTheArithmeticBitForBit) {
+  std::mt19937 rng(5);
+  for (const Masses& obs : {Masses::from_probability(0.01, 0.003), Masses::from_probability(0.01, 0.0015),
+                            Masses{0.2, 0.5, 0.3}}) {
+    const PreparedObservation prepared(obs);
+    ASSERT_GE(prepared.chain.size(), 10u);
+    ASSERT_EQ(prepared.chain_by_empty.size(), 65536u);
+    TbmCell table, computed;
+    for (std::size_t k = 0; k + 1 < prepared.chain.size() + 3; ++k) {
+      table.observe(prepared);
+      computed.observe_computed(prepared);
+      ASSERT_EQ(table.raw_occupied(), computed.raw_occupied()) << k;
+      ASSERT_EQ(table.raw_empty(), computed.raw_empty()) << k;
+      ASSERT_EQ(table.raw_probability(), computed.raw_probability()) << k;
+    }
+    EXPECT_EQ(table.raw_occupied(), prepared.settled_occupied);
+    EXPECT_EQ(table.raw_empty(), prepared.settled_empty);
+    std::uniform_int_distribution<int> pick(0, 9);
+    for (int run = 0; run < 200; ++run) {
+      TbmCell a, b;
+      for (int k = 0; k < 400; ++k) {
+        const int what = pick(rng);
+        if (what == 0) {  // a hit
+          a.observe(Masses::from_probability(0.95, 0.04));
+          b.observe(Masses::from_probability(0.95, 0.04));
+        } else if (what == 1) {  // a state anywhere
+          const Masses m = random_masses(&rng);
+          a.set(m);
+          b.set(m);
+        } else {
+          a.observe(prepared);
+          b.observe_computed(prepared);
+        }
+        ASSERT_EQ(a.raw_occupied(), b.raw_occupied());
+        ASSERT_EQ(a.raw_empty(), b.raw_empty());
+        ASSERT_EQ(a.raw_probability(), b.raw_probability());
+      }
+    }
+  }
+}
+
 TEST(Bayes, RunningMean) {
   BayesCell cell;
   EXPECT_FALSE(cell.known());

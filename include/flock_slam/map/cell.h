@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace flock_slam::map {
 
@@ -48,6 +49,19 @@ struct PreparedObservation {
   // cell; -1 when the fixed-point iteration does not settle.
   std::int32_t settled_occupied = -1;
   std::int32_t settled_empty = -1;
+  // The TBM cell's states on the way there from unknown (a cell that has
+  // only ever had this observation: free space): chain[i + 1] is what
+  // combining chain[i] gives, each state as the arithmetic leaves it.
+  // chain_by_empty[e] is 1 + the position of the chain's state with empty
+  // mass e, when exactly one state that has a successor has it (0: none, or
+  // not one), so that a cell on the way takes its next state from the table.
+  struct State {
+    std::uint16_t occupied = 0;
+    std::uint16_t empty = 0;
+    std::uint16_t probability = 32768;
+  };
+  std::vector<State> chain;
+  std::vector<std::uint16_t> chain_by_empty;
 
   explicit PreparedObservation(const Masses& m);
 };
@@ -72,7 +86,25 @@ class TbmCell {
   // The same combination (to rounding in the last bit of a double, far
   // below the 16-bit storage), without recomputing the cell when it is
   // already saturated by the observation.
+  // A cell on the observation's chain from unknown (free space seen before
+  // only as free) takes its next state from the chain: the same bits as the
+  // arithmetic, which made the chain.
   void observe(const PreparedObservation& observation) {
+    if (occupied_ == observation.settled_occupied && empty_ == observation.settled_empty) return;
+    if (!observation.chain_by_empty.empty()) {
+      const std::uint16_t at = observation.chain_by_empty[empty_];
+      if (at != 0 && observation.chain[at - 1u].occupied == occupied_) {
+        const PreparedObservation::State& next = observation.chain[at];
+        occupied_ = next.occupied;
+        empty_ = next.empty;
+        probability_ = next.probability;
+        return;
+      }
+    }
+    combine_prepared(observation);
+  }
+  // The same combination worked out, never from the chain (for tests).
+  void observe_computed(const PreparedObservation& observation) {
     if (occupied_ == observation.settled_occupied && empty_ == observation.settled_empty) return;
     combine_prepared(observation);
   }

@@ -32,12 +32,34 @@ constexpr double kRawProbabilityScale = 1.0 / 65535.0;
 // (x, y+1), (x+1, y+1) into r, read from one tile when the block lies in
 // one (15 times in 16); false when that tile was never written (four
 // unknown cells, r left unset).
+// The last tile looked up, for the next point: a scan's consecutive points
+// mostly fall in one tile, so they skip the directory.
+template <typename Cell>
+struct TileMemo {
+  int tx = 0, ty = 0;
+  bool valid = false;
+  const typename map::GridMap<Cell>::Tile* tile = nullptr;
+};
+
 template <typename Cell, typename Int>
-inline bool read_block(const typename map::GridMap<Cell>::Reader& grid, int x, int y, Int r[4]) {
+inline bool read_block(const typename map::GridMap<Cell>::Reader& grid, int x, int y, Int r[4],
+                       TileMemo<Cell>* memo = nullptr) {
   using Grid = map::GridMap<Cell>;
   constexpr int kMask = Grid::kTileSize - 1;
   if ((x & kMask) != kMask && (y & kMask) != kMask) {
-    const typename Grid::Tile* tile = grid.tile_of(x, y);
+    const typename Grid::Tile* tile;
+    if (memo) {
+      const int tx = x >> Grid::kTileBits, ty = y >> Grid::kTileBits;
+      if (!memo->valid || tx != memo->tx || ty != memo->ty) {
+        memo->tile = grid.tile_of(x, y);
+        memo->tx = tx;
+        memo->ty = ty;
+        memo->valid = true;
+      }
+      tile = memo->tile;
+    } else {
+      tile = grid.tile_of(x, y);
+    }
     if (!tile) return false;
     const Cell* base = &tile->cells[((y & kMask) << Grid::kTileBits) | (x & kMask)];
     r[0] = base[0].raw_probability();
@@ -95,6 +117,7 @@ double score_if_above(const map::GridMap<Cell>& map, const ScanPoints& points, c
     const double most = 65535.0 * (kSub * kSub);
     const double slack = 1e-6 * points.weight_sum;
     double done = 0.0;  // the weight of the points summed so far
+    TileMemo<Cell> memo;
     constexpr std::size_t kCheckEvery = 8;
     for (std::size_t i = 0; i < n;) {
       const std::size_t end = std::min(n, i + kCheckEvery);
@@ -107,7 +130,7 @@ double score_if_above(const map::GridMap<Cell>& map, const ScanPoints& points, c
         const double wi = w[i];
         done += wi;
         std::int64_t r[4];
-        if (!read_block<Cell>(grid, ix, iy, r)) {
+        if (!read_block<Cell>(grid, ix, iy, r, &memo)) {
           sum += wi * (grid.default_cell().raw_probability() * (kSub * kSub));
           continue;
         }
