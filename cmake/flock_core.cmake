@@ -18,6 +18,7 @@ set(FLOCK_CORE_SOURCES
   src/matching/branch_and_bound_matcher.cpp
   src/flock/relative_pose.cpp
   src/flock/map_merge.cpp
+  src/flock/peer_layers.cpp
   src/flock/conflict.cpp
   src/flock/place_recognition.cpp
   src/flock/rendezvous.cpp

@@ -16,6 +16,7 @@
 #include <utility>
 
 #include "flock_slam/common/cpu_time.h"
+#include "flock_slam/flock/peer_layers.h"
 #include "flock_slam/io/config_reader.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/paths.h"
@@ -63,6 +64,7 @@ struct AgentState {
   std::vector<Step> steps;  // in clock order
   std::size_t next = 0;
   std::unique_ptr<slam::Agent> agent;
+  std::unique_ptr<PeerLayers> layers;  // the peers' maps it merged, kept apart (merge.layers)
   std::unique_ptr<Exchange> exchange;
   io::Trajectory trajectory;  // bag stamps
   const slam::ScanRecord* last = nullptr;
@@ -379,7 +381,7 @@ class Run {
     const geometry::LaserScan& scan = a.places.own_scans[static_cast<std::size_t>(k.peer_place)];
     ++c.places.verifications;
     const double start = common::thread_cpu_ms();
-    const TbmGrid peer_map = copy_map(*std::as_const(*a.agent).tbm_map());
+    const TbmGrid peer_map = map_for(a, c.part.name);
     const std::size_t request = map::encoded_size(peer_map) + scan.beams.size() * 4 + 64;
     c.places.request_bytes += request;
     const TbmGrid& own = *std::as_const(*c.agent).tbm_map();
@@ -432,12 +434,12 @@ class Run {
     std::size_t bytes = request;
     if (alignment.accepted) {
       const CellRegions conflicts = config.detect_conflicts ? alignment.conflicts.cells() : CellRegions();
-      const TbmGrid before = copy_map(own);
+      TbmGrid before = map_for(c, a.part.name);
       bytes += map::encoded_size(before);
-      stats = merge_maps(c.agent->tbm_map(), peer_map, alignment.peer_map_in_this_map, config.merge, conflicts);
+      stats = merge_into(c, a.part.name, copy_map(peer_map), alignment.peer_map_in_this_map, conflicts, {});
       if (scenario_.merge_both) {
-        const MergeStats back = merge_maps(a.agent->tbm_map(), before, alignment.peer_map_in_this_map.inverse(),
-                                           config.merge, {}, conflicts);
+        const MergeStats back =
+            merge_into(a, c.part.name, std::move(before), alignment.peer_map_in_this_map.inverse(), {}, conflicts);
         stats.cpu_ms += back.cpu_ms;
         r["merged_by_" + a.part.name] = true;
       }
@@ -514,7 +516,7 @@ class Run {
     if (!a.last) {
       offer.note = "no map yet";
     } else {
-      offer.map = std::make_shared<const TbmGrid>(copy_map(*std::as_const(*a.agent).tbm_map()));
+      offer.map = std::make_shared<const TbmGrid>(map_for(a, action.peer));
       offer.scan = std::make_shared<const geometry::LaserScan>(a.last->scan);
       offer.pose = a.agent->pose();
       offer.recent = std::make_shared<const std::vector<geometry::Point2>>(a.recent->view(offer.pose));
@@ -561,13 +563,13 @@ class Run {
       bytes = map::encoded_size(*offer.map) + offer.scan->beams.size() * 4 + 64 +
               (offer.recent ? offer.recent->size() * 8 : 0);
       if (alignment.accepted) {
-        bytes += map::encoded_size(own);
         reply.conflicts = alignment.conflicts.cells();
-        reply.map = std::make_shared<const TbmGrid>(copy_map(own));  // the peer merges this map as it was before
+        // The peer merges this map as it was before (without the peer's own evidence, with layers).
+        reply.map = std::make_shared<const TbmGrid>(map_for(b, offer.from));
+        bytes += map::encoded_size(*reply.map);
         reply.pose = alignment.peer_map_in_this_map;
         reply.accepted = true;
-        merged = merge_maps(b.agent->tbm_map(), *offer.map, alignment.peer_map_in_this_map, scenario_.flock.merge,
-                            reply.conflicts);
+        merged = merge_into(b, offer.from, copy_map(*offer.map), alignment.peer_map_in_this_map, reply.conflicts, {});
         link(*a, b, alignment.peer_map_in_this_map);
         merged_pairs_.insert(pair_of(a->part.name, b.part.name));
       }
@@ -588,8 +590,7 @@ class Run {
   void merge_reply(AgentState& a, const Message& reply, Instant now) {
     bool merged = false;
     if (reply.accepted && scenario_.merge_both) {
-      const MergeStats stats =
-          merge_maps(a.agent->tbm_map(), *reply.map, reply.pose.inverse(), scenario_.flock.merge, {}, reply.conflicts);
+      const MergeStats stats = merge_into(a, reply.from, copy_map(*reply.map), reply.pose.inverse(), {}, reply.conflicts);
       merged = true;
       if (reply.report < reports_.size()) {
         json& r = reports_[reply.report];
@@ -617,6 +618,28 @@ class Run {
         }
       }
     }
+  }
+
+  // What `a` sends `peer` (an offer, a reply, a place's map): its map, or
+  // with layers its own map and every other peer's over it.
+  TbmGrid map_for(const AgentState& a, const std::string& peer) const {
+    if (scenario_.flock.merge.layers && !a.layers->empty()) return a.layers->offer_for(peer);
+    return copy_map(*std::as_const(*a.agent).tbm_map());
+  }
+
+  // `peer`'s map merged into `a`'s: as a layer (merge.layers: it replaces
+  // the peer's earlier one), or fused into the map for good.
+  MergeStats merge_into(AgentState& a, const std::string& peer, TbmGrid map, const Pose2& peer_map_in_a_map,
+                        const CellRegions& conflicts_in_a, const CellRegions& conflicts_in_peer) {
+    if (!scenario_.flock.merge.layers) {
+      return merge_maps(a.agent->tbm_map(), map, peer_map_in_a_map, scenario_.flock.merge, conflicts_in_a,
+                        conflicts_in_peer);
+    }
+    const double start = common::thread_cpu_ms();
+    a.layers->attach(a.agent.get());
+    MergeStats stats = a.layers->merge(peer, std::move(map), peer_map_in_a_map, conflicts_in_a, conflicts_in_peer);
+    stats.cpu_ms = common::thread_cpu_ms() - start;  // the whole composition
+    return stats;
   }
 
   static json report_base(Instant now, const std::string& sender, const std::string& computing, Source source) {
@@ -832,6 +855,7 @@ FlockRunSummary run_flock_scenario(const FlockScenario& scenario, const ScanSour
   for (std::size_t k = 0; k < scenario.agents.size(); ++k) {
     agents.push_back(load_agent(scenario.agents[k], scenario.slam, open, k, seed));
     agents.back().recent = std::make_unique<RecentScans>(scenario.flock.relative_pose);
+    agents.back().layers = std::make_unique<PeerLayers>(scenario.flock.merge);
   }
   Run run(scenario, std::move(agents));
   run.schedule();

@@ -163,11 +163,11 @@ flock_slam::FlockExchange make_offer(FlockMapOwner* owner, const FlockNodeParams
   offer.to_agent = peer;
   offer.session = session;
   FlockMapOwner::Snapshot own;
-  if (!owner->snapshot(&own)) {
+  if (!owner->snapshot(&own, peer)) {
     offer.note = "no map yet";
     return offer;
   }
-  offer.map = to_map_msg(*own.map, params.agent_id, own.map_version, params.map_frame, own.scan_msg.header.stamp);
+  offer.map = to_map_msg(own.to_send(), params.agent_id, own.map_version, params.map_frame, own.scan_msg.header.stamp);
   offer.scan.agent_id = params.agent_id;
   offer.scan.seq = own.map_version;
   offer.scan.scan = own.scan_msg;
@@ -238,7 +238,7 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   flock::Alignment alignment;
   if (!offer->note.empty()) {
     report.reason = "peer '" + peer + "' sent no map: " + offer->note;
-  } else if (!owner->snapshot(&own)) {
+  } else if (!owner->snapshot(&own, peer)) {
     report.reason = "no map yet here: nothing merged";
   } else {
     try {
@@ -263,10 +263,7 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   reply.session = offer->session;
   if (alignment.accepted) {
     const flock::CellRegions conflicts = alignment.conflicts.cells();
-    flock::MergeStats stats;
-    owner->change_map([&](flock::TbmGrid* map) {
-      stats = flock::merge_maps(map, theirs->map, alignment.peer_map_in_this_map, params.flock.merge, conflicts);
-    });
+    const flock::MergeStats stats = owner->merge_peer(peer, theirs->map, alignment.peer_map_in_this_map, conflicts, {});
     report.excluded_fraction = excluded_fraction(stats);
     report.merge_ms = stats.cpu_ms;
     report.accepted = true;
@@ -280,8 +277,9 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
     t.child_frame_id = me_parent ? peer_frame : params.map_frame;
     t.transform = to_transform(me_parent ? alignment.peer_map_in_this_map : alignment.peer_map_in_this_map.inverse());
     out.tf = t;
-    // The peer merges this map as it was before: the same evidence both ways.
-    reply.map = to_map_msg(*own.map, me, own.map_version, params.map_frame, report.header.stamp);
+    // The peer merges this map as it was before: the same evidence both ways
+    // (with layers, without the peer's own).
+    reply.map = to_map_msg(own.to_send(), me, own.map_version, params.map_frame, report.header.stamp);
     for (const map::CellBounds& box : conflicts.boxes) {
       reply.conflict_boxes.insert(reply.conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
     }
@@ -316,10 +314,8 @@ Answer take_reply(const flock_slam::FlockExchange& reply_msg, FlockMapOwner* own
   } else {
     try {
       const PeerReply decoded = decode_reply(*reply, peer_limits);
-      flock::MergeStats stats;
-      owner->change_map([&](flock::TbmGrid* map) {
-        stats = flock::merge_maps(map, decoded.map, decoded.peer_in_this_map, params.flock.merge, {}, decoded.conflicts);
-      });
+      const flock::MergeStats stats =
+          owner->merge_peer(peer, decoded.map, decoded.peer_in_this_map, {}, decoded.conflicts);
       report.excluded_fraction = excluded_fraction(stats);
       report.merge_ms = stats.cpu_ms;
       report.accepted = true;

@@ -18,6 +18,7 @@
 
 #include "flock_slam/MapSaved.h"
 #include "flock_slam/NodeStatistics.h"
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/map/map_file.h"
@@ -109,6 +110,8 @@ SlamNode::SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   if (!flock_params.agent_id.empty()) {
     if (!agent_->has_tbm_map()) throw std::runtime_error("~agent_id is set: the flock needs cell_model: tbm");
     recent_ = std::make_unique<flock::RecentScans>(flock_params.flock.relative_pose);
+    merge_config_ = flock_params.flock.merge;
+    layers_ = std::make_unique<flock::PeerLayers>(merge_config_);
     flock_ = std::make_unique<MultiAgentHandler>(nh_, private_nh_, flock_params, this, config.cell_size_m);
   }
   map_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("map", 1, true);
@@ -488,11 +491,12 @@ void SlamNode::hold_scans_after(double stamp_s, double max_s) {
   queue_cv_.notify_all();
 }
 
-bool SlamNode::snapshot(Snapshot* out) {
+bool SlamNode::snapshot(Snapshot* out, const std::string& peer) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
   if (!last_scan_ || !map || map->bounds().empty()) return false;
   out->map.emplace(flock::copy_map(*map));
+  if (layers_ && merge_config_.layers && !layers_->empty()) out->sent.emplace(layers_->offer_for(peer));
   out->scan_msg = *last_scan_;
   out->mount = last_mount_;
   out->pose = last_pose_;
@@ -509,15 +513,29 @@ bool SlamNode::state(geometry::Pose2* pose, std::uint32_t* map_version) {
   return map && !map->bounds().empty();
 }
 
-void SlamNode::change_map(const std::function<void(flock::TbmGrid*)>& change) {
+flock::MergeStats SlamNode::merge_peer(const std::string& peer, const flock::TbmGrid& map,
+                                       const geometry::Pose2& peer_map_in_this_map,
+                                       const flock::CellRegions& conflicts_in_this,
+                                       const flock::CellRegions& conflicts_in_peer) {
+  flock::MergeStats stats;
   {
     std::lock_guard<std::mutex> lock(agent_mutex_);
-    change(agent_->tbm_map());
+    if (!layers_) layers_ = std::make_unique<flock::PeerLayers>(merge_config_);
+    if (merge_config_.layers) {
+      const double start = common::thread_cpu_ms();
+      layers_->attach(agent_.get());
+      stats = layers_->merge(peer, flock::copy_map(map), peer_map_in_this_map, conflicts_in_this, conflicts_in_peer);
+      stats.cpu_ms = common::thread_cpu_ms() - start;  // the whole composition
+    } else {
+      stats = flock::merge_maps(agent_->tbm_map(), map, peer_map_in_this_map, merge_config_, conflicts_in_this,
+                                conflicts_in_peer);
+    }
     map_dirty_ = true;
     ++map_version_;
   }
   // A merge is the biggest change a map sees: on disk at once.
   if (!params_.autosave_prefix.empty()) autosave(false);
+  return stats;
 }
 
 void SlamNode::publish_tf(const ros::TimerEvent&) {
@@ -671,6 +689,7 @@ bool SlamNode::save_map(flock_slam::SaveMap::Request& request, flock_slam::SaveM
 bool SlamNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& response) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   agent_->reset();
+  if (layers_) layers_ = std::make_unique<flock::PeerLayers>(merge_config_);  // the new map has no peers yet
   last_scan_.reset();
   if (recent_) recent_->clear();
   ++map_version_;

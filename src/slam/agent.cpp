@@ -120,7 +120,7 @@ class GridAgent : public Agent {
       initialized_ = true;
       pose_ = Pose2();
       last_update_pose_ = pose_;
-      map::add_scan(&map_, scan, pose_, config_.map_update);
+      add_to_maps(scan, pose_);
       advance(scan.stamp_ns, pose_, odom);
       if (loop_) {
         loop_->add_pose(scan.stamp_ns, pose_);
@@ -206,7 +206,7 @@ class GridAgent : public Agent {
     const Pose2 moved = last_update_pose_.between(pose_);
     if (moved.translation_norm() >= config_.min_update_travel_m ||
         std::abs(moved.theta()) >= config_.min_update_rotation_rad) {
-      map::add_scan(&map_, scan, pose_, config_.map_update);
+      add_to_maps(scan, pose_);
       last_update_pose_ = pose_;
       result.map_updated = true;
       if (loop_) loop_->add_map_scan(scan, pose_);
@@ -255,6 +255,8 @@ class GridAgent : public Agent {
     make_global_layer();
     stats_ = GlobalStats();
     foreign_map_ = false;
+    own_.reset();  // the owner sets its layers again (a reset agent starts a new map frame)
+    compose_ = nullptr;
   }
 
   io::MapImage occupancy_image() const override {
@@ -334,8 +336,41 @@ class GridAgent : public Agent {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) return &map_;
     return nullptr;
   }
+  const map::GridMap<map::TbmCell>* own_tbm_map() const override {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) return own_ ? &*own_ : &map_;
+    return nullptr;
+  }
+  void set_compose(Compose compose) override {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) {
+      if (!own_) own_.emplace(copy_of(map_));
+      compose_ = std::move(compose);
+      recompose();
+    } else {
+      throw std::logic_error("the peers' layers need cell_model: tbm");
+    }
+  }
+  void recompose() override {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) {
+      if (!own_) return;
+      map_ = copy_of(*own_);
+      if (compose_) compose_(&map_);
+    }
+  }
 
  private:
+  static map::GridMap<Cell> copy_of(const map::GridMap<Cell>& from) {
+    map::GridMap<Cell> out(from.cell_size_m());
+    from.for_each_tile([&](int tx, int ty, const typename map::GridMap<Cell>::Tile& tile) { out.mutable_tile(tx, ty) = tile; });
+    return out;
+  }
+
+  // A map scan into this agent's own evidence, and into the composed map
+  // when there is one apart from it.
+  void add_to_maps(const geometry::LaserScan& scan, const Pose2& pose) {
+    map::add_scan(&map_, scan, pose, config_.map_update);
+    if (own_) map::add_scan(&*own_, scan, pose, config_.map_update);
+  }
+
   void make_global_layer() {
     loop_.reset();
     map_scan_odom_.clear();
@@ -386,10 +421,12 @@ class GridAgent : public Agent {
     if (odometry_alternative_) odometry_alternative_ = move * *odometry_alternative_;
     if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_) return;
     const double start = common::thread_cpu_ms();
-    map_.clear();
-    loop_->for_each_map_scan([this](const geometry::LaserScan& scan, const Pose2& pose) {
-      map::add_scan(&map_, scan, pose, config_.map_update);
+    map::GridMap<Cell>& own = own_ ? *own_ : map_;
+    own.clear();
+    loop_->for_each_map_scan([&own, this](const geometry::LaserScan& scan, const Pose2& pose) {
+      map::add_scan(&own, scan, pose, config_.map_update);
     });
+    if (own_) recompose();
     stats_.rerender_cpu_ms += common::thread_cpu_ms() - start;
     ++stats_.rerenders;
     result->map_rerendered = true;
@@ -459,6 +496,8 @@ class GridAgent : public Agent {
   std::unique_ptr<LoopClosure> loop_;  // the global layer; null when loop_closure.enabled is false
   GlobalStats stats_;
   bool foreign_map_ = false;  // the grid holds what the stored scans do not (a resumed or merged map)
+  std::optional<map::GridMap<Cell>> own_;  // with a compose: this agent's own evidence (map_ is composed from it)
+  Compose compose_;
 };
 
 }  // namespace

@@ -11,11 +11,13 @@
 #include "../test_util.h"
 #include "flock_slam/flock/conflict.h"
 #include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/peer_layers.h"
 #include "flock_slam/flock/place_recognition.h"
 #include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/flock/rendezvous.h"
 #include "flock_slam/map/scan_update.h"
 #include "flock_slam/sim/world.h"
+#include "flock_slam/slam/agent.h"
 
 namespace flock_slam::flock {
 namespace {
@@ -437,6 +439,66 @@ TEST(MapMerge, RulesAndExcludedRegions) {
 
 // A region of one map displaced by 0.6 m (a wrong match never fixed): the
 // detector finds it and the merge leaves it out.
+// The number of cells whose 16-bit masses differ between two grids.
+int cells_differing(const TbmGrid& a, const TbmGrid& b) {
+  map::CellBounds box = a.bounds();
+  const map::CellBounds other = b.bounds();
+  box.min_x = std::min(box.min_x, other.min_x), box.min_y = std::min(box.min_y, other.min_y);
+  box.max_x = std::max(box.max_x, other.max_x), box.max_y = std::max(box.max_y, other.max_y);
+  int differ = 0;
+  for (int y = box.min_y; y <= box.max_y; ++y) {
+    for (int x = box.min_x; x <= box.max_x; ++x) {
+      differ += a.at(x, y).raw_occupied() != b.at(x, y).raw_occupied() || a.at(x, y).raw_empty() != b.at(x, y).raw_empty();
+    }
+  }
+  return differ;
+}
+
+// The peers' maps kept as layers: a peer met again replaces its layer (its
+// evidence counts once; fused twice it counts twice), the agent's own map
+// stays its own, what it sends a peer leaves that peer's layer out, and a
+// layer follows its anchor scan when the agent's poses move.
+TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
+  slam::SlamConfig config;
+  config.seed = 3;
+  std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
+  common::Random random(5);
+  geometry::StampNs stamp = 1'000'000'000;
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 12, 0}}, 0.3)) {
+    geometry::LaserScan s = scan(p, &random);
+    s.stamp_ns = stamp += 200'000'000;
+    agent->process(s, p);
+  }
+  const TbmGrid own = copy_map(*agent->tbm_map());
+  PeerLayers layers;
+  layers.attach(agent.get());
+  const MergeStats first = layers.merge("b", copy_map(map_b_), b_frame_);
+  EXPECT_GT(first.cells_added, 1000u);
+  const TbmGrid once = copy_map(*agent->tbm_map());
+  EXPECT_GT(cells_differing(once, own), 1000);
+  EXPECT_EQ(cells_differing(*agent->own_tbm_map(), own), 0) << "the agent's own map holds its own evidence only";
+  layers.merge("b", copy_map(map_b_), b_frame_);
+  EXPECT_EQ(cells_differing(*agent->tbm_map(), once), 0) << "met again: replaced, not fused again";
+  TbmGrid twice = copy_map(once);
+  merge_maps(&twice, map_b_, b_frame_, MergeConfig());
+  EXPECT_GT(cells_differing(twice, once), 1000) << "fused again, the shared evidence counts twice";
+  // What goes to b: this agent's own evidence; to anyone else: b's too.
+  EXPECT_EQ(cells_differing(layers.offer_for("b"), own), 0);
+  EXPECT_EQ(cells_differing(layers.offer_for("c"), once), 0);
+  // The agent's poses move (as a loop closure moves them): b's layer moves
+  // with the scan it was anchored to.
+  const PeerLayer* b = layers.find("b");
+  ASSERT_NE(b, nullptr);
+  const Pose2 shift(0.5, 0.0, 0.0);
+  TbmGrid moved = copy_map(own), expected = copy_map(own);
+  layers.compose(&moved, {{b->anchor_stamp, shift * b->anchor_pose}});
+  merge_maps(&expected, map_b_, shift * b_frame_, MergeConfig());
+  EXPECT_EQ(cells_differing(moved, expected), 0);
+  layers.detach();
+  agent->recompose();
+  EXPECT_EQ(cells_differing(*agent->tbm_map(), own), 0) << "detached: the agent's own map alone";
+}
+
 TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   const map::CellBounds box{static_cast<int>(4.0 / 0.05), static_cast<int>(11.0 / 0.05), static_cast<int>(10.0 / 0.05),
                             static_cast<int>(16.0 / 0.05)};

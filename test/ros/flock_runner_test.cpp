@@ -189,27 +189,43 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
 // robots start at mirrored poses: "each map's frame where the other's is"
 // fits nearly as well as the truth, at every meeting. The first meeting
 // takes retries; the later ones, with the memory of the first merge, merge
-// at their first attempt, at the true relation; a later meeting ambiguous
-// alone (the third, 0.905, in this run; the second one's is clear, 0.878)
-// is settled by the memory.
+// at their first attempt, at the true relation.
 // (Every meeting's relation is checked: none is the mirror's, 15.5 m off.)
 // Nothing in the simulator moves, so no merge flags a conflict (the first
 // one flagged 10.6 % of the maps when a wall counted as in place only within
 // a cell of the peer's; its region left out changed every later meeting).
+// With the peers' maps kept as layers (merge.layers, the default) the later
+// meetings are clear even alone: fused for good, each meeting counted the
+// evidence both maps already shared again, and a later meeting came out
+// ambiguous alone (the third, 0.905) -- the case the memory settles, checked
+// here with layers off.
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
+  const auto later_firsts_merge = [](const std::vector<Attempt>& attempts) {
+    const std::vector<const Attempt*> firsts = first_attempts(attempts);
+    EXPECT_EQ(firsts.size(), 3u);
+    for (std::size_t k = 1; k < firsts.size(); ++k) {
+      ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
+      EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
+    }
+  };
   const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
   expect_true_relations(with_memory, 3);
   for (const Attempt& a : with_memory) {
     if (a.accepted) EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
   }
-  const std::vector<const Attempt*> firsts = first_attempts(with_memory);
-  ASSERT_EQ(firsts.size(), 3u);
-  for (std::size_t k = 1; k < firsts.size(); ++k) {
-    ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
-    EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
-  }
+  later_firsts_merge(with_memory);
+  const std::vector<Attempt> layers_alone = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
+  expect_true_relations(layers_alone, 3);
+  later_firsts_merge(layers_alone);
+  for (const Attempt& a : layers_alone) EXPECT_FALSE(a.settled_by_memory);
 
-  const std::vector<Attempt> without = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
+  const std::string fused = "merge: {layers: false}\n";
+  const std::vector<Attempt> fused_memory =
+      sim_two_attempts(fused + "relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
+  expect_true_relations(fused_memory, 3);
+  later_firsts_merge(fused_memory);
+  const std::vector<const Attempt*> firsts = first_attempts(fused_memory);
+  const std::vector<Attempt> without = sim_two_attempts(fused + "relative_pose: {hypothesis_tolerance_m: 0}\n", false);
   const std::vector<const Attempt*> alone = first_attempts(without);
   ASSERT_EQ(alone.size(), 3u);
   int settled = 0;

@@ -109,7 +109,7 @@ TEST(TbmMapMsg, BadMapsAreRejectedWithTheirReason) {
 class FakeOwner : public FlockMapOwner {
  public:
   std::vector<geometry::Point2> recent;
-  bool snapshot(Snapshot* out) override {
+  bool snapshot(Snapshot* out, const std::string&) override {
     out->map.emplace(sample_map());
     out->scan_msg.header.frame_id = "laser";
     out->scan_msg.angle_min = -1.5f;
@@ -123,7 +123,10 @@ class FakeOwner : public FlockMapOwner {
     return true;
   }
   bool state(geometry::Pose2*, std::uint32_t*) override { return true; }
-  void change_map(const std::function<void(flock::TbmGrid*)>&) override {}
+  flock::MergeStats merge_peer(const std::string&, const flock::TbmGrid&, const geometry::Pose2&,
+                               const flock::CellRegions&, const flock::CellRegions&) override {
+    return {};
+  }
   void hold_scans_after(double, double) override {}
 };
 

@@ -33,6 +33,9 @@ struct CellRegions {
 struct MergeConfig {
   std::string rule = "dempster";  // dempster | half_sum | cautious (idempotent: nothing counted twice)
   double conflict_weight = 0.0;   // the other map's masses in conflicting regions are discounted to this share (0: left out)
+  // Each peer's map kept apart, its last version composed over this agent's
+  // own map (flock/peer_layers.h); false: fused into the map for good.
+  bool layers = true;
 };
 
 struct MergeStats {

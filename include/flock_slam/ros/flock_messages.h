@@ -64,7 +64,11 @@ PeerReply decode_reply(const flock_slam::FlockExchange& reply, const MapMsgLimit
 class FlockMapOwner {
  public:
   struct Snapshot {
-    std::optional<flock::TbmGrid> map;  // a deep copy
+    std::optional<flock::TbmGrid> map;  // a deep copy: what this agent matches against
+    // What to send the peer the snapshot is for, when it is not `map` (with
+    // merge.layers: this agent's own map and every other peer's layer over it).
+    std::optional<flock::TbmGrid> sent;
+    const flock::TbmGrid& to_send() const { return sent ? *sent : *map; }
     sensor_msgs::LaserScan scan_msg;     // the latest processed scan
     geometry::Pose2 mount;               // the laser in base_link
     geometry::Pose2 pose;                // base_link in the map at that scan
@@ -72,12 +76,17 @@ class FlockMapOwner {
     std::uint32_t map_version = 0;
   };
   virtual ~FlockMapOwner() = default;
-  // False while the agent has no map yet.
-  virtual bool snapshot(Snapshot* out) = 0;
+  // False while the agent has no map yet. `peer`: whom the map is sent to.
+  virtual bool snapshot(Snapshot* out, const std::string& peer) = 0;
   // The latest pose and map version, cheaply (for the heartbeat); false while there is no map.
   virtual bool state(geometry::Pose2* pose, std::uint32_t* map_version) = 0;
-  // Runs `change` on the live map under the agent's lock; the map is then republished.
-  virtual void change_map(const std::function<void(flock::TbmGrid*)>& change) = 0;
+  // `peer`'s map merged into the live one under the agent's lock (as a
+  // layer with merge.layers, flock::PeerLayers, else fused); the map is then
+  // republished.
+  virtual flock::MergeStats merge_peer(const std::string& peer, const flock::TbmGrid& map,
+                                       const geometry::Pose2& peer_map_in_this_map,
+                                       const flock::CellRegions& conflicts_in_this,
+                                       const flock::CellRegions& conflicts_in_peer) = 0;
   // Processes no scan stamped after stamp_s (ROS time, s) for at most max_s
   // (wall), so that a meeting is atomic for the map as in flock offline; NaN
   // releases the hold.

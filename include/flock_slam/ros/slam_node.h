@@ -31,6 +31,7 @@
 #include <thread>
 
 #include "flock_slam/SaveMap.h"
+#include "flock_slam/flock/peer_layers.h"
 #include "flock_slam/ros/multi_agent_handler.h"
 #include "flock_slam/slam/resume_state.h"
 #include "flock_slam/slam/agent.h"
@@ -74,9 +75,11 @@ class SlamNode : public FlockMapOwner {
   SlamNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
   ~SlamNode() override;
 
-  bool snapshot(Snapshot* out) override;
+  bool snapshot(Snapshot* out, const std::string& peer) override;
   bool state(geometry::Pose2* pose, std::uint32_t* map_version) override;
-  void change_map(const std::function<void(flock::TbmGrid*)>& change) override;
+  flock::MergeStats merge_peer(const std::string& peer, const flock::TbmGrid& map,
+                               const geometry::Pose2& peer_map_in_this_map, const flock::CellRegions& conflicts_in_this,
+                               const flock::CellRegions& conflicts_in_peer) override;
   void hold_scans_after(double stamp_s, double max_s) override;
 
   std::size_t dropped() const { return dropped_; }
@@ -158,6 +161,8 @@ class SlamNode : public FlockMapOwner {
   geometry::Pose2 last_pose_;
   geometry::Pose2 last_mount_;  // the laser's mount for last_scan_
   std::unique_ptr<flock::RecentScans> recent_;  // with ~agent_id: the last scans, for the flock's offers
+  flock::MergeConfig merge_config_;
+  std::unique_ptr<flock::PeerLayers> layers_;  // with ~agent_id: the peers' maps merged (under agent_mutex_)
   std::uint32_t map_version_ = 0;  // grows with every map change
   std::unique_ptr<MultiAgentHandler> flock_;  // with ~agent_id; stopped before the agent goes
 };

@@ -8,6 +8,7 @@
 // its corrected pose. ROS-free; flock_offline and flock_slam_node drive it.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -120,6 +121,21 @@ class Agent {
   virtual map::GridMap<map::TbmCell>* tbm_map() { return nullptr; }
   virtual const map::GridMap<map::TbmCell>* tbm_map() const { return nullptr; }
   bool has_tbm_map() const { return tbm_map() != nullptr; }
+
+  // The peers' evidence kept apart (flock/peer_layers.h): `compose` writes
+  // what the peers sent into a copy of this agent's own map. Once it is
+  // set, the agent keeps two grids: its own (what its scans saw, re-rendered
+  // by its loop closures) and the composed one (its own with the peers'
+  // over it), which tbm_map() gives, the matcher uses and the map outputs
+  // show. Every map scan goes into both; the composed one is made again
+  // from the own one by compose() at recompose() (the caller's layers
+  // changed) and after every re-render (a loop closure moved the scans).
+  // For the TBM cell model only (std::logic_error otherwise).
+  using Compose = std::function<void(map::GridMap<map::TbmCell>* composed)>;
+  virtual void set_compose(Compose compose) = 0;
+  virtual void recompose() = 0;
+  // This agent's own evidence (tbm_map() until a compose is set).
+  virtual const map::GridMap<map::TbmCell>* own_tbm_map() const { return tbm_map(); }
 
   void set_filter(std::unique_ptr<ScanFilterHook> filter) { filter_ = std::move(filter); }
 

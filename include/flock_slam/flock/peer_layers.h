@@ -1,0 +1,88 @@
+// The peers' evidence kept apart (issue 19, towards item 2: merges that
+// later corrections can straighten). An agent that merges a peer's map keeps
+// it as a layer: the peer's last map as it came, at the relation the match
+// found, anchored to the scan this agent was at then. The map the agent
+// matches against, publishes and saves is its own map with every layer
+// written over it (slam::Agent::set_compose), composed again
+//   - when a layer changes: a peer met again replaces its layer, so its
+//     evidence counts once, not once per meeting (Dempster's rule is not
+//     idempotent: re-fusing a map that already holds it counts it twice);
+//   - when a loop closure re-renders the agent's own map: the own part
+//     straightens, and each layer follows the correction of its anchor scan.
+// What an agent sends a peer (its offer, or its reply) is its own map with
+// the other peers' layers over it, never the one of that peer: the peer's
+// own evidence does not come back to it. What this does not stop: evidence
+// that reaches an agent by two paths (a third robot met directly and
+// through a peer) counts twice, as every merge did before. ROS-free; the
+// offline flock and flock_slam_node both hold one per agent.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "flock_slam/flock/map_merge.h"
+#include "flock_slam/geometry/pose2.h"
+#include "flock_slam/geometry/time.h"
+#include "flock_slam/slam/agent.h"
+
+namespace flock_slam::flock {
+
+struct PeerLayer {
+  TbmGrid map{0.05};
+  geometry::Pose2 peer_map_in_this_map;  // when it was merged
+  geometry::StampNs anchor_stamp = 0;    // this agent's scan at the merge ...
+  geometry::Pose2 anchor_pose;           // ... and its pose then
+  CellRegions conflicts_in_this;         // cells of this map (at the merge) left out
+  CellRegions conflicts_in_peer;         // cells of the peer's map left out
+};
+
+class PeerLayers {
+ public:
+  explicit PeerLayers(MergeConfig config = {}) : config_(std::move(config)) {}
+  PeerLayers(const PeerLayers&) = delete;
+  PeerLayers& operator=(const PeerLayers&) = delete;
+
+  // Makes `agent` compose its map from its own and these layers (once; the
+  // layers must outlive the agent's use of them, or detach() first).
+  void attach(slam::Agent* agent);
+  void detach();
+
+  // `peer`'s map merged into the attached agent: it replaces what the peer
+  // sent before, and the agent's map is composed again. The anchor is the
+  // agent's last scan. Returns the stats of this layer's merge.
+  MergeStats merge(const std::string& peer, TbmGrid map, const geometry::Pose2& peer_map_in_this_map,
+                   const CellRegions& conflicts_in_this = {}, const CellRegions& conflicts_in_peer = {});
+
+  // Writes every layer but `except`'s into `into`, each at its relation
+  // moved with its anchor scan (`trajectory`: the agent's optimised poses,
+  // stamp-ordered; a stamp not in it leaves the relation as merged).
+  void compose(TbmGrid* into, const std::vector<slam::TimedPose>& trajectory, const std::string& except = "",
+               std::map<std::string, MergeStats>* stats = nullptr) const;
+
+  // What to send `peer`: the attached agent's own map with every other
+  // peer's layer over it (the agent's map as it is, without layers).
+  TbmGrid offer_for(const std::string& peer) const;
+
+  // Where `peer`'s map frame is now in this map (its relation moved with its
+  // anchor); nullopt without a layer of it.
+  std::optional<geometry::Pose2> relation(const std::string& peer) const;
+
+  const PeerLayer* find(const std::string& peer) const {
+    const auto it = layers_.find(peer);
+    return it == layers_.end() ? nullptr : &it->second;
+  }
+  bool empty() const { return layers_.empty(); }
+  std::size_t size() const { return layers_.size(); }
+  const MergeConfig& config() const { return config_; }
+
+ private:
+  geometry::Pose2 moved(const PeerLayer& layer, const std::vector<slam::TimedPose>& trajectory) const;
+
+  MergeConfig config_;
+  std::map<std::string, PeerLayer> layers_;  // by peer, composed in name order
+  slam::Agent* agent_ = nullptr;
+  std::map<std::string, MergeStats>* last_stats_ = nullptr;  // during merge(): where compose puts its stats
+};
+
+}  // namespace flock_slam::flock
