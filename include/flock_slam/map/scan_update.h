@@ -84,7 +84,8 @@ class CellCursor {
   }
 
  private:
-  void enter(int x, int y, int tx, int ty) {
+  // Once per tile a beam enters: kept out of the per-cell loop.
+  [[gnu::noinline]] void enter(int x, int y, int tx, int ty) {
     tile_ = &map_->mutable_tile_of(x, y);
     tile_x_ = tx;
     tile_y_ = ty;
@@ -190,7 +191,10 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
       const double fraction = a + b > 0.0 ? std::clamp(b / (a + b), config.min_hit_fraction, 1.0) : 1.0;
       hit_p = 0.5 + (config.hit_probability - 0.5) * fraction;
     }
-    detail::walk_cells(x0, y0, x1, y1, [&](int ix, int iy, double t_enter, double t_exit, bool last) {
+    // The visitor inlined into the walk, whatever GCC's budget for the unit
+    // that instantiates it: called instead, once per cell, it cost a 1040-beam
+    // scan 20 % more instructions (11.8 against 9.8 M with config/fast.yaml).
+    detail::walk_cells(x0, y0, x1, y1, [&](int ix, int iy, double t_enter, double t_exit, bool last) __attribute__((always_inline)) {
       Cell& cell = cursor.at(ix, iy);
       if (last && hit) {
         cell.observe(Masses::from_probability(hit_p, hit_quality));
