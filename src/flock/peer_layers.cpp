@@ -22,15 +22,22 @@ void PeerLayers::detach() {
 }
 
 MergeStats PeerLayers::merge(const std::string& peer, TbmGrid map, const geometry::Pose2& peer_map_in_this_map,
-                             const CellRegions& conflicts_in_this, const CellRegions& conflicts_in_peer) {
+                             const CellRegions& conflicts_in_this, const CellRegions& conflicts_in_peer,
+                             std::optional<geometry::StampNs> anchor_stamp) {
   if (!agent_) throw std::logic_error("PeerLayers::merge before attach()");
   PeerLayer layer;
   layer.map = std::move(map);
   layer.peer_map_in_this_map = peer_map_in_this_map;
   const std::vector<slam::TimedPose> trajectory = agent_->optimized_trajectory();
   if (!trajectory.empty()) {
-    layer.anchor_stamp = trajectory.back().stamp_ns;
-    layer.anchor_pose = trajectory.back().pose;
+    auto at = trajectory.end() - 1;
+    if (anchor_stamp) {
+      at = std::lower_bound(trajectory.begin(), trajectory.end(), *anchor_stamp,
+                            [](const slam::TimedPose& p, geometry::StampNs s) { return p.stamp_ns < s; });
+      if (at == trajectory.end()) --at;  // after the last scan: the last one
+    }
+    layer.anchor_stamp = at->stamp_ns;
+    layer.anchor_pose = at->pose;
   }
   layer.conflicts_in_this = conflicts_in_this;
   layer.conflicts_in_peer = conflicts_in_peer;

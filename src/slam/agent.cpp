@@ -419,7 +419,11 @@ class GridAgent : public Agent {
     last_update_pose_ = move * last_update_pose_;
     odom_anchor_pose_ = move * odom_anchor_pose_;
     if (odometry_alternative_) odometry_alternative_ = move * *odometry_alternative_;
-    if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_) return;
+    // With the peers' layers over it the map is not re-rendered either: a
+    // layer is one rigid map at one relation, and the own map re-rendered
+    // under it bends away from it (intel, experiment 1 by places: agent a
+    // 1.17 x its single-agent error with re-renders, 1.01 x without).
+    if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_ || own_) return;
     const double start = common::thread_cpu_ms();
     map::GridMap<Cell>& own = own_ ? *own_ : map_;
     own.clear();

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,9 +51,13 @@ class PeerLayers {
 
   // `peer`'s map merged into the attached agent: it replaces what the peer
   // sent before, and the agent's map is composed again. The anchor is the
-  // agent's last scan. Returns the stats of this layer's merge.
+  // scan where the relation was found: the agent's last one (a meeting: the
+  // two are together), or the first at or after `anchor_stamp` (a place of
+  // its map). Returns the
+  // stats of this layer's merge.
   MergeStats merge(const std::string& peer, TbmGrid map, const geometry::Pose2& peer_map_in_this_map,
-                   const CellRegions& conflicts_in_this = {}, const CellRegions& conflicts_in_peer = {});
+                   const CellRegions& conflicts_in_this = {}, const CellRegions& conflicts_in_peer = {},
+                   std::optional<geometry::StampNs> anchor_stamp = std::nullopt);
 
   // Writes every layer but `except`'s into `into`, each at its relation
   // moved with its anchor scan (`trajectory`: the agent's optimised poses,
