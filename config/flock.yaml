@@ -45,8 +45,8 @@ relative_pose:                # branch and bound over the whole window, then a f
 merge:
   rule: dempster              # dempster (TBM combination) | half_sum | cautious (idempotent)
   conflict_weight: 0.0        # the peer's evidence in conflicting regions: 0 left out, else discounted to this share
-  layers: true                # each peer's last map kept apart and composed over this agent's own (a peer met again
-                              # replaces its layer; loop closures re-render the own map under them); false: fused for good
+  layers: true                # each peer's last map kept apart and composed over this agent's own: a peer met again
+                              # replaces its layer instead of being fused a second time; false: fused for good
 
 conflicts:                    # ORB on the two maps' walls, clusters of displaced matches
   enabled: true

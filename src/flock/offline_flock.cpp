@@ -340,8 +340,9 @@ class Run {
       const AgentState& a = agents_[index_.at(k.peer)];
       if (!earlier.count(k.peer)) earlier[k.peer] = verified(c, a);
       const Pose2& at = a.places.own[static_cast<std::size_t>(k.peer_place)].pose;
-      rank.emplace_back(confirmed_by(earlier[k.peer], {k.own_place, k.peer_place, at, k.match.peer_map_in_this_map},
-                                     scenario_.flock.places) >= 0,
+      // (this agent's own place pose does not enter the confirmation)
+      const VerifiedPlace candidate{k.own_place, k.peer_place, at, k.match.peer_map_in_this_map, Pose2()};
+      rank.emplace_back(confirmed_by(earlier[k.peer], candidate, scenario_.flock.places) >= 0,
                         k.match.inliers);
     }
     const auto pick = p.pending.begin() + (std::max_element(rank.begin(), rank.end()) - rank.begin());

@@ -8,7 +8,7 @@
 namespace flock_slam::flock {
 
 void PeerLayers::attach(slam::Agent* agent) {
-  if (agent_ == agent) return;
+  if (agent_ == agent && agent->composing()) return;  // (a reset or resumed agent forgets its compose)
   if (!agent->has_tbm_map()) throw std::invalid_argument("the peers' layers need cell_model: tbm");
   agent_ = agent;
   agent_->set_compose([this](TbmGrid* composed) {
@@ -24,7 +24,7 @@ void PeerLayers::detach() {
 MergeStats PeerLayers::merge(const std::string& peer, TbmGrid map, const geometry::Pose2& peer_map_in_this_map,
                              const CellRegions& conflicts_in_this, const CellRegions& conflicts_in_peer,
                              std::optional<geometry::StampNs> anchor_stamp) {
-  if (!agent_) throw std::logic_error("PeerLayers::merge before attach()");
+  if (!agent_ || !agent_->composing()) throw std::logic_error("PeerLayers::merge before attach()");
   PeerLayer layer;
   layer.map = std::move(map);
   layer.peer_map_in_this_map = peer_map_in_this_map;
@@ -72,12 +72,6 @@ TbmGrid PeerLayers::offer_for(const std::string& peer) const {
   TbmGrid out = copy_map(*agent_->own_tbm_map());
   compose(&out, agent_->optimized_trajectory(), peer);
   return out;
-}
-
-std::optional<geometry::Pose2> PeerLayers::relation(const std::string& peer) const {
-  const auto it = layers_.find(peer);
-  if (it == layers_.end()) return std::nullopt;
-  return agent_ ? moved(it->second, agent_->optimized_trajectory()) : it->second.peer_map_in_this_map;
 }
 
 }  // namespace flock_slam::flock

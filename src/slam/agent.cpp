@@ -349,6 +349,7 @@ class GridAgent : public Agent {
       throw std::logic_error("the peers' layers need cell_model: tbm");
     }
   }
+  bool composing() const override { return own_.has_value() && static_cast<bool>(compose_); }
   void recompose() override {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) {
       if (!own_) return;

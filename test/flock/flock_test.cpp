@@ -600,8 +600,8 @@ TEST_F(TwoAgents, PlacesOfTheSameLoopGiveThePeersMapFrame) {
 TEST(Places, ASecondIndependentPlaceConfirmsAVerifiedOne) {
   const PlaceConfig config;
   const Pose2 relation(3.0, -2.0, 1.0);
-  const std::vector<VerifiedPlace> earlier{{4, 10, Pose2(0, 0, 0), relation}};
-  const auto now = [&](int own, const Pose2& at, const Pose2& r) { return VerifiedPlace{own, 20, at, r}; };
+  const std::vector<VerifiedPlace> earlier{{4, 10, Pose2(0, 0, 0), relation, Pose2()}};
+  const auto now = [&](int own, const Pose2& at, const Pose2& r) { return VerifiedPlace{own, 20, at, r, Pose2()}; };
   EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), relation), config), 0);
   EXPECT_EQ(confirmed_by(earlier, now(5, Pose2(12, 0, 0), Pose2(0.5, 0.0, 0.05) * relation), config), 0)
       << "the two maps' drift between the places";

@@ -211,7 +211,9 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
   const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
   expect_true_relations(with_memory, 3);
   for (const Attempt& a : with_memory) {
-    if (a.accepted) EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
+    if (a.accepted) {
+      EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
+    }
   }
   later_firsts_merge(with_memory);
   const std::vector<Attempt> layers_alone = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);

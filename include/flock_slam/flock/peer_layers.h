@@ -3,12 +3,15 @@
 // it as a layer: the peer's last map as it came, at the relation the match
 // found, anchored to the scan this agent was at then. The map the agent
 // matches against, publishes and saves is its own map with every layer
-// written over it (slam::Agent::set_compose), composed again
-//   - when a layer changes: a peer met again replaces its layer, so its
-//     evidence counts once, not once per meeting (Dempster's rule is not
-//     idempotent: re-fusing a map that already holds it counts it twice);
-//   - when a loop closure re-renders the agent's own map: the own part
-//     straightens, and each layer follows the correction of its anchor scan.
+// written over it (slam::Agent::set_compose), composed again when a layer
+// changes: a peer met again replaces its layer, so its evidence counts once,
+// not once per meeting (Dempster's rule is not idempotent: re-fusing a map
+// that already holds it counts it twice). Each layer is composed at its
+// relation moved as the agent's loop closures moved its anchor scan. The own
+// map is not re-rendered under layers (slam/agent.cpp says why): a layer is
+// one rigid map, and what would let a merged map straighten with later loop
+// closures is the peer's submaps as nodes of this agent's pose graph
+// (issue 19, item 2), for which a layer is the unit a constraint would move.
 // What an agent sends a peer (its offer, or its reply) is its own map with
 // the other peers' layers over it, never the one of that peer: the peer's
 // own evidence does not come back to it. What this does not stop: evidence
@@ -68,10 +71,6 @@ class PeerLayers {
   // What to send `peer`: the attached agent's own map with every other
   // peer's layer over it (the agent's map as it is, without layers).
   TbmGrid offer_for(const std::string& peer) const;
-
-  // Where `peer`'s map frame is now in this map (its relation moved with its
-  // anchor); nullopt without a layer of it.
-  std::optional<geometry::Pose2> relation(const std::string& peer) const;
 
   const PeerLayer* find(const std::string& peer) const {
     const auto it = layers_.find(peer);

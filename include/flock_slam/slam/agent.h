@@ -129,11 +129,13 @@ class Agent {
   // over it), which tbm_map() gives, the matcher uses and the map outputs
   // show. Every map scan goes into both; the composed one is made again
   // from the own one by compose() at recompose() (the caller's layers
-  // changed) and after every re-render (a loop closure moved the scans).
+  // changed). Loop closures then correct poses but re-render neither (a
+  // rigid layer and an own map re-rendered under it bend apart).
   // For the TBM cell model only (std::logic_error otherwise).
   using Compose = std::function<void(map::GridMap<map::TbmCell>* composed)>;
   virtual void set_compose(Compose compose) = 0;
   virtual void recompose() = 0;
+  virtual bool composing() const = 0;  // a compose is set
   // This agent's own evidence (tbm_map() until a compose is set).
   virtual const map::GridMap<map::TbmCell>* own_tbm_map() const { return tbm_map(); }
 
