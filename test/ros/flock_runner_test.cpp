@@ -304,7 +304,9 @@ TEST(FlockRunner, PlacesMergeAgentsThatNeverMeetAndNotAnotherBuilding) {
     EXPECT_EQ(r["source"].as<std::string>(), "place");
     const std::string a = r["agent_a"].as<std::string>(), b = r["agent_b"].as<std::string>();
     const double t = r["time_s"].as<double>();
-    if (last_verification.count(b)) EXPECT_GE(t - last_verification[b], 15.0 - 1e-6) << b << " at " << t << " s";
+    if (last_verification.count(b)) {
+      EXPECT_GE(t - last_verification[b], 15.0 - 1e-6) << b << " at " << t << " s";
+    }
     last_verification[b] = t;
     to_confirm += r["verdict"].as<std::string>() == "to be confirmed";
     if (!r["accepted"].as<bool>()) continue;
