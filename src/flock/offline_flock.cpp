@@ -437,12 +437,10 @@ class Run {
       const CellRegions conflicts = config.detect_conflicts ? alignment.conflicts.cells() : CellRegions();
       TbmGrid before = map_for(c, a.part.name);
       bytes += map::encoded_size(before);
-      // Each layer anchored at its own place: the relation was found there.
-      stats = merge_into(c, a.part.name, copy_map(peer_map), alignment.peer_map_in_this_map, conflicts, {},
-                         c.places.own_stamps[static_cast<std::size_t>(k.own_place)]);
+      stats = merge_into(c, a.part.name, copy_map(peer_map), alignment.peer_map_in_this_map, conflicts, {});
       if (scenario_.merge_both) {
-        const MergeStats back = merge_into(a, c.part.name, std::move(before), alignment.peer_map_in_this_map.inverse(),
-                                           {}, conflicts, a.places.own_stamps[static_cast<std::size_t>(k.peer_place)]);
+        const MergeStats back =
+            merge_into(a, c.part.name, std::move(before), alignment.peer_map_in_this_map.inverse(), {}, conflicts);
         stats.cpu_ms += back.cpu_ms;
         r["merged_by_" + a.part.name] = true;
       }
@@ -633,16 +631,14 @@ class Run {
   // `peer`'s map merged into `a`'s: as a layer (merge.layers: it replaces
   // the peer's earlier one), or fused into the map for good.
   MergeStats merge_into(AgentState& a, const std::string& peer, TbmGrid map, const Pose2& peer_map_in_a_map,
-                        const CellRegions& conflicts_in_a, const CellRegions& conflicts_in_peer,
-                        std::optional<geometry::StampNs> anchor_stamp = std::nullopt) {
+                        const CellRegions& conflicts_in_a, const CellRegions& conflicts_in_peer) {
     if (!scenario_.flock.merge.layers) {
       return merge_maps(a.agent->tbm_map(), map, peer_map_in_a_map, scenario_.flock.merge, conflicts_in_a,
                         conflicts_in_peer);
     }
     const double start = common::thread_cpu_ms();
     a.layers->attach(a.agent.get());
-    MergeStats stats =
-        a.layers->merge(peer, std::move(map), peer_map_in_a_map, conflicts_in_a, conflicts_in_peer, anchor_stamp);
+    MergeStats stats = a.layers->merge(peer, std::move(map), peer_map_in_a_map, conflicts_in_a, conflicts_in_peer);
     stats.cpu_ms = common::thread_cpu_ms() - start;  // the whole composition
     return stats;
   }

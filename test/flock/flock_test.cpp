@@ -456,8 +456,7 @@ int cells_differing(const TbmGrid& a, const TbmGrid& b) {
 
 // The peers' maps kept as layers: a peer met again replaces its layer (its
 // evidence counts once; fused twice it counts twice), the agent's own map
-// stays its own, what it sends a peer leaves that peer's layer out, and a
-// layer follows its anchor scan when the agent's poses move.
+// stays its own, and what it sends a peer leaves that peer's layer out.
 TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
   slam::SlamConfig config;
   config.seed = 3;
@@ -485,18 +484,17 @@ TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
   // What goes to b: this agent's own evidence; to anyone else: b's too.
   EXPECT_EQ(cells_differing(layers.offer_for("b"), own), 0);
   EXPECT_EQ(cells_differing(layers.offer_for("c"), once), 0);
-  // The agent's poses move (as a loop closure moves them): b's layer moves
-  // with the scan it was anchored to.
-  const PeerLayer* b = layers.find("b");
-  ASSERT_NE(b, nullptr);
-  const Pose2 shift(0.5, 0.0, 0.0);
-  TbmGrid moved = copy_map(own), expected = copy_map(own);
-  layers.compose(&moved, {{b->anchor_stamp, shift * b->anchor_pose}});
-  merge_maps(&expected, map_b_, shift * b_frame_, MergeConfig());
-  EXPECT_EQ(cells_differing(moved, expected), 0);
+  ASSERT_NE(layers.find("b"), nullptr);
+  EXPECT_EQ(layers.find("c"), nullptr);
   layers.detach();
   agent->recompose();
   EXPECT_EQ(cells_differing(*agent->tbm_map(), own), 0) << "detached: the agent's own map alone";
+  // Reset, the agent forgets its compose; attached again, it composes.
+  layers.attach(agent.get());
+  agent->reset();
+  EXPECT_FALSE(agent->composing());
+  layers.attach(agent.get());
+  EXPECT_TRUE(agent->composing());
 }
 
 TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
