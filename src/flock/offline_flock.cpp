@@ -621,26 +621,13 @@ class Run {
     }
   }
 
-  // What `a` sends `peer` (an offer, a reply, a place's map): its map, or
-  // with layers its own map and every other peer's over it.
-  TbmGrid map_for(const AgentState& a, const std::string& peer) const {
-    if (scenario_.flock.merge.layers && !a.layers->empty()) return a.layers->offer_for(peer);
-    return copy_map(*std::as_const(*a.agent).tbm_map());
-  }
-
-  // `peer`'s map merged into `a`'s: as a layer (merge.layers: it replaces
-  // the peer's earlier one), or fused into the map for good.
-  MergeStats merge_into(AgentState& a, const std::string& peer, TbmGrid map, const Pose2& peer_map_in_a_map,
-                        const CellRegions& conflicts_in_a, const CellRegions& conflicts_in_peer) {
-    if (!scenario_.flock.merge.layers) {
-      return merge_maps(a.agent->tbm_map(), map, peer_map_in_a_map, scenario_.flock.merge, conflicts_in_a,
-                        conflicts_in_peer);
-    }
-    const double start = common::thread_cpu_ms();
-    a.layers->attach(a.agent.get());
-    MergeStats stats = a.layers->merge(peer, std::move(map), peer_map_in_a_map, conflicts_in_a, conflicts_in_peer);
-    stats.cpu_ms = common::thread_cpu_ms() - start;  // the whole composition
-    return stats;
+  // What `a` sends `peer` (an offer, a reply, a place's map), and a peer's
+  // map merged into `a`'s: flock::PeerLayers decides, as in the node.
+  static TbmGrid map_for(const AgentState& a, const std::string& peer) { return a.layers->map_for(*a.agent, peer); }
+  static MergeStats merge_into(AgentState& a, const std::string& peer, TbmGrid map, const Pose2& peer_map_in_a_map,
+                               const CellRegions& conflicts_in_a, const CellRegions& conflicts_in_peer) {
+    return a.layers->merge_into(a.agent.get(), peer, std::move(map), peer_map_in_a_map, conflicts_in_a,
+                                conflicts_in_peer);
   }
 
   static json report_base(Instant now, const std::string& sender, const std::string& computing, Source source) {

@@ -2,6 +2,7 @@
 
 #include <stdexcept>
 
+#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/flock/rendezvous.h"
 
 namespace flock_slam::flock {
@@ -40,6 +41,24 @@ void PeerLayers::compose(TbmGrid* into, const std::string& except, std::map<std:
         merge_maps(into, layer.map, layer.peer_map_in_this_map, config_, layer.conflicts_in_this, layer.conflicts_in_peer);
     if (stats) (*stats)[peer] = s;
   }
+}
+
+MergeStats PeerLayers::merge_into(slam::Agent* agent, const std::string& peer, TbmGrid map,
+                                  const geometry::Pose2& peer_map_in_this_map, const CellRegions& conflicts_in_this,
+                                  const CellRegions& conflicts_in_peer) {
+  if (!config_.layers) {
+    return merge_maps(agent->tbm_map(), map, peer_map_in_this_map, config_, conflicts_in_this, conflicts_in_peer);
+  }
+  const double start = common::thread_cpu_ms();
+  attach(agent);
+  MergeStats stats = merge(peer, std::move(map), peer_map_in_this_map, conflicts_in_this, conflicts_in_peer);
+  stats.cpu_ms = common::thread_cpu_ms() - start;
+  return stats;
+}
+
+TbmGrid PeerLayers::map_for(const slam::Agent& agent, const std::string& peer) const {
+  if (sends_own_map() && agent_ == &agent) return offer_for(peer);
+  return copy_map(*agent.tbm_map());
 }
 
 TbmGrid PeerLayers::offer_for(const std::string& peer) const {

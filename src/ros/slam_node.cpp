@@ -18,7 +18,6 @@
 
 #include "flock_slam/MapSaved.h"
 #include "flock_slam/NodeStatistics.h"
-#include "flock_slam/common/cpu_time.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/tum.h"
 #include "flock_slam/map/map_file.h"
@@ -496,7 +495,7 @@ bool SlamNode::snapshot(Snapshot* out, const std::string& peer) {
   const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
   if (!last_scan_ || !map || map->bounds().empty()) return false;
   out->map.emplace(flock::copy_map(*map));
-  if (layers_ && merge_config_.layers && !layers_->empty()) out->sent.emplace(layers_->offer_for(peer));
+  if (layers_ && layers_->sends_own_map()) out->sent.emplace(layers_->offer_for(peer));
   out->scan_msg = *last_scan_;
   out->mount = last_mount_;
   out->pose = last_pose_;
@@ -521,15 +520,8 @@ flock::MergeStats SlamNode::merge_peer(const std::string& peer, const flock::Tbm
   {
     std::lock_guard<std::mutex> lock(agent_mutex_);
     if (!layers_) layers_ = std::make_unique<flock::PeerLayers>(merge_config_);
-    if (merge_config_.layers) {
-      const double start = common::thread_cpu_ms();
-      layers_->attach(agent_.get());
-      stats = layers_->merge(peer, flock::copy_map(map), peer_map_in_this_map, conflicts_in_this, conflicts_in_peer);
-      stats.cpu_ms = common::thread_cpu_ms() - start;  // the whole composition
-    } else {
-      stats = flock::merge_maps(agent_->tbm_map(), map, peer_map_in_this_map, merge_config_, conflicts_in_this,
+    stats = layers_->merge_into(agent_.get(), peer, flock::copy_map(map), peer_map_in_this_map, conflicts_in_this,
                                 conflicts_in_peer);
-    }
     map_dirty_ = true;
     ++map_version_;
   }

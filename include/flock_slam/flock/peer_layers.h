@@ -62,6 +62,17 @@ class PeerLayers {
   // peer's layer over it (the agent's map as it is, without layers).
   TbmGrid offer_for(const std::string& peer) const;
 
+  // What both owners (the offline flock, flock_slam_node) call, whichever
+  // merge.layers says. A merge: as a layer (attaching `agent`; cpu_ms the
+  // whole composition), or fused into the agent's map for good.
+  MergeStats merge_into(slam::Agent* agent, const std::string& peer, TbmGrid map,
+                        const geometry::Pose2& peer_map_in_this_map, const CellRegions& conflicts_in_this,
+                        const CellRegions& conflicts_in_peer);
+  // Whether what goes to a peer differs from the agent's map (layers on, and some).
+  bool sends_own_map() const { return config_.layers && !layers_.empty(); }
+  // What `agent` sends `peer`: offer_for(peer), or a copy of its map.
+  TbmGrid map_for(const slam::Agent& agent, const std::string& peer) const;
+
   const PeerLayer* find(const std::string& peer) const {
     const auto it = layers_.find(peer);
     return it == layers_.end() ? nullptr : &it->second;
