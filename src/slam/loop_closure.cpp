@@ -149,7 +149,17 @@ geometry::LaserScan CompactScan::expand() const {
 
 LoopClosure::LoopClosure(const LoopClosureConfig& config, double cell_size_m, const map::ScanUpdateConfig& update,
                          const matching::ScanPointsConfig& points)
-    : config_(config), cell_size_m_(cell_size_m), update_(update), points_config_(points) {}
+    : config_(config), cell_size_m_(cell_size_m), update_(update), points_config_(points) {
+  // The query keeps one point a square of query_spacing_m, each with its own
+  // weight: its own thinning, coarser than the local matcher's merge of close
+  // points. A merged point carries the summed weight of its run, so the
+  // query would weigh a place by how densely the lidar sampled it (the walls
+  // next to the robot), and that made a wrong loop match on intel look
+  // unambiguous (scan 12080, seeds 1 and 4: ambiguity 0.000 where the
+  // unmerged query found 0.901 and refused it). So the loop search sees
+  // the scan's points as they are, whatever the local matcher scores.
+  points_config_.merge_within_m = 0.0;
+}
 
 void LoopClosure::start_submap(const Pose2& pose) {
   Submap s;

@@ -8,6 +8,7 @@
 #include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/common/random.h"
+#include "flock_slam/matching/scan_points.h"
 #include "flock_slam/slam/agent.h"
 #include "flock_slam/slam/loop_closure.h"
 #include "flock_slam/slam/pose_graph.h"
@@ -244,6 +245,48 @@ TEST_F(LoopInOffice, LoopEdgesAgreeWithTheTruth) {
   }
   EXPECT_GE(loop_edges, 10);
   EXPECT_LT(worst, 0.03);
+}
+
+// The loop search sees a scan's points as they are: the local matcher's
+// merge of close points (scan_points.merge_within_m) gives a merged point
+// the summed weight of its run, and the query, which keeps one point a
+// square of its own, would then weigh the walls next to the robot by how
+// densely the lidar sampled them (on intel that made a wrong match look
+// unambiguous). Fed the same scans at the true poses, a global layer built
+// with merging and one without find the same loops at the same poses.
+TEST_F(LoopInOffice, TheLoopSearchIgnoresTheMatchersMergeOfClosePoints) {
+  LoopClosureConfig config;
+  config.background = false;
+  const SlamConfig slam;
+  matching::ScanPointsConfig merged = slam.scan_points;
+  merged.merge_within_m = 0.05;
+  LoopClosure plain(config, slam.cell_size_m, slam.map_update, slam.scan_points);
+  LoopClosure with_merge(config, slam.cell_size_m, slam.map_update, merged);
+  const std::vector<Pose2> truth = route();
+  int merged_away = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;
+    const geometry::LaserScan scan = flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp);
+    merged_away += static_cast<int>(matching::make_scan_points(scan, slam.scan_points).size() -
+                                    matching::make_scan_points(scan, merged).size());
+    const Pose2 pose = truth[0].between(truth[i]);
+    for (LoopClosure* loop : {&plain, &with_merge}) {
+      loop->add_pose(stamp, pose);
+      loop->add_map_scan(scan, pose);
+      loop->maybe_close(pose);
+    }
+  }
+  EXPECT_GT(merged_away, 1000);  // the matcher's points do differ
+  EXPECT_GE(plain.loop_closures(), 10);
+  EXPECT_EQ(with_merge.loop_closures(), plain.loop_closures());
+  ASSERT_EQ(with_merge.graph().nodes(), plain.graph().nodes());
+  ASSERT_EQ(with_merge.graph().edges().size(), plain.graph().edges().size());
+  for (std::size_t e = 0; e < plain.graph().edges().size(); ++e) {
+    const Pose2 a = plain.graph().edges()[e].relative, b = with_merge.graph().edges()[e].relative;
+    EXPECT_EQ(a.x(), b.x()) << "edge " << e;
+    EXPECT_EQ(a.y(), b.y()) << "edge " << e;
+    EXPECT_EQ(a.theta(), b.theta()) << "edge " << e;
+  }
 }
 
 // Poses that drift metres off by the end of the first lap (a heading bias
