@@ -1,6 +1,6 @@
 # The per-scan step at a little over half of the default's instructions
-# (issue 18, docs/benchmarks.md "Speed": intel 3.88 M against 6.86 M, a
-# 1040-beam scan 11.7 M against 30.7 M): flock offline --config
+# (issue 18, docs/benchmarks.md "Speed": intel 3.28 M against 5.74 M, a
+# 1040-beam scan 9.72 M against 24.77 M): flock offline --config
 # config/fast.yaml, or a node's ~config_file. Every other key keeps its
 # default (config/slam.yaml). Opt-in, not the default: on intel, fr079 and
 # mit-csail it keeps the relations error, but on aces the Newton steps cost

@@ -194,49 +194,43 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
 // Nothing in the simulator moves, so no merge flags a conflict (the first
 // one flagged 10.6 % of the maps when a wall counted as in place only within
 // a cell of the peer's; its region left out changed every later meeting).
-// With the peers' maps kept as layers (merge.layers, the default) the later
-// meetings are clear even alone: fused for good, each meeting counted the
-// evidence both maps already shared again, and a later meeting came out
-// ambiguous alone (the third, 0.905) -- the case the memory settles, checked
-// here with layers off.
+// Alone, a later meeting sits near the ambiguity bar (0.84-0.93 of the best
+// for the mirror): which one comes out ambiguous depends on the maps, with
+// the peers' maps kept as layers (merge.layers, the default) or fused for
+// good, and on the matcher's points (with close points merged: the second
+// meeting under layers, 0.903; every return a point: the third one fused,
+// 0.905). So for both, every later meeting that is ambiguous alone must be
+// settled by the memory at its first attempt, and at least one of them is.
 TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
-  const auto later_firsts_merge = [](const std::vector<Attempt>& attempts) {
-    const std::vector<const Attempt*> firsts = first_attempts(attempts);
-    EXPECT_EQ(firsts.size(), 3u);
+  int settled = 0;
+  for (const std::string& storage : {std::string(), std::string("merge: {layers: false}\n")}) {
+    SCOPED_TRACE(storage.empty() ? "layers" : "fused");
+    const std::vector<Attempt> with_memory =
+        sim_two_attempts(storage + "relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
+    expect_true_relations(with_memory, 3);
+    for (const Attempt& a : with_memory) {
+      if (a.accepted) {
+        EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
+      }
+    }
+    const std::vector<const Attempt*> firsts = first_attempts(with_memory);
+    ASSERT_EQ(firsts.size(), 3u);
     for (std::size_t k = 1; k < firsts.size(); ++k) {
       ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
       EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
     }
-  };
-  const std::vector<Attempt> with_memory = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
-  expect_true_relations(with_memory, 3);
-  for (const Attempt& a : with_memory) {
-    if (a.accepted) {
-      EXPECT_LT(a.flagged_share, 0.02) << a.time_s << " s";
+    const std::vector<Attempt> without = sim_two_attempts(storage + "relative_pose: {hypothesis_tolerance_m: 0}\n", false);
+    expect_true_relations(without, 3);
+    const std::vector<const Attempt*> alone = first_attempts(without);
+    ASSERT_EQ(alone.size(), 3u);
+    for (std::size_t k = 1; k < alone.size(); ++k) {
+      ASSERT_NE(alone[k], nullptr);
+      EXPECT_FALSE(alone[k]->settled_by_memory);
+      if (alone[k]->accepted) continue;
+      EXPECT_EQ(alone[k]->verdict, "ambiguous") << "meeting " << k << ": " << alone[k]->reason;
+      EXPECT_TRUE(firsts[k]->settled_by_memory) << "meeting " << k << " is ambiguous alone: " << firsts[k]->reason;
+      ++settled;
     }
-  }
-  later_firsts_merge(with_memory);
-  const std::vector<Attempt> layers_alone = sim_two_attempts("relative_pose: {hypothesis_tolerance_m: 0}\n", false);
-  expect_true_relations(layers_alone, 3);
-  later_firsts_merge(layers_alone);
-  for (const Attempt& a : layers_alone) EXPECT_FALSE(a.settled_by_memory);
-
-  const std::string fused = "merge: {layers: false}\n";
-  const std::vector<Attempt> fused_memory =
-      sim_two_attempts(fused + "relative_pose: {hypothesis_tolerance_m: 0.25}\n", false);
-  expect_true_relations(fused_memory, 3);
-  later_firsts_merge(fused_memory);
-  const std::vector<const Attempt*> firsts = first_attempts(fused_memory);
-  const std::vector<Attempt> without = sim_two_attempts(fused + "relative_pose: {hypothesis_tolerance_m: 0}\n", false);
-  const std::vector<const Attempt*> alone = first_attempts(without);
-  ASSERT_EQ(alone.size(), 3u);
-  int settled = 0;
-  for (std::size_t k = 1; k < alone.size(); ++k) {
-    ASSERT_NE(alone[k], nullptr);
-    EXPECT_FALSE(alone[k]->settled_by_memory);
-    if (alone[k]->verdict != "ambiguous") continue;
-    EXPECT_TRUE(firsts[k]->settled_by_memory) << "meeting " << k << " is ambiguous alone: " << firsts[k]->reason;
-    ++settled;
   }
   EXPECT_GE(settled, 1) << "a later meeting ambiguous alone, for the memory to settle";
 }

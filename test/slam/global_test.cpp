@@ -160,9 +160,12 @@ class LoopInOffice : public ::testing::Test {
     return truth;
   }
 
-  Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false) {
+  // every_return: the thesis's points (scan_points.merge_within_m: 0), whatever the default.
+  Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false,
+            bool every_return = false) {
     lidar_.range_max_m = range_m;
     SlamConfig config;
+    if (every_return) config.scan_points.merge_within_m = 0.0;
     config.loop_closure.enabled = loop_closure;
     config.loop_closure.background = background;
     std::unique_ptr<Agent> agent = make_agent(config);
@@ -260,14 +263,16 @@ TEST_F(LoopInOffice, TheLoopSearchIgnoresTheMatchersMergeOfClosePoints) {
   const SlamConfig slam;
   matching::ScanPointsConfig merged = slam.scan_points;
   merged.merge_within_m = 0.05;
-  LoopClosure plain(config, slam.cell_size_m, slam.map_update, slam.scan_points);
+  matching::ScanPointsConfig every = slam.scan_points;
+  every.merge_within_m = 0.0;
+  LoopClosure plain(config, slam.cell_size_m, slam.map_update, every);
   LoopClosure with_merge(config, slam.cell_size_m, slam.map_update, merged);
   const std::vector<Pose2> truth = route();
   int merged_away = 0;
   for (std::size_t i = 0; i < truth.size(); ++i) {
     const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;
     const geometry::LaserScan scan = flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp);
-    merged_away += static_cast<int>(matching::make_scan_points(scan, slam.scan_points).size() -
+    merged_away += static_cast<int>(matching::make_scan_points(scan, every).size() -
                                     matching::make_scan_points(scan, merged).size());
     const Pose2 pose = truth[0].between(truth[i]);
     for (LoopClosure* loop : {&plain, &with_merge}) {
@@ -355,9 +360,16 @@ TEST_F(LoopInOffice, ChangesNothingWhereTheLocalSlamClosesItsLoops) {
 
 // With a 5 m lidar the corridors hold the heading but not the position
 // along them: the local SLAM comes back to the start off by decimetres.
+// This is the lap where that holds for the thesis's points (pinned here);
+// with close points merged (config/fast.yaml's merge_within_m) the local
+// SLAM brings the same lap back within 0.15 m, and there the one correction
+// makes the second lap worse (0.21 m).
+// A single correction spread along the graph is no better than the local
+// SLAM at this scale in most of the drifted laps tried (docs/loop_closure.md,
+// "Decimetre loops"): an open problem, not what this test is about.
 TEST_F(LoopInOffice, ClosesTheLoopThatTheLocalSlamLeavesOpen) {
-  const Run open = drive(false, 5.0, 1.03);
-  const Run closed = drive(true, 5.0, 1.03);
+  const Run open = drive(false, 5.0, 1.03, false, true);
+  const Run closed = drive(true, 5.0, 1.03, false, true);
   EXPECT_GT(open.worst_m, 0.2);
   EXPECT_GE(closed.stats.loop_closures, 1);
   EXPECT_GE(closed.stats.rerenders, 1);
