@@ -124,7 +124,7 @@ class GridAgent : public Agent {
       advance(scan.stamp_ns, pose_, odom);
       if (loop_) {
         loop_->add_pose(scan.stamp_ns, pose_);
-        loop_->add_map_scan(scan, pose_);
+        loop_->add_map_scan(scan, pose_, unmerged(points));
       }
       result.status = StepStatus::kInitialized;
       result.pose = pose_;
@@ -209,7 +209,7 @@ class GridAgent : public Agent {
       add_to_maps(scan, pose_);
       last_update_pose_ = pose_;
       result.map_updated = true;
-      if (loop_) loop_->add_map_scan(scan, pose_);
+      if (loop_) loop_->add_map_scan(scan, pose_, unmerged(points));
     }
     const double updated = common::thread_cpu_ms();
     result.update_ms = updated - matched;
@@ -450,6 +450,12 @@ class GridAgent : public Agent {
 
   // The odometry gate (OdometryGateConfig): does a match land further from
   // odometry's prior than this step's odometry error and the match's own allow?
+  // The matcher's points, when they are the loop query's too (no close
+  // points merged: LoopClosure takes every return); else it makes its own.
+  const matching::ScanPoints* unmerged(const matching::ScanPoints& points) const {
+    return config_.scan_points.merge_within_m > 0.0 ? nullptr : &points;
+  }
+
   bool disputes(const Pose2& prior, const Pose2& match, const Pose2& odom_step) const {
     const OdometryGateConfig& g = config_.odometry_gate;
     const double travel = odom_step.translation_norm(), turn = std::abs(odom_step.theta());

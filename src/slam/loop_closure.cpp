@@ -204,14 +204,14 @@ void LoopClosure::add_pose(geometry::StampNs stamp, const Pose2& pose) {
   poses_.push_back({stamp, active, graph_.pose(submaps_.back().node).between(pose)});
 }
 
-void LoopClosure::add_map_scan(const geometry::LaserScan& scan, const Pose2& pose) {
+void LoopClosure::add_map_scan(const geometry::LaserScan& scan, const Pose2& pose, const matching::ScanPoints* points) {
   if (submaps_.empty() || static_cast<int>(submaps_.back().scans.size()) >= config_.submap_scans) start_submap(pose);
   Submap& s = submaps_.back();
   const int active = static_cast<int>(submaps_.size()) - 1;
   const Pose2 local = graph_.pose(s.node).between(pose);
   s.scans.push_back({local, CompactScan::from(scan)});
   s.travel_end_m = travel_m_;
-  recent_.push_back({active, local, matching::make_scan_points(scan, points_config_)});
+  recent_.push_back({active, local, points ? *points : matching::make_scan_points(scan, points_config_)});
   while (static_cast<int>(recent_.size()) > std::max(1, config_.query_scans)) recent_.pop_front();
   ++map_scans_;
 }

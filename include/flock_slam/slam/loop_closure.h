@@ -169,8 +169,11 @@ class LoopClosure {
   // Every scan the agent did not skip, at its pose (for the trajectory).
   void add_pose(geometry::StampNs stamp, const geometry::Pose2& pose);
   // A scan the agent added to its map at `pose` (after add_pose). May
-  // start a new submap.
-  void add_map_scan(const geometry::LaserScan& scan, const geometry::Pose2& pose);
+  // start a new submap. `points`, when given, are the scan's points as this
+  // layer makes them (the ScanPointsConfig it was built with, no merge): the
+  // agent's own when it merges none, so that they are not made twice.
+  void add_map_scan(const geometry::LaserScan& scan, const geometry::Pose2& pose,
+                    const matching::ScanPoints* points = nullptr);
   // Called after add_map_scan: acts on a search's outcome that is due
   // (optimises on a match), and every search_every_scans map scans starts a
   // search for a loop from the current scan (at `pose`).
