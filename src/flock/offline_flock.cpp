@@ -66,7 +66,8 @@ struct AgentState {
   std::unique_ptr<slam::Agent> agent;
   std::unique_ptr<PeerLayers> layers;  // the peers' maps it merged, kept apart (merge.layers)
   std::unique_ptr<Exchange> exchange;
-  io::Trajectory trajectory;  // bag stamps
+  io::Trajectory trajectory;  // bag stamps, the poses the steps returned
+  std::vector<geometry::StampNs> processed_stamps;  // each of those scans' stamp as the agent saw it (flock clock)
   const slam::ScanRecord* last = nullptr;
   std::unique_ptr<RecentScans> recent;  // its last scans, for the query it offers
   std::map<std::string, PeerHypotheses> hypotheses;  // by peer: its matches' contenders, as computing agent
@@ -258,6 +259,7 @@ class Run {
           a.agent->process(scan, record.has_odom ? std::optional<Pose2>(record.odom_pose) : std::nullopt);
       if (result.status == slam::StepStatus::kSkipped) continue;
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});
+      a.processed_stamps.push_back(scan.stamp_ns);
       a.last = &record;
       a.recent->add(record.scan, result.pose, result.loop_closed);
       if (scenario_.flock.place_recognition) {
@@ -699,6 +701,22 @@ void write_json(const std::string& path, const json& value) {
   if (!file) throw std::runtime_error("cannot write '" + path + "'");
 }
 
+// An agent's trajectory as `flock offline --bag` and the node write it: with
+// the global layer every pose as the last optimisation left it (a loop closed
+// after a pose moves it too), else the poses its steps returned; bag stamps.
+io::Trajectory optimised(const AgentState& a) {
+  io::Trajectory out = a.trajectory;
+  const std::vector<slam::TimedPose> optimized = a.agent->optimized_trajectory();
+  if (optimized.empty()) return out;
+  std::map<geometry::StampNs, Pose2> by_stamp;
+  for (const slam::TimedPose& p : optimized) by_stamp[p.stamp_ns] = p.pose;
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const auto at = by_stamp.find(a.processed_stamps[i]);
+    if (at != by_stamp.end()) out[i].pose = at->second;
+  }
+  return out;
+}
+
 void Run::write(const std::string& out) const {
   write_json(out + "/merge_reports.json", json(reports_));
   io::Trajectory merged;
@@ -707,7 +725,7 @@ void Run::write(const std::string& out) const {
   for (const AgentState& a : agents_) {
     const std::string dir = out + "/" + a.part.name;
     io::make_dirs(dir);
-    io::Trajectory trajectory = a.trajectory;
+    io::Trajectory trajectory = optimised(a);
     std::sort(trajectory.begin(), trajectory.end(),
               [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns < y.stamp_ns; });
     io::write_tum(dir + "/trajectory.tum", trajectory);

@@ -8,6 +8,8 @@
 #include "../sim_scan.h"
 #include "../test_util.h"
 #include "flock_slam/common/random.h"
+#include "flock_slam/flock/offline_flock.h"
+#include "flock_slam/io/tum.h"
 #include "flock_slam/matching/scan_points.h"
 #include "flock_slam/slam/agent.h"
 #include "flock_slam/slam/loop_closure.h"
@@ -161,8 +163,9 @@ class LoopInOffice : public ::testing::Test {
   }
 
   // every_return: the thesis's points (scan_points.merge_within_m: 0), whatever the default.
+  // records: the scans and odometry fed to the agent, for a second consumer.
   Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false,
-            bool every_return = false) {
+            bool every_return = false, std::vector<ScanRecord>* records = nullptr) {
     lidar_.range_max_m = range_m;
     SlamConfig config;
     if (every_return) config.scan_points.merge_within_m = 0.0;
@@ -184,7 +187,9 @@ class LoopInOffice : public ::testing::Test {
                                                            noise.gaussian(0.002));
       }
       const geometry::StampNs stamp = 1000000000LL + static_cast<geometry::StampNs>(i) * 100000000LL;
-      const StepResult r = agent->process(flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp), odom);
+      const geometry::LaserScan scan = flock_slam::testing::simulated_scan(world_, lidar_, truth[i], &random_, stamp);
+      if (records) records->push_back({scan, true, odom});
+      const StepResult r = agent->process(scan, odom);
       EXPECT_NE(r.status, StepStatus::kSkipped) << r.reason;
       stamps.push_back(stamp);
       step_poses.push_back(r.pose);
@@ -202,6 +207,16 @@ class LoopInOffice : public ::testing::Test {
       run.worst_m = std::max(run.worst_m, start.between(truth[i]).between(estimate).translation_norm());
     }
     return run;
+  }
+
+  // Where the drive's truth is at a stamp of it (second lap: the worst error).
+  static double worst_second_lap(const io::Trajectory& estimate) {
+    const std::vector<Pose2> truth = route();
+    double worst = 0.0;
+    for (std::size_t i = truth.size() / 2; i < truth.size(); ++i) {
+      worst = std::max(worst, truth.front().between(truth[i]).between(estimate[i].pose).translation_norm());
+    }
+    return worst;
   }
 
   sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
@@ -401,6 +416,51 @@ TEST_F(LoopInOffice, ABackgroundSearchClosesTheLoopAndIsReproducible) {
   EXPECT_EQ(first.stats.loop_anchors, second.stats.loop_anchors);
   std::printf("second lap worst: searches on the scan path %.3f m, on the worker %.3f m\n", inline_run.worst_m,
               first.worst_m);
+}
+
+// The offline flock writes what `flock offline --bag` and the node write: with
+// the global layer each pose as the last optimisation left it, not the pose
+// its step returned before a later loop closure moved it (it did, and the
+// thesis's experiments then scored a first half of intel whose loops had
+// closed as if they had not).
+TEST_F(LoopInOffice, TheFlockRunnerWritesTheOptimisedTrajectory) {
+  std::vector<ScanRecord> records;
+  const Run direct = drive(true, 5.0, 1.03, false, true, &records);
+  ASSERT_GE(direct.stats.loop_closures, 1);
+  class Records : public ScanSource {
+   public:
+    explicit Records(const std::vector<ScanRecord>& r) : records_(r) {}
+    std::optional<ScanRecord> next() override {
+      if (next_ == records_.size()) return std::nullopt;
+      return records_[next_++];
+    }
+   private:
+    const std::vector<ScanRecord>& records_;
+    std::size_t next_ = 0;
+  };
+  flock::FlockScenario scenario;
+  scenario.path = "office.yaml";
+  scenario.slam.scan_points.merge_within_m = 0.0;
+  scenario.slam.loop_closure.background = false;
+  scenario.agents.push_back(flock::AgentPart{});
+  scenario.agents.back().name = "robot";
+  scenario.agents.back().bag = "office";
+  const std::string out = flock_slam::testing::temp_dir() + "/flock";
+  flock::run_flock_scenario(
+      scenario,
+      [&records](const flock::AgentPart&, const SlamConfig&) { return std::make_unique<Records>(records); },
+      out, -1);
+  const io::Trajectory written = io::read_tum(out + "/robot/trajectory.tum");
+  // The runner's agent saw the same scans at the same stamps (its flock
+  // clock starts at 1 s, as the drive's stamps do): the same run.
+  ASSERT_EQ(written.size(), direct.optimized.size());
+  for (std::size_t i = 0; i < written.size(); ++i) {
+    ASSERT_EQ(written[i].stamp_ns, direct.optimized[i].stamp_ns) << i;
+    ASSERT_NEAR(written[i].pose.x(), direct.optimized[i].pose.x(), 1e-6) << i;
+    ASSERT_NEAR(written[i].pose.y(), direct.optimized[i].pose.y(), 1e-6) << i;
+  }
+  EXPECT_NEAR(worst_second_lap(written), direct.worst_m, 1e-5);
+  std::printf("second lap worst, the runner's trajectory.tum: %.3f m\n", worst_second_lap(written));
 }
 
 }  // namespace
