@@ -47,6 +47,8 @@ merge:
   conflict_weight: 0.0        # the peer's evidence in conflicting regions: 0 left out, else discounted to this share
   layers: true                # each peer's last map kept apart and composed over this agent's own: a peer met again
                               # replaces its layer instead of being fused a second time; false: fused for good
+  track_composed: true        # with layers: the local matcher tracks against the composed map; false: against this
+                              # agent's own evidence (the layers only in what it shows, saves and offers)
 
 conflicts:                    # ORB on the two maps' walls, clusters of displaced matches
   enabled: true

@@ -12,7 +12,7 @@ void PeerLayers::attach(slam::Agent* agent) {
   if (!agent->has_tbm_map()) throw std::invalid_argument("the peers' layers need cell_model: tbm");
   if (agent_ != agent) detach();
   agent_ = agent;
-  agent_->set_compose([this](TbmGrid* composed) { compose(composed, "", last_stats_); });
+  agent_->set_compose([this](TbmGrid* composed) { compose(composed, "", last_stats_); }, !config_.track_composed);
 }
 
 void PeerLayers::detach() {

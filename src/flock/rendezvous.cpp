@@ -98,10 +98,11 @@ FlockConfig load_flock_config(const std::string& path) {
     p.range_max_age_s = r.non_negative(n, "range_max_age_s", w, p.range_max_age_s);
   }
   if (const YAML::Node n = root["merge"]) {
-    r.check_keys(n, "merge", {"rule", "conflict_weight", "layers"});
+    r.check_keys(n, "merge", {"rule", "conflict_weight", "layers", "track_composed"});
     c.merge.rule = r.choice(n, "rule", "merge", c.merge.rule, {"dempster", "half_sum", "cautious"});
     c.merge.conflict_weight = r.in_range(n, "conflict_weight", "merge", c.merge.conflict_weight, 0.0, 1.0);
     r.get(n, "layers", "merge", &c.merge.layers);
+    r.get(n, "track_composed", "merge", &c.merge.track_composed);
   }
   if (const YAML::Node n = root["conflicts"]) {
     const std::string w = "conflicts";

@@ -133,7 +133,7 @@ class GridAgent : public Agent {
       return result;
     }
     const matching::MonteCarloConfig weights = prior_weights(odom, odom_step);
-    matching::MatchResult match = matching::monte_carlo_match(map_, points, prior, weights, &random_);
+    matching::MatchResult match = matching::monte_carlo_match(tracking_map(), points, prior, weights, &random_);
     // Another search's result replaces the match when its objective is
     // higher; the evaluations of every search count.
     const auto keep_better = [&match](const matching::MatchResult& again) {
@@ -151,7 +151,7 @@ class GridAgent : public Agent {
     if (config_.matcher.far_restarts > 0 &&
         (off.translation_norm() > config_.matcher.far_translation_m || std::abs(off.theta()) > config_.matcher.far_rotation_rad)) {
       for (int k = 0; k < config_.matcher.far_restarts; ++k) {
-        keep_better(matching::monte_carlo_match(map_, points, prior, weights, &random_));
+        keep_better(matching::monte_carlo_match(tracking_map(), points, prior, weights, &random_));
       }
       ++stats_.restarted_matches;
     }
@@ -184,8 +184,8 @@ class GridAgent : public Agent {
         // out-of-order scan's motion must not be extrapolated). Odometry's
         // pose for a disputed scan is odometry's own hypothesis: its prior.
         ++stats_.alternative_searches;
-        if (!keep_better(h == 0 ? matching::monte_carlo_match(map_, points, *hypotheses[h], weights, &own)
-                                : matching::monte_carlo_match(map_, points, prior, weights, &own, &*hypotheses[h]))) {
+        if (!keep_better(h == 0 ? matching::monte_carlo_match(tracking_map(), points, *hypotheses[h], weights, &own)
+                                : matching::monte_carlo_match(tracking_map(), points, prior, weights, &own, &*hypotheses[h]))) {
           continue;
         }
         if (h == 0) prior = *hypotheses[h];
@@ -340,10 +340,11 @@ class GridAgent : public Agent {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) return own_ ? &*own_ : &map_;
     return nullptr;
   }
-  void set_compose(Compose compose) override {
+  void set_compose(Compose compose, bool track_own) override {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) {
       if (!own_) own_.emplace(copy_of(map_));
       compose_ = std::move(compose);
+      track_own_ = track_own;
       recompose();
     } else {
       throw std::logic_error("the peers' layers need cell_model: tbm");
@@ -359,6 +360,10 @@ class GridAgent : public Agent {
   }
 
  private:
+  // What the local matcher tracks against: the composed map, or with
+  // track_own this agent's own evidence.
+  const map::GridMap<Cell>& tracking_map() const { return own_ && track_own_ ? *own_ : map_; }
+
   static map::GridMap<Cell> copy_of(const map::GridMap<Cell>& from) {
     map::GridMap<Cell> out(from.cell_size_m());
     from.for_each_tile([&](int tx, int ty, const typename map::GridMap<Cell>::Tile& tile) { out.mutable_tile(tx, ty) = tile; });
@@ -424,7 +429,7 @@ class GridAgent : public Agent {
     // layer is one rigid map at one relation, and the own map re-rendered
     // under it bends away from it (intel, experiment 1 by places: agent a
     // 1.17 x its single-agent error with re-renders, 1.01 x without).
-    if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_ || own_) return;
+    if (report.max_shift_m <= config_.loop_closure.rerender_m || foreign_map_ || (own_ && !track_own_)) return;
     const double start = common::thread_cpu_ms();
     map::GridMap<Cell>& own = own_ ? *own_ : map_;
     own.clear();
@@ -508,6 +513,7 @@ class GridAgent : public Agent {
   GlobalStats stats_;
   bool foreign_map_ = false;  // the grid holds what the stored scans do not (a resumed or merged map)
   std::optional<map::GridMap<Cell>> own_;  // with a compose: this agent's own evidence (map_ is composed from it)
+  bool track_own_ = false;                  // with a compose: the local matcher tracks against own_, not map_
   Compose compose_;
 };
 

@@ -497,6 +497,51 @@ TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
   EXPECT_TRUE(agent->composing());
 }
 
+// merge.track_composed: false. The agent tracks against its own evidence:
+// after a merge at a relation 0.3 m off, it goes on exactly as the same
+// agent would alone, while the map it shows holds the peer's layer; tracking
+// against the composed map, the offset walls move it.
+TEST_F(TwoAgents, AnAgentTrackingItsOwnMapIsNotMovedByAPeersLayer) {
+  const std::vector<Pose2> before = route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 12, 0}}, 0.3);
+  const std::vector<Pose2> after = route({{14.7, 12, 0}, {14.7, 15, 0}, {8, 15, 0}}, 0.3);
+  const Pose2 off_relation = Pose2(0.3, 0.0, 0.0) * b_frame_;
+  const auto run = [&](int layers_mode) {  // 0 alone, 1 tracking its own map, 2 tracking the composed map
+    slam::SlamConfig config;
+    config.seed = 3;
+    std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
+    MergeConfig merge;
+    merge.track_composed = layers_mode == 2;
+    PeerLayers layers(merge);
+    common::Random random(5);
+    geometry::StampNs stamp = 1'000'000'000;
+    std::vector<Pose2> poses;
+    for (const std::vector<Pose2>* part : {&before, &after}) {
+      if (part == &after && layers_mode > 0) layers.merge_into(agent.get(), "b", copy_map(map_b_), off_relation, {}, {});
+      for (const Pose2& p : *part) {
+        geometry::LaserScan s = scan(p, &random);
+        s.stamp_ns = stamp += 200'000'000;
+        poses.push_back(agent->process(s, p).pose);
+      }
+    }
+    if (layers_mode > 0) {
+      EXPECT_GT(cells_differing(*agent->tbm_map(), *agent->own_tbm_map()), 1000) << "the map shown holds the layer";
+    }
+    return poses;
+  };
+  const std::vector<Pose2> alone = run(0), own = run(1), composed = run(2);
+  ASSERT_EQ(alone.size(), own.size());
+  ASSERT_EQ(alone.size(), composed.size());
+  double moved = 0.0;
+  for (std::size_t i = 0; i < alone.size(); ++i) {
+    ASSERT_EQ(alone[i].x(), own[i].x()) << i;
+    ASSERT_EQ(alone[i].y(), own[i].y()) << i;
+    ASSERT_EQ(alone[i].theta(), own[i].theta()) << i;
+    moved = std::max(moved, alone[i].between(composed[i]).translation_norm());
+  }
+  EXPECT_GT(moved, 0.02) << "tracking the composed map, the layer's offset walls move the agent";
+  std::printf("tracking the composed map: up to %.3f m from the agent alone\n", moved);
+}
+
 TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   const map::CellBounds box{static_cast<int>(4.0 / 0.05), static_cast<int>(11.0 / 0.05), static_cast<int>(10.0 / 0.05),
                             static_cast<int>(16.0 / 0.05)};

@@ -36,6 +36,11 @@ struct MergeConfig {
   // Each peer's map kept apart, its last version composed over this agent's
   // own map (flock/peer_layers.h); false: fused into the map for good.
   bool layers = true;
+  // With layers: the agent's local matcher tracks against the composed map
+  // (true), or against its own evidence only (false: the layers are in what
+  // it publishes, saves and offers, and its loop closures re-render its own
+  // map again, as a single agent's do).
+  bool track_composed = true;
 };
 
 struct MergeStats {

@@ -126,14 +126,19 @@ class Agent {
   // what the peers sent into a copy of this agent's own map. Once it is
   // set, the agent keeps two grids: its own (what its scans saw, re-rendered
   // by its loop closures) and the composed one (its own with the peers'
-  // over it), which tbm_map() gives, the matcher uses and the map outputs
-  // show. Every map scan goes into both; the composed one is made again
-  // from the own one by compose() at recompose() (the caller's layers
-  // changed). Loop closures then correct poses but re-render neither (a
-  // rigid layer and an own map re-rendered under it bend apart).
+  // over it), which tbm_map() gives and the map outputs show; the matcher
+  // tracks against the composed one, or with track_own against the own one.
+  // Every map scan goes into both; the composed one is made again from the
+  // own one by compose() at recompose() (the caller's layers changed). Loop
+  // closures then correct poses but re-render neither (a rigid layer and an
+  // own map re-rendered under it bend apart), except with track_own: the own
+  // map is re-rendered as without layers, and the composed one made again.
   // For the TBM cell model only (std::logic_error otherwise).
   using Compose = std::function<void(map::GridMap<map::TbmCell>* composed)>;
-  virtual void set_compose(Compose compose) = 0;
+  // track_own: the local matcher tracks against this agent's own evidence
+  // (and a loop closure re-renders it); the composed map is what it
+  // publishes, saves and offers. false: it tracks against the composed map.
+  virtual void set_compose(Compose compose, bool track_own = false) = 0;
   virtual void recompose() = 0;
   virtual bool composing() const = 0;  // a compose is set
   // This agent's own evidence (tbm_map() until a compose is set).
