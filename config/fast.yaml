@@ -1,13 +1,13 @@
 # The per-scan step at a little over half of the default's instructions
-# (issue 18, docs/benchmarks.md "Speed": intel 3.28 M against 5.74 M, a
+# (issue 18, docs/benchmarks.md "Speed": intel 3.28 M against 5.71 M, a
 # 1040-beam scan 9.72 M against 24.77 M): flock offline --config
 # config/fast.yaml, or a node's ~config_file. Every other key keeps its
-# default (config/slam.yaml). Opt-in, not the default: on intel, fr079 and
-# mit-csail it keeps the relations error, but on aces the Newton steps cost
-# accuracy (seeds 1-10: 0.060 m mean and one seed failing, against 0.052 m;
-# the other two changes alone do not), and in the simulated office two of
-# twelve drifted laps ended worse after a loop correction: not yet
-# understood, so the default stays the thesis's search and update.
+# default (config/slam.yaml). Opt-in, not the default: seeds 1-10 it is
+# better on aces, intel and mit-csail and 3 % worse on fr079 (the free-once
+# update), and in the thesis's experiments aces 2's backward part is worse
+# with it (0.092 m against 0.053), and after a merge its agents sit further
+# above their own parts alone (intel 2 forward 1.17 x, the default 1.08 x;
+# docs/benchmarks.md, issue 19's seventh step).
 matcher:
   refine_iterations: 30  # below one cell of spread, Newton steps on the objective instead of samples
 scan_points:
