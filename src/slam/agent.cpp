@@ -256,6 +256,7 @@ class GridAgent : public Agent {
     stats_ = GlobalStats();
     foreign_map_ = false;
     own_.reset();  // the owner sets its layers again (a reset agent starts a new map frame)
+    track_own_ = false;
     compose_ = nullptr;
   }
 
