@@ -258,6 +258,11 @@ class Run {
       const slam::StepResult result =
           a.agent->process(scan, record.has_odom ? std::optional<Pose2>(record.odom_pose) : std::nullopt);
       if (result.status == slam::StepStatus::kSkipped) continue;
+      if (result.loop_closed) {  // as flock offline --bag reports them
+        std::fprintf(stderr, "flock_offline: agent %s, scan %zu (%.1f s of its bag): %s\n", a.part.name.c_str(),
+                     a.trajectory.size(), geometry::to_seconds(record.scan.stamp_ns) - a.part_begin_s,
+                     result.reason.c_str());
+      }
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});
       a.processed_stamps.push_back(scan.stamp_ns);
       a.last = &record;
