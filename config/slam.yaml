@@ -111,7 +111,6 @@ loop_closure:            # the global layer (docs/loop_closure.md): submaps, loo
   confirm_m: 0.1         # ... within this ...
   confirm_rad: 0.02      # ... and this ...
   confirm_within_searches: 6  # ... found within this many searches of the first
-  confirm_against_local: false  # true: a confirmation the local estimate's own basin scores nearly as well is refused
   sequential_sigma_m: 0.01        # the local SLAM between consecutive submaps: sigma = base + per metre driven
   sequential_sigma_per_m: 0.005
   sequential_sigma_rad: 0.002

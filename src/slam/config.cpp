@@ -154,7 +154,7 @@ SlamConfig load_slam_config(const std::string& path) {
                   "window_max_rad", "near_m", "max_candidates", "min_score", "max_ambiguity", "runner_up_distance_m",
                   "runner_up_rotation_rad", "sequential_sigma_m", "sequential_sigma_per_m", "sequential_sigma_rad",
                   "sequential_sigma_rad_per_m", "loop_sigma_m", "loop_sigma_rad", "spread_cells", "spread_share", "agree_chi2", "confirmations", "confirm_m", "confirm_rad",
-                  "confirm_within_searches", "confirm_against_local", "max_loop_chi2", "rerender_m",
+                  "confirm_within_searches", "max_loop_chi2", "rerender_m",
                   "cached_submap_grids", "submap_range_m", "background", "apply_after_scans"});
     auto& l = c.loop_closure;
     r.get(n, "enabled", w, &l.enabled);
@@ -169,7 +169,6 @@ SlamConfig load_slam_config(const std::string& path) {
     at_least_one("cached_submap_grids", &l.cached_submap_grids);
     at_least_one("confirmations", &l.confirmations);
     at_least_one("confirm_within_searches", &l.confirm_within_searches);
-    r.get(n, "confirm_against_local", w, &l.confirm_against_local);
     l.confirm_m = r.positive(n, "confirm_m", w, l.confirm_m);
     l.confirm_rad = r.positive(n, "confirm_rad", w, l.confirm_rad);
     l.query_spacing_m = r.positive(n, "query_spacing_m", w, l.query_spacing_m);

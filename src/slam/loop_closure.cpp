@@ -516,25 +516,6 @@ LoopClosure::SearchOutcome LoopClosure::run_search(const SearchJob& job) {
       out.misses += miss;
       continue;
     }
-    if (c.around_hypothesis && config_.confirm_against_local) {
-      // The no-correction alternative: the same submap around the local
-      // estimate, in the same window. Its best, when apart from the match
-      // and nearly as good, says the scan cannot tell the two apart.
-      matching::BranchAndBoundConfig l = b;
-      l.min_score = std::max(b.min_score, config_.max_ambiguity * r.score);  // only what would make it ambiguous
-      const matching::BranchAndBoundResult local = matching::branch_and_bound_match(*g.match, job.query, c.estimate, l);
-      const Pose2 d = r.pose.between(local.pose);
-      const bool apart = d.translation_norm() >= config_.runner_up_distance_m ||
-                         std::abs(d.theta()) >= config_.runner_up_rotation_rad;
-      if (local.found && apart) {
-        std::snprintf(miss, sizeof(miss),
-                      "%ssubmap %d: the match to be confirmed (score %.3f) is ambiguous with the local estimate "
-                      "(%.3f, %.2f m / %.3f rad from it)",
-                      out.misses.empty() ? "" : "; ", c.submap, r.score, local.score, d.translation_norm(), d.theta());
-        out.misses += miss;
-        continue;
-      }
-    }
     // How well the match is fixed, direction by direction: the spread of
     // the poses about as good as it (along a corridor, wide), with the
     // match's own noise as a floor.

@@ -171,7 +171,6 @@ class LoopInOffice : public ::testing::Test {
     if (every_return) config.scan_points.merge_within_m = 0.0;
     config.loop_closure.enabled = loop_closure;
     config.loop_closure.background = background;
-    config.loop_closure.confirm_against_local = confirm_against_local_;
     std::unique_ptr<Agent> agent = make_agent(config);
     common::Random noise(3);
     random_ = common::Random(11);  // the same scans with and without the global layer
@@ -227,7 +226,6 @@ class LoopInOffice : public ::testing::Test {
     return l;
   }();
   common::Random random_{11};
-  bool confirm_against_local_ = false;
 };
 
 // The loop edges alone: fed the true poses, the global layer must find its
@@ -394,19 +392,6 @@ TEST_F(LoopInOffice, ClosesTheLoopThatTheLocalSlamLeavesOpen) {
   EXPECT_LT(closed.worst_m, 0.85 * open.worst_m);
   std::printf("second lap worst without loop closure %.3f m, with it %.3f m (%d loops, %d re-renders)\n",
               open.worst_m, closed.worst_m, closed.stats.loop_closures, closed.stats.rerenders);
-}
-
-// The contest of a confirmation with the local estimate's own basin
-// (loop_closure.confirm_against_local) must not refuse a true correction:
-// the loop the local SLAM leaves decimetres open still closes.
-TEST_F(LoopInOffice, ATrueCorrectionOutscoresTheLocalEstimate) {
-  const Run open = drive(false, 5.0, 1.03, false, true);
-  confirm_against_local_ = true;
-  const Run closed = drive(true, 5.0, 1.03, false, true);
-  EXPECT_GE(closed.stats.loop_closures, 1);
-  EXPECT_GE(closed.stats.rerenders, 1) << "a correction, not only anchors";
-  EXPECT_LT(closed.worst_m, 0.85 * open.worst_m);
-  std::printf("second lap worst without loop closure %.3f m, with the contest %.3f m\n", open.worst_m, closed.worst_m);
 }
 
 // The searches on the worker thread close the same loop as on the scan

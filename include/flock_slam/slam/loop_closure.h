@@ -81,12 +81,6 @@ struct LoopClosureConfig {
   double confirm_m = 0.1;
   double confirm_rad = 0.02;
   int confirm_within_searches = 6;
-  // A confirming search looks in a small window around the match to be
-  // confirmed, which cannot hold the local estimate's own basin: true, the
-  // same submap is also searched around the local estimate, and the
-  // confirmation is refused as ambiguous when the best there, a pose apart
-  // from the match, scores more than max_ambiguity of it.
-  bool confirm_against_local = false;
   double max_loop_chi2 = 25.0;    // after optimising, a loop edge with a larger error is dropped
   double rerender_m = 0.02;       // a scan moved more than this: the agent re-renders its grid
   int cached_submap_grids = 2;    // submap grids kept for searching (built again when evicted)
