@@ -74,6 +74,7 @@ struct AgentState {
   bool linked = false;  // to the first agent, by merges
   Pose2 map_in_root;    // its map frame in the first agent's map frame
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
+  double bag_first_s = 0.0;                     // bag stamp of the bag's first scan
   io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
   // Place recognition (place_recognition.h): what it described, the
   // candidates waiting for a verification, what it verified, counts.
@@ -122,6 +123,7 @@ AgentState load_agent(const AgentPart& part, const slam::SlamConfig& slam, const
   }
   if (a.records.empty()) throw std::runtime_error("agent '" + part.name + "': no scan in its part of " + part.bag);
   a.part_begin_s = geometry::to_seconds(a.records.front().scan.stamp_ns);
+  a.bag_first_s = first_stamp_s;
   a.part_end_s = geometry::to_seconds(a.records.back().scan.stamp_ns);
   for (std::size_t i = 0; i < a.records.size(); ++i) {
     const std::size_t r = part.reverse ? a.records.size() - 1 - i : i;
@@ -259,8 +261,8 @@ class Run {
           a.agent->process(scan, record.has_odom ? std::optional<Pose2>(record.odom_pose) : std::nullopt);
       if (result.status == slam::StepStatus::kSkipped) continue;
       if (result.loop_closed) {  // as flock offline --bag reports them
-        std::fprintf(stderr, "flock_offline: agent %s, scan %zu (%.1f s of its bag): %s\n", a.part.name.c_str(),
-                     a.trajectory.size(), geometry::to_seconds(record.scan.stamp_ns) - a.part_begin_s,
+        std::fprintf(stderr, "flock_offline: agent %s, its scan %zu (%.1f s into the bag): %s\n", a.part.name.c_str(),
+                     a.trajectory.size(), geometry::to_seconds(record.scan.stamp_ns) - a.bag_first_s,
                      result.reason.c_str());
       }
       a.trajectory.push_back({record.scan.stamp_ns, result.pose});

@@ -504,7 +504,8 @@ TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
 TEST_F(TwoAgents, AnAgentTrackingItsOwnMapIsNotMovedByAPeersLayer) {
   const std::vector<Pose2> before = route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 12, 0}}, 0.3);
   const std::vector<Pose2> after = route({{14.7, 12, 0}, {14.7, 15, 0}, {8, 15, 0}}, 0.3);
-  const Pose2 off_relation = Pose2(0.3, 0.0, 0.0) * b_frame_;
+  // b's map in the agent's map frame (its first pose), then 0.3 m off.
+  const Pose2 off_relation = Pose2(0.3, 0.0, 0.0) * before.front().inverse() * b_frame_;
   const auto run = [&](int layers_mode) {  // 0 alone, 1 tracking its own map, 2 tracking the composed map
     slam::SlamConfig config;
     config.seed = 3;
