@@ -454,14 +454,14 @@ class GridAgent : public Agent {
     return m;
   }
 
-  // The odometry gate (OdometryGateConfig): does a match land further from
-  // odometry's prior than this step's odometry error and the match's own allow?
   // The matcher's points, when they are the loop query's too (no close
   // points merged: LoopClosure takes every return); else it makes its own.
   const matching::ScanPoints* unmerged(const matching::ScanPoints& points) const {
     return config_.scan_points.merge_within_m > 0.0 ? nullptr : &points;
   }
 
+  // The odometry gate (OdometryGateConfig): does a match land further from
+  // odometry's prior than this step's odometry error and the match's own allow?
   bool disputes(const Pose2& prior, const Pose2& match, const Pose2& odom_step) const {
     const OdometryGateConfig& g = config_.odometry_gate;
     const double travel = odom_step.translation_norm(), turn = std::abs(odom_step.theta());
