@@ -75,6 +75,51 @@ void for_each_carried(const TbmGrid& other, const geometry::Pose2& other_in_into
   }
 }
 
+// The same with the source cell found through each destination block's
+// own relation (RelationField): the bounds are the fallback's, widened by
+// the most any block moves the other map's extent from it, plus a block.
+template <typename Visit>
+void for_each_carried(const TbmGrid& other, const RelationField& field, double into_cell, Visit&& visit) {
+  if (field.blocks.empty()) {
+    for_each_carried(other, field.fallback, into_cell, visit);
+    return;
+  }
+  map::CellBounds d = carried_bounds(other, field.fallback, into_cell);
+  if (d.empty()) return;
+  double widen_m = field.block_m;
+  for (int by = 0; by < field.height; ++by) {
+    for (int bx = 0; bx < field.width; ++bx) {
+      const geometry::Point2 centre{(field.min_bx + bx + 0.5) * field.block_m, (field.min_by + by + 0.5) * field.block_m};
+      const geometry::Pose2& r = field.blocks[static_cast<std::size_t>(by) * field.width + bx];
+      const geometry::Point2 q = field.fallback.inverse() * centre;
+      const geometry::Point2 moved = r * q;
+      widen_m = std::max(widen_m, std::hypot(moved.x - centre.x, moved.y - centre.y) + field.block_m);
+    }
+  }
+  const int widen = static_cast<int>(std::ceil(widen_m / into_cell));
+  d.min_x -= widen, d.min_y -= widen, d.max_x += widen, d.max_y += widen;
+  const double inv = 1.0 / other.cell_size_m();
+  const geometry::Pose2* last = nullptr;
+  geometry::Pose2 into_to_other;
+  double c = 1.0, s = 0.0;
+  for (int y = d.min_y; y <= d.max_y; ++y) {
+    const double cy = (y + 0.5) * into_cell;
+    for (int x = d.min_x; x <= d.max_x; ++x) {
+      const double cx = (x + 0.5) * into_cell;
+      const geometry::Pose2& r = field.at(cx, cy);
+      if (&r != last) {
+        last = &r;
+        into_to_other = r.inverse();
+        c = std::cos(into_to_other.theta()), s = std::sin(into_to_other.theta());
+      }
+      const double ox = into_to_other.x() + c * cx - s * cy, oy = into_to_other.y() + s * cx + c * cy;
+      const int sx = static_cast<int>(std::floor(ox * inv)), sy = static_cast<int>(std::floor(oy * inv));
+      const map::TbmCell& source = other.at(sx, sy);
+      if (source.known()) visit(x, y, sx, sy, source);
+    }
+  }
+}
+
 }  // namespace
 
 std::size_t CellRegions::cells() const {
@@ -101,17 +146,38 @@ void validate(const MergeConfig& config) {
   if (!(config.conflict_weight >= 0.0 && config.conflict_weight <= 1.0)) {
     throw std::invalid_argument("merge: conflict_weight must be in [0, 1]");
   }
+  if (config.refine_every_scans < 0) throw std::invalid_argument("merge: refine_every_scans must be >= 0");
+  if (!(config.refine_window_m > 0.0) || !(config.refine_window_rad > 0.0)) {
+    throw std::invalid_argument("merge: refine_window_m and refine_window_rad must be > 0");
+  }
+  if (!(config.refine_min_score >= 0.0 && config.refine_min_score <= 1.0)) {
+    throw std::invalid_argument("merge: refine_min_score must be in [0, 1]");
+  }
+  if (config.refine_backlog_per_scan < 0) throw std::invalid_argument("merge: refine_backlog_per_scan must be >= 0");
+  if (!(config.refine_local_m >= 0.0)) throw std::invalid_argument("merge: refine_local_m must be >= 0");
+  if (!(config.refine_block_m > 0.0)) throw std::invalid_argument("merge: refine_block_m must be > 0");
+  if (config.refine_min_samples < 1) throw std::invalid_argument("merge: refine_min_samples must be >= 1");
+  if (!(config.refine_sigma_m > 0.0) || !(config.refine_sigma_rad > 0.0)) {
+    throw std::invalid_argument("merge: refine_sigma_m and refine_sigma_rad must be > 0");
+  }
 }
 
 MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2& other_in_into,
                       const MergeConfig& config, const CellRegions& conflicts_in_into,
                       const CellRegions& conflicts_in_other) {
+  RelationField rigid;
+  rigid.fallback = other_in_into;
+  return merge_maps(into, other, rigid, config, conflicts_in_into, conflicts_in_other);
+}
+
+MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const RelationField& field, const MergeConfig& config,
+                      const CellRegions& conflicts_in_into, const CellRegions& conflicts_in_other) {
   validate(config);
   MergeStats stats;
   const double start = common::thread_cpu_ms();
   const bool half_sum = config.rule == "half_sum";
   const bool cautious_rule = config.rule == "cautious";
-  for_each_carried(other, other_in_into, into->cell_size_m(),
+  for_each_carried(other, field, into->cell_size_m(),
                    [&](int x, int y, int sx, int sy, const map::TbmCell& source) {
                      map::Masses m = source.masses();
                      if (conflicts_in_into.contains(x, y) || conflicts_in_other.contains(sx, sy)) {

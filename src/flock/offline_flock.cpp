@@ -269,6 +269,7 @@ class Run {
       a.processed_stamps.push_back(scan.stamp_ns);
       a.last = &record;
       a.recent->add(record.scan, result.pose, result.loop_closed);
+      a.layers->observe(scan, result);  // the layers' relations refined from this scan (merge.refine_every_scans)
       if (scenario_.flock.place_recognition) {
         describe(a, record.scan, scan.stamp_ns, result.pose);
         // Every agent's queue, the finished ones' too (a robot that stopped still answers).
@@ -726,6 +727,66 @@ io::Trajectory optimised(const AgentState& a) {
 
 void Run::write(const std::string& out) const {
   write_json(out + "/merge_reports.json", json(reports_));
+  // The links to the first agent at the relations as the layers hold them
+  // now where they were refined since their merges (merge.refine_every_scans):
+  // from a linked agent to its peer through the linked agent's layer of it,
+  // else the peer's layer of it, else the first merge's relation. Place by
+  // place (merge.refine_local_m) both layers know the relation where their
+  // agent's scans matched the other's map: each pose of the peer is carried
+  // by both, weighed by their evidence where it is (the linked agent's layer
+  // knows the places of the peer's map it saw, the peer's own layer the places
+  // the peer went to after the meeting, where the linked agent's map was).
+  struct Link {
+    Pose2 base;                              // the linked agent's map frame in the first agent's
+    Pose2 rigid;                             // the peer's map frame in the linked agent's (no evidence either way)
+    const RelationField* forward = nullptr;  // the linked agent's layer of the peer (in the linked agent's map)
+    const RelationField* reverse = nullptr;  // the peer's layer of the linked agent (in the peer's map)
+    Pose2 carry(const Pose2& p) const {
+      Pose2 ahead = rigid, back = rigid;
+      double w_ahead = 0.0, w_back = 0.0;
+      if (forward) {
+        const Pose2 rough = forward->fallback * p;
+        ahead = forward->at(rough.x(), rough.y());
+        w_ahead = forward->weight_at(rough.x(), rough.y());
+      }
+      if (reverse) {
+        back = reverse->at(p.x(), p.y()).inverse();
+        w_back = reverse->weight_at(p.x(), p.y());
+      }
+      if (w_ahead + w_back <= 0.0) return base * (forward ? ahead : reverse ? back : rigid) * p;
+      return base * geometry::interpolate(ahead, back, w_back / (w_ahead + w_back)) * p;
+    }
+  };
+  std::map<const AgentState*, Link> in_root;
+  in_root[&agents_[0]] = {agents_[0].map_in_root, Pose2()};
+  const auto held = [](const AgentState& holder, const AgentState& peer) -> const PeerLayer* {
+    const PeerLayer* layer = holder.layers ? holder.layers->find(peer.part.name) : nullptr;
+    return layer && layer->moved > 0 ? layer : nullptr;
+  };
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (const Relation& r : relations_) {
+      const bool a_in = in_root.count(r.a) > 0, b_in = in_root.count(r.b) > 0;
+      if (a_in == b_in) continue;
+      const AgentState& from = a_in ? *r.a : *r.b;
+      const AgentState& to = a_in ? *r.b : *r.a;
+      const Link& before = in_root[&from];
+      Link link;
+      link.base = before.base * before.rigid;  // a hop after a place-by-place one is taken rigid
+      link.rigid = a_in ? r.a_map_in_b_map.inverse() : r.a_map_in_b_map;
+      const PeerLayer* forward = held(from, to);
+      const PeerLayer* reverse = held(to, from);
+      if (forward) {
+        link.rigid = forward->field.blocks.empty() ? forward->peer_map_in_this_map : forward->field.fallback;
+      } else if (reverse) {
+        link.rigid = (reverse->field.blocks.empty() ? reverse->peer_map_in_this_map : reverse->field.fallback).inverse();
+      }
+      if (forward && !forward->field.blocks.empty()) link.forward = &forward->field;
+      if (reverse && !reverse->field.blocks.empty()) link.reverse = &reverse->field;
+      in_root[&to] = link;
+      changed = true;
+    }
+  }
   io::Trajectory merged;
   io::make_dirs(out + "/merged");
   json agents = json::array();
@@ -738,11 +799,36 @@ void Run::write(const std::string& out) const {
     io::write_tum(dir + "/trajectory.tum", trajectory);
     io::write_map_image(dir + "/map.yaml", dir + "/map.pgm", a.agent->occupancy_image());
     a.agent->save_map(dir + "/map.tbm");
-    if (a.linked) {
-      io::Trajectory in_root;
-      for (const io::StampedPose& p : trajectory) in_root.push_back({p.stamp_ns, a.map_in_root * p.pose});
-      io::write_tum(out + "/merged/" + a.part.name + ".tum", in_root);
-      merged.insert(merged.end(), in_root.begin(), in_root.end());
+    const auto root = in_root.find(&a);
+    if (root != in_root.end()) {
+      io::Trajectory poses;
+      for (const io::StampedPose& p : trajectory) poses.push_back({p.stamp_ns, root->second.carry(p.pose)});
+      io::write_tum(out + "/merged/" + a.part.name + ".tum", poses);
+      merged.insert(merged.end(), poses.begin(), poses.end());
+    }
+    json layers = json::object();
+    for (const AgentState& c : agents_) {
+      const PeerLayer* layer = a.layers ? a.layers->find(c.part.name) : nullptr;
+      if (!layer) continue;
+      const Pose2 d = layer->merged_relation.between(layer->peer_map_in_this_map);
+      layers[c.part.name] = {{"scans_matched", layer->tried},
+                             {"samples", layer->samples.size()},
+                             {"samples_in_fit", layer->fit_used},
+                             {"moves", layer->moved},
+                             {"refine_cpu_ms", layer->cpu_ms},
+                             {"sample_poses", [&] {  // [stamp_ns, x, y, theta in this map, x, y, theta in the layer]
+                                json v = json::array();
+                                for (const RelationSample& x : layer->samples) {
+                                  v.push_back({x.stamp_ns, x.in_this.x(), x.in_this.y(), x.in_this.theta(), x.in_layer.x(),
+                                               x.in_layer.y(), x.in_layer.theta()});
+                                }
+                                return v;
+                              }()},
+                             {"relation", {layer->peer_map_in_this_map.x(), layer->peer_map_in_this_map.y(),
+                                           layer->peer_map_in_this_map.theta()}},
+                             {"merged_relation", {layer->merged_relation.x(), layer->merged_relation.y(),
+                                                  layer->merged_relation.theta()}},
+                             {"change_at_origin", {d.x(), d.y(), d.theta()}}};
     }
     json places;
     if (scenario_.flock.place_recognition) {
@@ -757,8 +843,13 @@ void Run::write(const std::string& out) const {
     agents.push_back({{"name", a.part.name},
                       {"places", places},
                       {"scans", a.records.size()},
-                      {"linked_to_first", a.linked},
-                      {"map_in_first", {a.map_in_root.x(), a.map_in_root.y(), a.map_in_root.theta()}}});
+                      {"linked_to_first", root != in_root.end()},
+                      {"map_in_first", [&] {
+                         if (root == in_root.end()) return json{0.0, 0.0, 0.0};
+                         const Pose2 rigid = root->second.base * root->second.rigid;
+                         return json{rigid.x(), rigid.y(), rigid.theta()};
+                       }()},
+                      {"layers", layers}});
   }
   std::stable_sort(merged.begin(), merged.end(),
                    [](const io::StampedPose& x, const io::StampedPose& y) { return x.stamp_ns < y.stamp_ns; });

@@ -402,6 +402,7 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     std::lock_guard<std::mutex> lock(agent_mutex_);
     step = agent_->process(scan, odom);
     map_to_odom = agent_->map_to_odom();
+    if (layers_) layers_->observe(scan, step);  // the layers' relations refined from this scan (as flock offline)
     if (step.map_updated) map_dirty_ = true, ++map_version_;
   }
   if (step.loop_closed) {

@@ -223,6 +223,10 @@ class GridAgent : public Agent {
     return loop_ ? loop_->trajectory() : std::vector<TimedPose>();
   }
 
+  void for_each_map_scan(const MapScanVisit& visit) const override {
+    if (loop_) loop_->for_each_map_scan(visit);
+  }
+
   GlobalStats global_stats() const override {
     GlobalStats g = stats_;
     if (!loop_) return g;

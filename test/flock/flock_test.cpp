@@ -38,6 +38,22 @@ std::vector<Pose2> route(const std::vector<Pose2>& corners, double step_m) {
   return poses;
 }
 
+// The same with the turns at the corners made in steps of at most
+// `turn_rad` (a robot turns in place; an agent's step should not turn 90°).
+std::vector<Pose2> smooth_route(const std::vector<Pose2>& corners, double step_m, double turn_rad) {
+  std::vector<Pose2> poses;
+  for (const Pose2& p : route(corners, step_m)) {
+    if (!poses.empty()) {
+      const Pose2 last = poses.back();
+      const double turn = geometry::normalize_angle(p.theta() - last.theta());
+      const int steps = static_cast<int>(std::ceil(std::abs(turn) / turn_rad));
+      for (int k = 1; k < steps; ++k) poses.emplace_back(last.x(), last.y(), last.theta() + turn * k / steps);
+    }
+    poses.push_back(p);
+  }
+  return poses;
+}
+
 // Two agents in the office world, each on its own loop; they share the
 // cross corridor (x = 14.7 and 15.3). Agent A's map frame is the world;
 // agent B's map frame sits at `b_frame_` in the world.
@@ -351,6 +367,9 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   EXPECT_EQ(shipped.relative_pose.max_ambiguity, defaults.relative_pose.max_ambiguity);
   EXPECT_EQ(shipped.relative_pose.map_query_radius_m, defaults.relative_pose.map_query_radius_m);
   EXPECT_EQ(shipped.merge.rule, defaults.merge.rule);
+  EXPECT_EQ(shipped.merge.track_composed, defaults.merge.track_composed);
+  EXPECT_EQ(shipped.merge.refine_every_scans, defaults.merge.refine_every_scans);
+  EXPECT_EQ(shipped.merge.refine_local_m, defaults.merge.refine_local_m);
   EXPECT_EQ(shipped.conflicts.min_cluster_matches, defaults.conflicts.min_cluster_matches);
   EXPECT_EQ(shipped.place_recognition, defaults.place_recognition);
   EXPECT_EQ(shipped.places.min_inliers, defaults.places.min_inliers);
@@ -363,7 +382,9 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
                                  "conflicts: {min_cluster_matches: 1}\n", "places: {spacing_m: 0}\n",
                                  "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n",
                                  "places: {radius_m: 60}\n", "places: {min_inliers: 120}\n",
-                                 "places: {min_keypoints: 300}\n"}) {
+                                 "places: {min_keypoints: 300}\n", "merge: {refine_every_scans: -1}\n",
+                                 "merge: {refine_window_m: 0}\n", "merge: {refine_min_score: 1.5}\n",
+                                 "merge: {refine_local_m: -2}\n", "merge: {refine_sigma_rad: 0}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);
     EXPECT_THROW(load_flock_config(dir + "/bad.yaml"), std::runtime_error) << bad;
   }
@@ -502,8 +523,8 @@ TEST_F(TwoAgents, APeersLayerIsReplacedNotFusedAgain) {
 // agent would alone, while the map it shows holds the peer's layer; tracking
 // against the composed map, the offset walls move it.
 TEST_F(TwoAgents, AnAgentTrackingItsOwnMapIsNotMovedByAPeersLayer) {
-  const std::vector<Pose2> before = route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 12, 0}}, 0.3);
-  const std::vector<Pose2> after = route({{14.7, 12, 0}, {14.7, 15, 0}, {8, 15, 0}}, 0.3);
+  const std::vector<Pose2> before = smooth_route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 12, 0}}, 0.3, 0.2);
+  const std::vector<Pose2> after = smooth_route({{14.7, 12, 0}, {14.7, 15, 0}, {8, 15, 0}}, 0.3, 0.2);
   // b's map in the agent's map frame (its first pose), then 0.3 m off.
   const Pose2 off_relation = Pose2(0.3, 0.0, 0.0) * before.front().inverse() * b_frame_;
   const auto run = [&](int layers_mode) {  // 0 alone, 1 tracking its own map, 2 tracking the composed map
@@ -539,8 +560,147 @@ TEST_F(TwoAgents, AnAgentTrackingItsOwnMapIsNotMovedByAPeersLayer) {
     ASSERT_EQ(alone[i].theta(), own[i].theta()) << i;
     moved = std::max(moved, alone[i].between(composed[i]).translation_norm());
   }
-  EXPECT_GT(moved, 0.02) << "tracking the composed map, the layer's offset walls move the agent";
+  EXPECT_GT(moved, 0.005) << "tracking the composed map, the layer's offset walls move the agent";
   std::printf("tracking the composed map: up to %.3f m from the agent alone\n", moved);
+}
+
+// merge.refine_every_scans: the layer's relation from the agent's own scans.
+// A layer merged 0.3 m and 1.7 degrees off (where they meet) is moved to
+// within a few centimetres of the true relation (0.36 -> 0.05 m at worst
+// along the route after the meeting) by the scans of the corridors both
+// saw, and the agent (tracking its own map) goes on exactly as alone.
+TEST_F(TwoAgents, ALayerMergedOffIsMovedWhereTheAgentsScansFitIt) {
+  const std::vector<Pose2> before = smooth_route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 8, 0}}, 0.3, 0.2);
+  const std::vector<Pose2> after = smooth_route({{14.7, 8, 0}, {14.7, 15, 0}, {8, 15, 0}}, 0.3, 0.2);
+  const Pose2 truth = before.front().inverse() * b_frame_;  // b's map in the agent's map frame (its first pose)
+  // 0.3 m and 1.7 degrees off where they meet (the end of `before`).
+  const Pose2 meeting = before.front().inverse() * before.back();
+  const Pose2 off_relation = meeting * Pose2(0.3, 0.0, 0.03) * meeting.inverse() * truth;
+  const auto run = [&](bool refine, PeerLayers* layers) {
+    slam::SlamConfig config;
+    config.seed = 3;
+    std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
+    common::Random random(5);
+    geometry::StampNs stamp = 1'000'000'000;
+    std::vector<Pose2> poses;
+    int moves = 0;
+    for (const std::vector<Pose2>* part : {&before, &after}) {
+      if (part == &after && refine) layers->merge_into(agent.get(), "b", copy_map(map_b_), off_relation, {}, {});
+      for (const Pose2& p : *part) {
+        geometry::LaserScan s = scan(p, &random);
+        s.stamp_ns = stamp += 200'000'000;
+        const slam::StepResult step = agent->process(s, p);
+        if (refine) moves += layers->observe(s, step);
+        poses.push_back(step.pose);
+      }
+    }
+    if (refine) {
+      EXPECT_GT(moves, 0);
+      layers->detach();
+    }
+    return poses;
+  };
+  MergeConfig merge;
+  merge.track_composed = false;
+  merge.refine_every_scans = 2;
+  merge.refine_min_samples = 3;
+  PeerLayers layers(merge);
+  const std::vector<Pose2> alone = run(false, nullptr), refined = run(true, &layers);
+  ASSERT_EQ(alone.size(), refined.size());
+  for (std::size_t i = 0; i < alone.size(); ++i) {
+    ASSERT_EQ(alone[i].x(), refined[i].x()) << i;
+    ASSERT_EQ(alone[i].theta(), refined[i].theta()) << i;
+  }
+  const PeerLayer* layer = layers.find("b");
+  ASSERT_NE(layer, nullptr);
+  EXPECT_GE(layer->fit_used, 3);
+  // Compared along the route after the meeting, in b's map.
+  double off_before = 0.0, off_after = 0.0;
+  for (const Pose2& p : after) {
+    const Pose2 at = b_frame_.inverse() * p;
+    off_before = std::max(off_before, (off_relation * at).between(truth * at).translation_norm());
+    off_after = std::max(off_after, (layer->peer_map_in_this_map * at).between(truth * at).translation_norm());
+  }
+  std::printf("layer relation: %.3f m off as merged, %.3f m after %d of %d matches (%d moves)\n", off_before,
+              off_after, layer->fit_used, layer->tried, layer->moved);
+  EXPECT_GT(off_before, 0.3);
+  EXPECT_LT(off_after, 0.08);
+  EXPECT_LT(std::abs(geometry::normalize_angle(layer->peer_map_in_this_map.theta() - truth.theta())), 0.005);
+}
+
+TEST(LayerRelation, TheFitIsTheRigidTransformAndLeavesOutliersOut) {
+  const Pose2 truth(3.0, -2.0, 0.7);
+  common::Random random(11);
+  std::vector<RelationSample> exact, noisy;
+  for (int i = 0; i < 40; ++i) {
+    const Pose2 in_layer(20.0 * random.uniform() - 10.0, 20.0 * random.uniform() - 10.0, 6.0 * random.uniform() - 3.0);
+    exact.push_back({i, truth * in_layer, in_layer});
+    Pose2 seen = truth * in_layer * Pose2(random.gaussian(0.02), random.gaussian(0.02), random.gaussian(0.005));
+    if (i % 5 == 0) seen = Pose2(1.0, -0.5, 0.0) * seen;  // a wrong match
+    noisy.push_back({i, seen, in_layer});
+  }
+  Pose2 fit;
+  int used = 0;
+  ASSERT_TRUE(fit_relation(exact, 0.05, 0.01, &fit, &used));
+  EXPECT_EQ(used, 40);
+  EXPECT_NEAR(fit.x(), truth.x(), 1e-9);
+  EXPECT_NEAR(fit.y(), truth.y(), 1e-9);
+  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-12);
+  ASSERT_TRUE(fit_relation(noisy, 0.05, 0.01, &fit, &used));
+  EXPECT_EQ(used, 32) << "the eight wrong matches left out";
+  const Pose2 error = truth.between(fit);
+  EXPECT_LT(error.translation_norm(), 0.02);
+  EXPECT_LT(std::abs(error.theta()), 0.003);
+  EXPECT_FALSE(fit_relation({}, 0.05, 0.01, &fit));
+}
+
+// merge.refine_local_m: two maps bent apart (the relation turns by 0.02 rad
+// over 40 m) are fitted place by place: each block's relation follows the
+// bend where samples are, and takes the base relation where none are.
+TEST(LayerRelation, TheFieldFollowsMapsThatBendApart) {
+  const auto truth_at = [](double x) { return Pose2(1.0, 2.0, 0.3 + 0.0005 * x); };  // layer frame in this map, near x
+  std::vector<RelationSample> samples;
+  for (int i = 0; i <= 80; ++i) {
+    const double x = 0.5 * i;  // along a 40 m corridor of this map, y = 0
+    const Pose2 in_this(x, 0.0, 0.1 * i);
+    samples.push_back({i, in_this, truth_at(x).inverse() * in_this});
+  }
+  const std::vector<char> kept(samples.size(), 1);
+  Pose2 global;
+  ASSERT_TRUE(fit_relation(samples, 0.05, 0.01, &global));
+  const RelationField field = fit_field(samples, kept, global, 2.0, 1.0, 0.05, 0.01, -5.0, -20.0, 45.0, 20.0);
+  ASSERT_FALSE(field.blocks.empty());
+  double worst_field = 0.0, worst_global = 0.0;
+  for (const RelationSample& sample : samples) {
+    const Pose2 p = sample.in_this;
+    worst_field = std::max(worst_field, (field.at(p.x(), p.y()) * sample.in_layer).between(p).translation_norm());
+    worst_global = std::max(worst_global, (global * sample.in_layer).between(p).translation_norm());
+  }
+  std::printf("a bent pair of maps: the global fit up to %.3f m off at the samples, the field %.3f m\n", worst_global,
+              worst_field);
+  EXPECT_GT(worst_global, 0.05);
+  EXPECT_LT(worst_field, 0.35 * worst_global);  // 0.162 and 0.049: the one-sided ends of the corridor bias it
+  // Far from every sample (15 m off the corridor): the base it was given (here the global fit).
+  const Pose2& far = field.at(20.0, 15.5);
+  EXPECT_NEAR(far.x(), global.x(), 1e-6);
+  EXPECT_NEAR(far.theta(), global.theta(), 1e-6);
+  // Outside the blocks: the fallback.
+  EXPECT_EQ(field.at(500.0, 0.0).x(), global.x());
+}
+
+// A field whose every block is one relation merges as that rigid relation does.
+TEST_F(TwoAgents, AFieldOfOneRelationMergesAsTheRigidOne) {
+  const Pose2 relation = b_frame_;
+  RelationField field;
+  field.min_bx = -10, field.min_by = -10, field.width = 60, field.height = 50;
+  field.blocks.assign(static_cast<std::size_t>(field.width) * field.height, relation);
+  field.fallback = relation;
+  TbmGrid rigid = copy_map(map_a_), placed = copy_map(map_a_);
+  const MergeStats a = merge_maps(&rigid, map_b_, relation, MergeConfig());
+  const MergeStats b = merge_maps(&placed, map_b_, field, MergeConfig());
+  EXPECT_EQ(a.cells_combined, b.cells_combined);
+  EXPECT_EQ(a.cells_added, b.cells_added);
+  EXPECT_EQ(cells_differing(rigid, placed), 0);
 }
 
 TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {

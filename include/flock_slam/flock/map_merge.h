@@ -6,6 +6,7 @@
 // are: there the other map's evidence is left out (or discounted).
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,59 @@ struct MergeConfig {
   // it publishes, saves and offers, and its loop closures re-render its own
   // map again, as a single agent's do).
   bool track_composed = true;
+  // With layers: a layer's relation is refined from this agent's own scans
+  // where the layer saw the same place (flock/peer_layers.h): every this
+  // many map scans the scan (with a virtual scan of the own map around it)
+  // is matched in the layer near where the relation puts it, and the
+  // relation becomes the rigid fit of every such match (0: the relation
+  // stays as merged).
+  int refine_every_scans = 0;
+  double refine_window_m = 1.0;    // the match: ± around where the relation puts the scan ...
+  double refine_window_rad = 0.15;
+  double refine_min_score = 0.45;  // ... accepted at this score over the points on cells the layer observed
+  int refine_min_samples = 5;      // the relation moves once this many matches agree
+  int refine_backlog_per_scan = 1; // this agent's scans from before the merge matched a step (0: none)
+  double refine_sigma_m = 0.05;    // how a match's position and heading weigh in the fit
+  double refine_sigma_rad = 0.01;
+  // > 0: the relation is fitted place by place, each block of this map
+  // (refine_block_m a side) weighing the samples by a Gaussian of this
+  // width around it (the two maps bend apart: each robot's drift is its
+  // own, so no one rigid relation fits both everywhere); 0: one rigid fit.
+  double refine_local_m = 0.0;
+  double refine_block_m = 1.0;
+};
+
+// A peer map's frame in this map, place by place: a relation per square
+// block of this map (MergeConfig::refine_local_m), `fallback` outside them.
+// A rigid relation is the field with no blocks.
+struct RelationField {
+  double block_m = 1.0;
+  int min_bx = 0, min_by = 0, width = 0, height = 0;  // blocks, in block units of this map
+  std::vector<geometry::Pose2> blocks;                 // row-major, the peer's map frame in this map
+  std::vector<float> weights;                          // per block: the evidence its relation came from (0: none)
+  geometry::Pose2 fallback;
+  // The relation at a point of this map.
+  const geometry::Pose2& at(double x_m, double y_m) const {
+    if (blocks.empty()) return fallback;
+    const int bx = static_cast<int>(std::floor(x_m / block_m)) - min_bx;
+    const int by = static_cast<int>(std::floor(y_m / block_m)) - min_by;
+    if (bx < 0 || by < 0 || bx >= width || by >= height) return fallback;
+    return blocks[static_cast<std::size_t>(by) * width + bx];
+  }
+  // The evidence of the block at a point of this map (0 outside them).
+  double weight_at(double x_m, double y_m) const {
+    if (weights.empty()) return 0.0;
+    const int bx = static_cast<int>(std::floor(x_m / block_m)) - min_bx;
+    const int by = static_cast<int>(std::floor(y_m / block_m)) - min_by;
+    if (bx < 0 || by < 0 || bx >= width || by >= height) return 0.0;
+    return weights[static_cast<std::size_t>(by) * width + bx];
+  }
+  // Where a pose of the peer's map is in this map (the block found where
+  // the fallback puts it).
+  geometry::Pose2 carry(const geometry::Pose2& in_peer) const {
+    const geometry::Pose2 rough = fallback * in_peer;
+    return at(rough.x(), rough.y()) * in_peer;
+  }
 };
 
 struct MergeStats {
@@ -60,6 +114,10 @@ void validate(const MergeConfig& config);
 MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const geometry::Pose2& other_in_into,
                       const MergeConfig& config, const CellRegions& conflicts_in_into = {},
                       const CellRegions& conflicts_in_other = {});
+// The same with the other map placed block by block (`field`; its fallback
+// where it has no block).
+MergeStats merge_maps(TbmGrid* into, const TbmGrid& other, const RelationField& field, const MergeConfig& config,
+                      const CellRegions& conflicts_in_into = {}, const CellRegions& conflicts_in_other = {});
 
 // `other` resampled (nearest cell) into a grid in into's frame with the
 // given cell size: what conflict detection compares with this agent's map.

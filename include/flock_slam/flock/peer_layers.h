@@ -6,11 +6,20 @@
 // met again replaces its layer, so its evidence counts once, not once per
 // meeting (Dempster's rule is not idempotent: re-fusing a map that already
 // holds it counts it twice).
-// A layer stays at the relation it was merged at, as the own map stays
-// where it was: neither is re-rendered after a merge (slam/agent.cpp says
-// why). What would let a merged map straighten with later loop closures is
-// the peer's submaps as nodes of this agent's pose graph (issue 19, item 2),
-// for which a layer is the unit a constraint would move.
+// A layer is not re-rendered after a merge (slam/agent.cpp says why). Its
+// relation, one meeting's match, may be refined (merge.refine_every_scans):
+// where this agent's own scans show a place the layer also holds, each
+// such scan matched in the layer near where the relation puts it is one
+// sample of the relation, and the relation becomes the rigid transform
+// that best puts every sample's layer pose on its own-map pose (positions
+// and headings, the outliers trimmed). Many places instead of one moment:
+// the two maps' drift is averaged over where both saw, which is what the
+// relations across two robots' trajectories measure. With
+// merge.track_composed the agent tracks against the layer and its poses
+// follow it, so the samples would agree with whatever relation it has;
+// the refinement is meant for agents that track their own map. What would
+// let a merged map bend with later loop closures is the peer's submaps as
+// nodes of this agent's pose graph (issue 19, item 2).
 // What an agent sends a peer (its offer, or its reply) is its own map with
 // the other peers' layers over it, never the layer of that peer. What this
 // does not stop: evidence that reaches an agent by two paths counts twice
@@ -22,19 +31,69 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <string>
+#include <vector>
 
 #include "flock_slam/flock/map_merge.h"
+#include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/geometry/pose2.h"
 #include "flock_slam/slam/agent.h"
 
 namespace flock_slam::flock {
+
+// One match of this agent's scan in a layer: where it was in its own map
+// and where it fits in the layer's.
+struct RelationSample {
+  geometry::StampNs stamp_ns = 0;
+  geometry::Pose2 in_this;
+  geometry::Pose2 in_layer;
+};
+
+// The layer's map frame in this map that best puts the samples' layer
+// poses on their own-map poses: least squares over positions (sigma_m) and
+// headings (sigma_rad), the samples far off the first fit (three times the
+// median residual, at least 0.1 m) left out of the second. `used`: the
+// samples the second fit kept. False with no sample.
+bool fit_relation(const std::vector<RelationSample>& samples, double sigma_m, double sigma_rad, geometry::Pose2* out,
+                  int* used = nullptr, std::vector<char>* kept = nullptr);
+
+// The relation place by place (MergeConfig::refine_local_m): for each block
+// of `bounds_m` (this map, metres; blocks of block_m), the fit of the
+// `kept` samples weighted by a Gaussian of width local_m around the
+// block's centre (their positions in this map), blended with `base` by
+// weight: a block with samples of total weight W near it takes W / (W + 1)
+// of the way from `base` to its own fit; `base` where none is near (the
+// layers take the meeting's relation: a fit of samples elsewhere says
+// less about a place than the match made there).
+RelationField fit_field(const std::vector<RelationSample>& samples, const std::vector<char>& kept,
+                        const geometry::Pose2& base, double local_m, double block_m, double sigma_m,
+                        double sigma_rad, double min_x_m, double min_y_m, double max_x_m, double max_y_m);
 
 struct PeerLayer {
   TbmGrid map{0.05};
   geometry::Pose2 peer_map_in_this_map;
   CellRegions conflicts_in_this;  // cells of this map left out
   CellRegions conflicts_in_peer;  // cells of the peer's map left out
+  // The refinement (merge.refine_every_scans).
+  geometry::Pose2 merged_relation;  // as the meeting's match gave it
+  std::vector<RelationSample> samples;
+  std::shared_ptr<const RelativePoseEstimator> estimator;  // on the layer's map, built at its first sample
+  // This agent's scans from before the merge, every refine_every_scans-th
+  // map scan at its optimised pose, matched refine_backlog_per_scan a step
+  // (the layer holds the peer's past: this agent's past saw the same places).
+  struct Past {
+    geometry::LaserScan scan;
+    geometry::Pose2 pose;
+  };
+  std::vector<Past> backlog;
+  std::size_t backlog_next = 0;
+  int tried = 0;     // scans matched in it
+  int moved = 0;     // times its relation moved
+  int fit_used = 0;  // samples the last fit kept
+  RelationField field;  // with refine_local_m, place by place (its fallback: peer_map_in_this_map)
+  std::size_t field_samples = 0;  // the samples when it was fitted
+  double cpu_ms = 0.0;  // matching, fitting and composing again
 };
 
 class PeerLayers {
@@ -54,6 +113,13 @@ class PeerLayers {
   // this layer's merge.
   MergeStats merge(const std::string& peer, TbmGrid map, const geometry::Pose2& peer_map_in_this_map,
                    const CellRegions& conflicts_in_this = {}, const CellRegions& conflicts_in_peer = {});
+
+  // After each of the attached agent's steps (its scan, as processed; the
+  // step's result): every merge.refine_every_scans map scans, the scan is
+  // matched in each layer and the layers' relations refitted; the agent's
+  // map is composed again when one moved. After a loop closure the samples
+  // take the agent's optimised poses. Returns whether a relation moved.
+  bool observe(const geometry::LaserScan& scan, const slam::StepResult& step);
 
   // Writes every layer but `except`'s into `into`.
   void compose(TbmGrid* into, const std::string& except = "", std::map<std::string, MergeStats>* stats = nullptr) const;
@@ -84,7 +150,11 @@ class PeerLayers {
  private:
   MergeConfig config_;
   std::map<std::string, PeerLayer> layers_;  // by peer, composed in name order
+  bool refine(PeerLayer* layer, const geometry::LaserScan& scan, const geometry::Pose2& pose);
+  bool fit(PeerLayer* layer, const geometry::Pose2& where);
+
   slam::Agent* agent_ = nullptr;
+  int map_scans_ = 0;  // the attached agent's, since attach()
   std::map<std::string, MergeStats>* last_stats_ = nullptr;  // during merge(): where compose puts its stats
 };
 

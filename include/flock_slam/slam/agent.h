@@ -111,6 +111,10 @@ class Agent {
   // Every scan that was not skipped, at its pose after the last optimisation
   // (empty without the global layer: the poses the steps returned stand).
   virtual std::vector<TimedPose> optimized_trajectory() const = 0;
+  // Every scan the global layer keeps (the map scans, their stamps kept) at
+  // its optimised pose, in the order they came; none without the layer.
+  using MapScanVisit = std::function<void(const geometry::LaserScan& scan, const geometry::Pose2& pose)>;
+  virtual void for_each_map_scan(const MapScanVisit& visit) const { (void)visit; }
   virtual GlobalStats global_stats() const = 0;
   virtual const SlamConfig& config() const = 0;
 
