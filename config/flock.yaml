@@ -47,9 +47,9 @@ merge:
   conflict_weight: 0.0        # the peer's evidence in conflicting regions: 0 left out, else discounted to this share
   layers: true                # each peer's last map kept apart and composed over this agent's own: a peer met again
                               # replaces its layer instead of being fused a second time; false: fused for good
-  track_composed: true        # with layers: true, the local matcher tracks against the composed map; false: against
+  track_composed: false       # with layers: true, the local matcher tracks against the composed map; false: against
                               # this agent's own evidence (the layers only in what it shows, saves and offers)
-  refine_every_scans: 0       # with layers: every this many map scans this agent's scan is matched in each layer near
+  refine_every_scans: 10      # with layers: every this many map scans this agent's scan is matched in each layer near
                               # where its relation puts it, and the relation refitted to all such matches (0: off;
                               # meant with track_composed: false, whose scans do not follow the layer)
   refine_window_m: 1.0        # that match: ± around the relation's pose ...
@@ -59,7 +59,7 @@ merge:
   refine_backlog_per_scan: 1  # this agent's map scans from before the merge matched a step (every refine_every_scans-th)
   refine_sigma_m: 0.05        # a match's position and heading in the fit
   refine_sigma_rad: 0.01
-  refine_local_m: 0.0         # > 0: fitted place by place, each block of this map weighing the matches by a Gaussian
+  refine_local_m: 2.0         # > 0: fitted place by place, each block of this map weighing the matches by a Gaussian
   refine_block_m: 1.0         # this wide around it, in blocks this size (0: one rigid relation)
 
 conflicts:                    # ORB on the two maps' walls, clusters of displaced matches

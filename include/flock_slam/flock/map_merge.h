@@ -41,14 +41,14 @@ struct MergeConfig {
   // (true), or against its own evidence only (false: the layers are in what
   // it publishes, saves and offers, and its loop closures re-render its own
   // map again, as a single agent's do).
-  bool track_composed = true;
+  bool track_composed = false;
   // With layers: a layer's relation is refined from this agent's own scans
   // where the layer saw the same place (flock/peer_layers.h): every this
   // many map scans the scan (with a virtual scan of the own map around it)
   // is matched in the layer near where the relation puts it, and the
   // relation becomes the rigid fit of every such match (0: the relation
   // stays as merged).
-  int refine_every_scans = 0;
+  int refine_every_scans = 10;
   double refine_window_m = 1.0;    // the match: ± around where the relation puts the scan ...
   double refine_window_rad = 0.15;
   double refine_min_score = 0.45;  // ... accepted at this score over the points on cells the layer observed
@@ -60,7 +60,7 @@ struct MergeConfig {
   // (refine_block_m a side) weighing the samples by a Gaussian of this
   // width around it (the two maps bend apart: each robot's drift is its
   // own, so no one rigid relation fits both everywhere); 0: one rigid fit.
-  double refine_local_m = 0.0;
+  double refine_local_m = 2.0;
   double refine_block_m = 1.0;
 };
 
