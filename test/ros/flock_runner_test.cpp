@@ -6,6 +6,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -104,6 +105,25 @@ TEST(FlockRunner, TwoRobotsMergeAtTheirRendezvous) {
   EXPECT_GT(t2.size(), 200u);
   EXPECT_EQ(io::read_tum(dir + "/out/merged/robot3.tum").size(), t2.size());
   EXPECT_TRUE(flock_slam::testing::exists(dir + "/out/merged/map.pgm"));
+  // The layers were refined from the agents' own scans after the merge
+  // (merge.refine_every_scans), and the merged trajectory puts robot3 where
+  // the truth does in robot2's map frame (robot2's first pose).
+  const YAML::Node agents = YAML::LoadFile(dir + "/out/summary.json")["agents"];
+  ASSERT_TRUE(agents[0]["layers"]["robot3"]) << "robot2 holds robot3's layer";
+  EXPECT_GT(agents[0]["layers"]["robot3"]["samples"].as<int>(), 5);
+  EXPECT_GT(agents[0]["layers"]["robot3"]["moves"].as<int>(), 0);
+  const geometry::Pose2 frame2 = *gt2.at(t1.front().stamp_ns, 0);
+  double sum = 0.0, worst = 0.0;
+  int n = 0;
+  for (const io::StampedPose& p : io::read_tum(dir + "/out/merged/robot3.tum")) {
+    const auto truth3 = gt3.at(p.stamp_ns, 0);
+    if (!truth3) continue;
+    const double e = (frame2.inverse() * *truth3).between(p.pose).translation_norm();
+    sum += e, worst = std::max(worst, e), ++n;
+  }
+  ASSERT_GT(n, 200);
+  std::printf("robot3 in robot2's frame, merged trajectory: mean %.3f m, worst %.3f m\n", sum / n, worst);
+  EXPECT_LT(sum / n, 0.15);
 }
 
 namespace {
