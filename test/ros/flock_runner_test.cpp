@@ -190,7 +190,9 @@ std::vector<const Attempt*> first_attempts(const std::vector<Attempt>& attempts)
   return out;
 }
 
-void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
+// Every accepted meeting at the true relation; `merges` of them (at least
+// `merges` with at_least).
+void expect_true_relations(const std::vector<Attempt>& attempts, int merges, bool at_least = false) {
   const geometry::Pose2 truth = sim_two_truth();
   int merged = 0;
   for (const Attempt& a : attempts) {
@@ -200,7 +202,11 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges) {
     EXPECT_LT(error.translation_norm(), 0.3) << "at " << a.time_s << " s: truth " << truth << ", found " << a.relation;
     EXPECT_LT(std::abs(error.theta()), 1.0 * M_PI / 180);
   }
-  EXPECT_EQ(merged, merges) << "every meeting merges";
+  if (at_least) {
+    EXPECT_GE(merged, merges);
+  } else {
+    EXPECT_EQ(merged, merges) << "every meeting merges";
+  }
 }
 
 }  // namespace
@@ -239,8 +245,11 @@ TEST(FlockRunner, AMergedPairsLaterMeetingIsSettledByItsFirstMerge) {
       ASSERT_NE(firsts[k], nullptr) << "no attempt at meeting " << k;
       EXPECT_TRUE(firsts[k]->accepted) << "meeting " << k << ": " << firsts[k]->reason;
     }
+    // Without the memory a later meeting may stay ambiguous through all its
+    // retries (under layers, with each agent tracking its own map, the third
+    // one does: 0.907, 0.945 and 0.904 of the best for the mirror).
     const std::vector<Attempt> without = sim_two_attempts(storage + "relative_pose: {hypothesis_tolerance_m: 0}\n", false);
-    expect_true_relations(without, 3);
+    expect_true_relations(without, 2, true);
     const std::vector<const Attempt*> alone = first_attempts(without);
     ASSERT_EQ(alone.size(), 3u);
     for (std::size_t k = 1; k < alone.size(); ++k) {
