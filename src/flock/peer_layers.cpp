@@ -171,6 +171,9 @@ MergeStats PeerLayers::merge(const std::string& peer, TbmGrid map, const geometr
   } collect{&last_stats_};
   last_stats_ = &stats;
   agent_->recompose();
+  // Composed now, not when next read (an agent tracking its own map composes
+  // lazily): the merge's stats come from composing.
+  static_cast<const slam::Agent*>(agent_)->tbm_map();
   return stats[peer];
 }
 

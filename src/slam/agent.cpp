@@ -261,25 +261,27 @@ class GridAgent : public Agent {
     foreign_map_ = false;
     own_.reset();  // the owner sets its layers again (a reset agent starts a new map frame)
     track_own_ = false;
+    composed_stale_ = false;
     compose_ = nullptr;
   }
 
   io::MapImage occupancy_image() const override {
     io::MapImage image;
-    const map::CellBounds b = map_.bounds();
-    image.resolution_m = map_.cell_size_m();
+    const map::GridMap<Cell>& shown_map = shown();
+    const map::CellBounds b = shown_map.bounds();
+    image.resolution_m = shown_map.cell_size_m();
     image.occupied_thresh = config_.occupied_threshold;
     image.free_thresh = config_.free_threshold;
     if (b.empty()) return image;
     image.width = b.width();
     image.height = b.height();
-    image.origin_x_m = b.min_x * map_.cell_size_m();
-    image.origin_y_m = b.min_y * map_.cell_size_m();
+    image.origin_x_m = b.min_x * shown_map.cell_size_m();
+    image.origin_y_m = b.min_y * shown_map.cell_size_m();
     image.pixels.assign(static_cast<std::size_t>(image.width) * image.height, 205);
     for (int y = b.min_y; y <= b.max_y; ++y) {
       const int row = b.max_y - y;
       for (int x = b.min_x; x <= b.max_x; ++x) {
-        const Cell& cell = map_.at(x, y);
+        const Cell& cell = shown_map.at(x, y);
         if (!cell.known()) continue;
         const double p = cell.probability();
         std::uint8_t value = 205;
@@ -293,15 +295,16 @@ class GridAgent : public Agent {
 
   void occupancy_grid(std::vector<std::int8_t>* data, int* width, int* height, double* origin_x_m,
                       double* origin_y_m) const override {
-    const map::CellBounds b = map_.bounds();
+    const map::GridMap<Cell>& shown_map = shown();
+    const map::CellBounds b = shown_map.bounds();
     *width = b.width();
     *height = b.height();
-    *origin_x_m = b.min_x * map_.cell_size_m();
-    *origin_y_m = b.min_y * map_.cell_size_m();
+    *origin_x_m = b.min_x * shown_map.cell_size_m();
+    *origin_y_m = b.min_y * shown_map.cell_size_m();
     data->assign(static_cast<std::size_t>(*width) * *height, -1);
     for (int y = b.min_y; y <= b.max_y; ++y) {
       for (int x = b.min_x; x <= b.max_x; ++x) {
-        const Cell& cell = map_.at(x, y);
+        const Cell& cell = shown_map.at(x, y);
         if (cell.known()) {
           (*data)[static_cast<std::size_t>(y - b.min_y) * *width + (x - b.min_x)] =
               static_cast<std::int8_t>(std::lround(cell.probability() * 100.0));
@@ -310,8 +313,8 @@ class GridAgent : public Agent {
     }
   }
 
-  void save_map(const std::string& tbm_path) const override { map::save_map_file(tbm_path, map_); }
-  std::vector<std::uint8_t> encoded_map() const override { return map::encode_map(map_); }
+  void save_map(const std::string& tbm_path) const override { map::save_map_file(tbm_path, shown()); }
+  std::vector<std::uint8_t> encoded_map() const override { return map::encode_map(shown()); }
 
   void resume(const std::vector<std::uint8_t>& tbm, const Pose2& pose, const std::optional<Pose2>& map_to_odom) override {
     map::GridMap<Cell> loaded(config_.cell_size_m);
@@ -328,17 +331,18 @@ class GridAgent : public Agent {
     resume_map_to_odom_ = map_to_odom;
     resuming_ = true;
   }
-  std::size_t map_bytes() const override { return map_.bytes(); }
+  std::size_t map_bytes() const override { return shown().bytes(); }
   const SlamConfig& config() const override { return config_; }
   map::GridMap<map::TbmCell>* tbm_map() override {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) {
       foreign_map_ = true;  // a merge may write into it
+      shown();
       return &map_;
     }
     return nullptr;
   }
   const map::GridMap<map::TbmCell>* tbm_map() const override {
-    if constexpr (std::is_same_v<Cell, map::TbmCell>) return &map_;
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) return &shown();
     return nullptr;
   }
   const map::GridMap<map::TbmCell>* own_tbm_map() const override {
@@ -356,11 +360,17 @@ class GridAgent : public Agent {
     }
   }
   bool composing() const override { return own_.has_value() && static_cast<bool>(compose_); }
+  // Tracking its own map, the agent composes only when the composed map is
+  // read (published, saved, asked for): its scans go into its own map
+  // alone, and a layer that moves costs nothing until then.
   void recompose() override {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) {
       if (!own_) return;
-      map_ = copy_of(*own_);
-      if (compose_) compose_(&map_);
+      if (track_own_) {
+        composed_stale_ = true;
+        return;
+      }
+      compose_now();
     }
   }
 
@@ -368,6 +378,21 @@ class GridAgent : public Agent {
   // What the local matcher tracks against: the composed map, or with
   // track_own this agent's own evidence.
   const map::GridMap<Cell>& tracking_map() const { return own_ && track_own_ ? *own_ : map_; }
+
+  // The map as shown: composed first when its own map or a layer changed
+  // since (track_own). Under the owner's lock, as every other access.
+  const map::GridMap<Cell>& shown() const {
+    if (composed_stale_) const_cast<GridAgent*>(this)->compose_now();
+    return map_;
+  }
+  void compose_now() {
+    if constexpr (std::is_same_v<Cell, map::TbmCell>) {
+      composed_stale_ = false;
+      if (!own_) return;
+      map_ = copy_of(*own_);
+      if (compose_) compose_(&map_);
+    }
+  }
 
   static map::GridMap<Cell> copy_of(const map::GridMap<Cell>& from) {
     map::GridMap<Cell> out(from.cell_size_m());
@@ -378,6 +403,11 @@ class GridAgent : public Agent {
   // A map scan into this agent's own evidence, and into the composed map
   // when there is one apart from it.
   void add_to_maps(const geometry::LaserScan& scan, const Pose2& pose) {
+    if (own_ && track_own_) {  // the composed map follows when it is read
+      map::add_scan(&*own_, scan, pose, config_.map_update);
+      composed_stale_ = true;
+      return;
+    }
     map::add_scan(&map_, scan, pose, config_.map_update);
     if (own_) map::add_scan(&*own_, scan, pose, config_.map_update);
   }
@@ -519,6 +549,7 @@ class GridAgent : public Agent {
   bool foreign_map_ = false;  // the grid holds what the stored scans do not (a resumed or merged map)
   std::optional<map::GridMap<Cell>> own_;  // with a compose: this agent's own evidence (map_ is composed from it)
   bool track_own_ = false;                  // with a compose: the local matcher tracks against own_, not map_
+  bool composed_stale_ = false;             // with track_own: map_ is to be composed again before it is read
   Compose compose_;
 };
 
