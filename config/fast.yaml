@@ -6,7 +6,8 @@
 # better on aces, intel and mit-csail and 3 % worse on fr079 (the free-once
 # update), and in the thesis's experiments aces 2's backward part is worse
 # with it (0.092 m against 0.053), and after a merge its agents sit further
-# above their own parts alone (intel 2 forward 1.17 x, the default 1.08 x;
+# above their own parts alone when they tracked the composed map (intel 2 forward 1.17 x, the default then
+# 1.08 x; since issue 19's eighth step the flock's agents track their own map and both are 1.000;
 # docs/benchmarks.md, issue 19's seventh step).
 matcher:
   refine_iterations: 30  # below one cell of spread, Newton steps on the objective instead of samples
