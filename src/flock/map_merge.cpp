@@ -35,18 +35,9 @@ map::Masses cautious(const map::Masses& a, const map::Masses& b) {
 // The destination cells that can receive something from `other`: its known
 // bounds carried over by the transform, as a box.
 map::CellBounds carried_bounds(const TbmGrid& other, const geometry::Pose2& other_in_into, double into_cell) {
-  const map::CellBounds b = other.bounds();
   map::CellBounds out;
-  if (b.empty()) return out;
-  const double c = other.cell_size_m();
-  double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
-  for (double x : {b.min_x * c, (b.max_x + 1) * c}) {
-    for (double y : {b.min_y * c, (b.max_y + 1) * c}) {
-      const geometry::Point2 p = other_in_into * geometry::Point2{x, y};
-      min_x = std::min(min_x, p.x), max_x = std::max(max_x, p.x);
-      min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
-    }
-  }
+  double min_x, min_y, max_x, max_y;
+  if (!carried_extent(other, other_in_into, &min_x, &min_y, &max_x, &max_y)) return out;
   out.min_x = static_cast<int>(std::floor(min_x / into_cell)) - 1;
   out.min_y = static_cast<int>(std::floor(min_y / into_cell)) - 1;
   out.max_x = static_cast<int>(std::floor(max_x / into_cell)) + 1;
@@ -121,6 +112,23 @@ void for_each_carried(const TbmGrid& other, const RelationField& field, double i
 }
 
 }  // namespace
+
+bool carried_extent(const TbmGrid& other, const geometry::Pose2& other_in_into, double* min_x_m, double* min_y_m,
+                    double* max_x_m, double* max_y_m) {
+  const map::CellBounds b = other.bounds();
+  if (b.empty()) return false;
+  const double c = other.cell_size_m();
+  *min_x_m = *min_y_m = 1e300;
+  *max_x_m = *max_y_m = -1e300;
+  for (double x : {b.min_x * c, (b.max_x + 1) * c}) {
+    for (double y : {b.min_y * c, (b.max_y + 1) * c}) {
+      const geometry::Point2 p = other_in_into * geometry::Point2{x, y};
+      *min_x_m = std::min(*min_x_m, p.x), *max_x_m = std::max(*max_x_m, p.x);
+      *min_y_m = std::min(*min_y_m, p.y), *max_y_m = std::max(*max_y_m, p.y);
+    }
+  }
+  return true;
+}
 
 std::size_t CellRegions::cells() const {
   map::CellBounds all;

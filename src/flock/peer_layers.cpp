@@ -267,16 +267,8 @@ bool PeerLayers::fit(PeerLayer* layer, const Pose2& where) {
   if (config_.refine_local_m > 0.0) {
     layer->field_samples = layer->samples.size();
     // The blocks over the layer's extent where the global fit carries it.
-    const map::CellBounds b = layer->map.bounds();
-    const double c = layer->map.cell_size_m();
-    double min_x = 1e300, min_y = 1e300, max_x = -1e300, max_y = -1e300;
-    for (double x : {b.min_x * c, (b.max_x + 1) * c}) {
-      for (double y : {b.min_y * c, (b.max_y + 1) * c}) {
-        const geometry::Point2 p = fitted * geometry::Point2{x, y};
-        min_x = std::min(min_x, p.x), max_x = std::max(max_x, p.x);
-        min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
-      }
-    }
+    double min_x = 0.0, min_y = 0.0, max_x = 0.0, max_y = 0.0;
+    carried_extent(layer->map, fitted, &min_x, &min_y, &max_x, &max_y);
     // Where no sample is near, the meeting's relation stands: a fit of
     // samples elsewhere says less about a place than the match made there.
     layer->field = fit_field(layer->samples, kept, layer->merged_relation, config_.refine_local_m,

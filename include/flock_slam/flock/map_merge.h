@@ -105,6 +105,11 @@ struct MergeStats {
   double cpu_ms = 0.0;
 };
 
+// The box, in metres of the frame `other_in_into` carries into, that holds
+// `other`'s known cells carried there (false: it knows none).
+bool carried_extent(const TbmGrid& other, const geometry::Pose2& other_in_into, double* min_x_m, double* min_y_m,
+                    double* max_x_m, double* max_y_m);
+
 // Throws std::invalid_argument on an unknown rule or a weight outside [0, 1].
 void validate(const MergeConfig& config);
 
