@@ -509,7 +509,9 @@ bool SlamNode::state(geometry::Pose2* pose, std::uint32_t* map_version) {
   std::lock_guard<std::mutex> lock(agent_mutex_);
   *pose = agent_->pose();
   *map_version = map_version_;
-  const flock::TbmGrid* map = std::as_const(*agent_).tbm_map();
+  // Its own map: asking the composed one would compose it (an agent that
+  // tracks its own map composes when the composed map is read), once a second.
+  const flock::TbmGrid* map = agent_->own_tbm_map();
   return map && !map->bounds().empty();
 }
 

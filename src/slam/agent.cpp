@@ -387,10 +387,11 @@ class GridAgent : public Agent {
   }
   void compose_now() {
     if constexpr (std::is_same_v<Cell, map::TbmCell>) {
-      composed_stale_ = false;
-      if (!own_) return;
-      map_ = copy_of(*own_);
-      if (compose_) compose_(&map_);
+      if (own_) {
+        map_ = copy_of(*own_);
+        if (compose_) compose_(&map_);
+      }
+      composed_stale_ = false;  // (after: a compose that throws leaves it to be made again)
     }
   }
 

@@ -91,7 +91,7 @@ struct PeerLayer {
   int tried = 0;     // scans matched in it
   int moved = 0;     // times its relation moved
   int fit_used = 0;  // samples the last fit kept
-  RelationField field;  // with refine_local_m, place by place (its fallback: peer_map_in_this_map)
+  RelationField field;  // with refine_local_m, place by place (its fallback, where no sample is near: merged_relation)
   std::size_t field_samples = 0;  // the samples when it was fitted
   double cpu_ms = 0.0;  // matching, fitting and composing again
 };

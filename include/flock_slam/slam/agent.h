@@ -124,7 +124,7 @@ class Agent {
   // from then on a loop closure corrects poses but no longer re-renders it.
   virtual map::GridMap<map::TbmCell>* tbm_map() { return nullptr; }
   virtual const map::GridMap<map::TbmCell>* tbm_map() const { return nullptr; }
-  bool has_tbm_map() const { return tbm_map() != nullptr; }
+  bool has_tbm_map() const { return own_tbm_map() != nullptr; }  // (without composing)
 
   // The peers' evidence kept apart (flock/peer_layers.h): `compose` writes
   // what the peers sent into a copy of this agent's own map. Once it is
