@@ -73,21 +73,23 @@ struct RelationField {
   std::vector<geometry::Pose2> blocks;                 // row-major, the peer's map frame in this map
   std::vector<float> weights;                          // per block: the evidence its relation came from (0: none)
   geometry::Pose2 fallback;
-  // The relation at a point of this map.
-  const geometry::Pose2& at(double x_m, double y_m) const {
-    if (blocks.empty()) return fallback;
+  // The block holding a point of this map, or -1 outside them.
+  long block_index(double x_m, double y_m) const {
+    if (blocks.empty()) return -1;
     const int bx = static_cast<int>(std::floor(x_m / block_m)) - min_bx;
     const int by = static_cast<int>(std::floor(y_m / block_m)) - min_by;
-    if (bx < 0 || by < 0 || bx >= width || by >= height) return fallback;
-    return blocks[static_cast<std::size_t>(by) * width + bx];
+    if (bx < 0 || by < 0 || bx >= width || by >= height) return -1;
+    return static_cast<long>(by) * width + bx;
+  }
+  // The relation at a point of this map.
+  const geometry::Pose2& at(double x_m, double y_m) const {
+    const long k = block_index(x_m, y_m);
+    return k < 0 ? fallback : blocks[static_cast<std::size_t>(k)];
   }
   // The evidence of the block at a point of this map (0 outside them).
   double weight_at(double x_m, double y_m) const {
-    if (weights.empty()) return 0.0;
-    const int bx = static_cast<int>(std::floor(x_m / block_m)) - min_bx;
-    const int by = static_cast<int>(std::floor(y_m / block_m)) - min_by;
-    if (bx < 0 || by < 0 || bx >= width || by >= height) return 0.0;
-    return weights[static_cast<std::size_t>(by) * width + bx];
+    const long k = block_index(x_m, y_m);
+    return k < 0 || weights.empty() ? 0.0 : weights[static_cast<std::size_t>(k)];
   }
   // Where a pose of the peer's map is in this map (the block found where
   // the fallback puts it).
