@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <stdexcept>
 #include <unordered_map>
 
@@ -108,16 +109,39 @@ RelationField fit_field(const std::vector<RelationSample>& samples, const std::v
   field.blocks.assign(static_cast<std::size_t>(field.width) * field.height, base);
   field.weights.assign(field.blocks.size(), 0.0f);
   const double reach2 = 9.0 * local_m * local_m;  // beyond 3 widths a weight is below 1 %
+  // The kept samples in squares as wide as the reach: a block looks at the
+  // 3 x 3 squares around its own, not at every sample, so a refit costs the
+  // blocks times the samples near them (a long run's samples spread over
+  // its building). Their indices in the samples' order: each block's sums
+  // run in the same order as over all samples, so the fit is the same to the bit.
+  const double square_m = 3.0 * local_m * (1.0 + 1e-9);  // a hair wider: a sample at the reach is never two squares off
+  const auto square_of = [square_m](double v) { return static_cast<std::int64_t>(std::floor(v / square_m)); };
+  const auto key = [](std::int64_t sx, std::int64_t sy) { return (sx << 32) ^ (sy & 0xffffffffLL); };
+  std::unordered_map<std::int64_t, std::vector<std::size_t>> squares;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (kept[i]) squares[key(square_of(samples[i].in_this.x()), square_of(samples[i].in_this.y()))].push_back(i);
+  }
+  std::unordered_map<std::int64_t, std::vector<std::size_t>> around;  // by a block's square: the 3 x 3 squares' samples
   std::vector<RelationSample> near;
   std::vector<double> w;
   for (int by = 0; by < field.height; ++by) {
     for (int bx = 0; bx < field.width; ++bx) {
       const double cx = (field.min_bx + bx + 0.5) * block_m, cy = (field.min_by + by + 0.5) * block_m;
+      const std::int64_t sx = square_of(cx), sy = square_of(cy);
+      auto [candidates, fresh] = around.try_emplace(key(sx, sy));
+      if (fresh) {
+        for (std::int64_t dy = -1; dy <= 1; ++dy) {
+          for (std::int64_t dx = -1; dx <= 1; ++dx) {
+            const auto it = squares.find(key(sx + dx, sy + dy));
+            if (it != squares.end()) candidates->second.insert(candidates->second.end(), it->second.begin(), it->second.end());
+          }
+        }
+        std::sort(candidates->second.begin(), candidates->second.end());
+      }
       near.clear();
       w.clear();
       double total = 0.0;
-      for (std::size_t i = 0; i < samples.size(); ++i) {
-        if (!kept[i]) continue;
+      for (const std::size_t i : candidates->second) {
         const double dx = samples[i].in_this.x() - cx, dy = samples[i].in_this.y() - cy;
         const double d2 = dx * dx + dy * dy;
         if (d2 > reach2) continue;

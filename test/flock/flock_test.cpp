@@ -688,6 +688,49 @@ TEST(LayerRelation, TheFieldFollowsMapsThatBendApart) {
   EXPECT_EQ(field.at(500.0, 0.0).x(), global.x());
 }
 
+// fit_field looks only at the samples in the squares around a block: every
+// sample within reach (3 widths) of a block's centre still counts, and the
+// left-out ones none. A block's weight is its samples' summed Gaussian, here
+// summed over every sample in their order, as the fit sums them: equal to
+// the bit. Samples over a 120 x 80 m run, some left out, many of them on the
+// squares' edges (multiples of the 6 m reach) and at the reach itself.
+TEST(LayerRelation, TheFieldsBlocksSeeEverySampleWithinReachAndNoOther) {
+  common::Random random(5);
+  const double local_m = 2.0, reach = 3.0 * local_m;
+  std::vector<RelationSample> samples;
+  std::vector<char> kept;
+  for (int i = 0; i < 3000; ++i) {
+    double x = 120.0 * random.uniform() - 40.0, y = 80.0 * random.uniform() - 30.0;
+    if (i % 3 == 0) x = reach * std::round(x / reach);  // on a square's edge
+    if (i % 7 == 0) x = (std::floor(x) + 0.5) + reach, y = std::floor(y) + 0.5;  // at the reach of a block's centre
+    const Pose2 in_this(x, y, 6.0 * random.uniform() - 3.0);
+    samples.push_back({i, in_this, Pose2(1.0, -2.0, 0.2).inverse() * in_this});
+    kept.push_back(i % 11 != 0);
+  }
+  const Pose2 base(1.0, -2.0, 0.2);
+  const RelationField field = fit_field(samples, kept, base, local_m, 1.0, 0.05, 0.01, -45.0, -35.0, 85.0, 55.0);
+  ASSERT_EQ(field.blocks.size(), static_cast<std::size_t>(131 * 91));
+  int with_samples = 0, at_reach = 0;
+  for (int by = 0; by < field.height; ++by) {
+    for (int bx = 0; bx < field.width; ++bx) {
+      const double cx = (field.min_bx + bx + 0.5), cy = (field.min_by + by + 0.5);
+      double total = 0.0;
+      for (std::size_t i = 0; i < samples.size(); ++i) {
+        const double dx = samples[i].in_this.x() - cx, dy = samples[i].in_this.y() - cy;
+        const double d2 = dx * dx + dy * dy;
+        if (!kept[i] || d2 > 9.0 * local_m * local_m) continue;
+        total += std::exp(-0.5 * d2 / (local_m * local_m));
+        at_reach += d2 == 9.0 * local_m * local_m;
+      }
+      const std::size_t k = static_cast<std::size_t>(by) * field.width + bx;
+      ASSERT_EQ(field.weights[k], static_cast<float>(total)) << "block at " << cx << ", " << cy;
+      with_samples += total > 0.0;
+    }
+  }
+  EXPECT_GT(with_samples, 9000);
+  EXPECT_GT(at_reach, 100) << "samples exactly at the reach were tried";
+}
+
 // A field whose every block is one relation merges as that rigid relation does.
 TEST_F(TwoAgents, AFieldOfOneRelationMergesAsTheRigidOne) {
   const Pose2 relation = b_frame_;
