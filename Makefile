@@ -22,7 +22,7 @@ DEPS_BUILD := g++ make cmake catkin python3-catkin-pkg python3-empy \
   ros-sensor-msgs ros-geometry-msgs \
   libyaml-cpp-dev libeigen3-dev nlohmann-json3-dev libopencv-dev libfastrtps-dev libfastcdr-dev fastddsgen libbz2-dev libroslz4-dev libssl-dev
 DEPS_RUN := python3-numpy python3-matplotlib python3-yaml python3-rosbag \
-  python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-nav-msgs \
+  python3-std-msgs python3-geometry-msgs python3-sensor-msgs python3-nav-msgs python3-tf2-msgs \
   python3-roslaunch python3-rospy python3-rosnode ros-core rosbash openssl
 DEPS_TEST := googletest libgtest-dev librostest-dev python3-rostest python3-pytest procps iproute2 ethtool file
 DEPS := $(DEPS_BUILD) $(DEPS_RUN) $(DEPS_TEST)

@@ -292,6 +292,24 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   return out;
 }
 
+std::optional<geometry_msgs::TransformStamped> refined_map_tf(const geometry_msgs::TransformStamped& published,
+                                                              const std::string& map_frame,
+                                                              const geometry::Pose2& peer_map_in_this_map,
+                                                              const ros::Time& now) {
+  const bool this_parent = published.header.frame_id == map_frame;
+  if (!this_parent && published.child_frame_id != map_frame) {
+    throw std::invalid_argument("refined_map_tf: the tf " + published.header.frame_id + " -> " +
+                                published.child_frame_id + " does not hold this map's frame " + map_frame);
+  }
+  const geometry::Pose2 now_pose = this_parent ? peer_map_in_this_map : peer_map_in_this_map.inverse();
+  const geometry::Pose2 moved = to_pose2(published.transform).between(now_pose);
+  if (moved.translation_norm() <= 1e-3 && std::abs(moved.theta()) <= 1e-4) return std::nullopt;
+  geometry_msgs::TransformStamped t = published;
+  t.header.stamp = now;
+  t.transform = to_transform(now_pose);
+  return t;
+}
+
 Answer take_reply(const flock_slam::FlockExchange& reply_msg, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits) {
   const flock_slam::FlockExchange* reply = &reply_msg;

@@ -5,6 +5,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "flock_slam/ros/conversions.h"
+
 namespace flock_slam::ros_bridge {
 
 MultiAgentHandler::MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private_nh, FlockNodeParams params,
@@ -51,7 +53,33 @@ void MultiAgentHandler::scan_processed(double stamp_s) {
   tick();
 }
 
-void MultiAgentHandler::publish_presence() { presence_pub_.publish(presence_msg(owner_, params_)); }
+void MultiAgentHandler::publish_presence() {
+  presence_pub_.publish(presence_msg(owner_, params_));
+  // As often, the tfs between map frames follow the layers' refined
+  // relations: on the worker, which sends every static tf.
+  post([this] { refresh_map_tfs(); });
+}
+
+void MultiAgentHandler::refresh_map_tfs() {
+  for (auto& [peer, published] : map_tfs_) {
+    geometry::Pose2 relation;
+    if (!owner_->layer_relation(peer, &relation)) continue;
+    std::optional<geometry_msgs::TransformStamped> t;
+    try {
+      t = refined_map_tf(published, params_.map_frame, relation, ros::Time::now());
+    } catch (const std::exception& error) {  // a tf of other frames: left as it was sent
+      ROS_ERROR("flock: %s", error.what());
+      continue;
+    }
+    if (!t) continue;
+    const geometry::Pose2 moved = to_pose2(published.transform).between(to_pose2(t->transform));
+    ROS_DEBUG("flock: tf %s -> %s follows the refined relation with '%s' (moved %.3f m, %.4f rad)",
+              t->header.frame_id.c_str(), t->child_frame_id.c_str(), peer.c_str(), moved.translation_norm(),
+              moved.theta());
+    published = *t;
+    static_tf_.sendTransform(published);
+  }
+}
 
 void MultiAgentHandler::post(std::function<void()> job) {
   {
@@ -251,7 +279,10 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
     std::lock_guard<std::mutex> lock(mutex_);
     hypotheses_[offer->from_agent] = std::move(memory);
   }
-  if (answer.tf) static_tf_.sendTransform(*answer.tf);
+  if (answer.tf) {
+    static_tf_.sendTransform(*answer.tf);
+    map_tfs_[offer->from_agent] = *answer.tf;
+  }
   exchange_pub_.publish(answer.reply);
   finish(offer->from_agent, answer.outcome, &answer.report);
   publish_report(answer.report);

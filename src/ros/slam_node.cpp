@@ -533,6 +533,14 @@ flock::MergeStats SlamNode::merge_peer(const std::string& peer, const flock::Tbm
   return stats;
 }
 
+bool SlamNode::layer_relation(const std::string& peer, geometry::Pose2* peer_map_in_this_map) {
+  std::lock_guard<std::mutex> lock(agent_mutex_);
+  const flock::PeerLayer* layer = layers_ ? layers_->find(peer) : nullptr;
+  if (!layer) return false;
+  *peer_map_in_this_map = layer->peer_map_in_this_map;
+  return true;
+}
+
 void SlamNode::publish_tf(const ros::TimerEvent&) {
   geometry_msgs::TransformStamped t;
   {

@@ -36,6 +36,13 @@ def runs(tmp_path_factory):
     return offline, online
 
 
+@pytest.fixture(scope="module")
+def map_tfs(runs, tmp_path_factory):
+    d = next(tmp_path_factory.getbasetemp().glob("agreement*"))
+    return (json.load(open(d / "offline" / "summary.json"))["agents"],
+            json.load(open(d / "online" / "online.json"))["map_tfs"])
+
+
 def test_online_and_offline_accept_the_same_meetings_computed_by_the_same_agents(runs):
     offline, online = runs
     # Online, the computing agent's report says "merged"; the other's says
@@ -83,3 +90,38 @@ def test_every_agent_maps_the_same_online_and_offline(runs, tmp_path_factory):
         assert len(online) == len(offline) == 847, robot
         worst = max(math.hypot(online[t][0] - offline[t][0], online[t][1] - offline[t][1]) for t in offline)
         assert worst <= 0.01, (robot, worst)
+
+
+def compose_inverse(pose):
+    x, y, t = pose
+    c, s = math.cos(t), math.sin(t)
+    return (-(c * x + s * y), s * x - c * y, -t)
+
+
+def test_the_tf_between_map_frames_follows_the_refined_relation(map_tfs):
+    # The computing agent (the greater name) publishes its map in the smaller
+    # name's at the merge, then again as its layer's relation is refined
+    # from its own scans (merge.refine_every_scans): online, the last tf is
+    # the relation offline's agent ends with, not the meeting's.
+    agents, tfs = map_tfs
+    layers = {a["name"]: a["layers"] for a in agents}
+    assert {(t["parent"], t["child"]) for t in tfs} == {("robot1/map", "robot2/map"), ("robot1/map", "robot3/map"),
+                                                        ("robot2/map", "robot3/map")}
+    followed = 0
+    for t in tfs:
+        parent, child = t["parent"].split("/")[0], t["child"].split("/")[0]
+        layer = layers[child][parent]  # the computing agent's layer of the other
+        refined, meeting = compose_inverse(layer["relation"]), compose_inverse(layer["merged_relation"])
+        x, y, yaw = t["transform"]
+        off_refined = math.hypot(x - refined[0], y - refined[1])
+        off_meeting = math.hypot(x - meeting[0], y - meeting[1])
+        print("%s -> %s: %d values sent, the last %.4f m from offline's refined relation, %.4f m from the meeting's"
+              % (t["parent"], t["child"], t["values"], off_refined, off_meeting))
+        # Online and offline poses agree within 0.01 m; their refinements a little less.
+        assert off_refined <= 0.006, t
+        assert math.degrees(angle_diff(yaw, refined[2])) <= 0.05, t
+        if math.hypot(refined[0] - meeting[0], refined[1] - meeting[1]) > 0.008:  # offline moved it this far
+            followed += 1
+            assert t["values"] >= 2, t
+            assert off_refined < 0.5 * off_meeting, t
+    assert followed >= 1

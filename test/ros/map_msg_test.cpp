@@ -8,6 +8,7 @@
 
 #include "flock_slam/map/map_file.h"
 #include "flock_slam/map/scan_update.h"
+#include "flock_slam/ros/conversions.h"
 #include "flock_slam/ros/flock_messages.h"
 #include "flock_slam/ros/map_msg.h"
 
@@ -168,6 +169,45 @@ TEST(RangeReadings, TheAttemptTakesTheLastReadingBeforeThePeersScan) {
   EXPECT_EQ(reading_for(kept, 11.0)->distance_m, 1.0);
   EXPECT_EQ(reading_for(kept, 9.0)->distance_m, 2.0);   // all later: the first
   EXPECT_EQ(reading_for({}, 10.0), nullptr);
+}
+
+// The tf between two map frames follows the computing agent's refined layer
+// relation: sent again when it moved (from the smaller name's frame to the
+// greater's, whichever of the two frames is this agent's), not otherwise.
+TEST(MapFramesTf, FollowsTheRefinedRelationWhenItMoved) {
+  const geometry::Pose2 merged(15.995, -2.951, 1.571);  // robot1's map frame in robot2's, at the merge
+  geometry_msgs::TransformStamped published;  // robot2 computed: robot1/map -> robot2/map
+  published.header.frame_id = "robot1/map";
+  published.child_frame_id = "robot2/map";
+  published.header.stamp = ros::Time(100, 0);
+  published.transform = to_transform(merged.inverse());
+  const ros::Time now(130, 0);
+  // Unmoved, or by less than a millimetre: nothing to send.
+  EXPECT_FALSE(refined_map_tf(published, "robot2/map", merged, now));
+  EXPECT_FALSE(refined_map_tf(published, "robot2/map", merged * geometry::Pose2(0.0005, 0.0, 0.00005), now));
+  // Refined by 3 mm and 1.7 mrad: the new relation, the same frames, stamped now.
+  const geometry::Pose2 refined = merged * geometry::Pose2(-0.002, 0.002, 0.0017);
+  const auto t = refined_map_tf(published, "robot2/map", refined, now);
+  ASSERT_TRUE(t);
+  EXPECT_EQ(t->header.frame_id, "robot1/map");
+  EXPECT_EQ(t->child_frame_id, "robot2/map");
+  EXPECT_EQ(t->header.stamp, now);
+  const geometry::Pose2 sent = to_pose2(t->transform);  // robot2's map in robot1's
+  const geometry::Pose2 expected = refined.inverse();
+  EXPECT_NEAR(sent.x(), expected.x(), 1e-9);
+  EXPECT_NEAR(sent.y(), expected.y(), 1e-9);
+  EXPECT_NEAR(sent.theta(), expected.theta(), 1e-9);
+  // This agent's frame as the parent: the relation itself.
+  geometry_msgs::TransformStamped parent = published;
+  parent.header.frame_id = "robot2/map";
+  parent.child_frame_id = "robot3/map";
+  parent.transform = to_transform(merged);
+  const auto p = refined_map_tf(parent, "robot2/map", refined, now);
+  ASSERT_TRUE(p);
+  EXPECT_NEAR(to_pose2(p->transform).x(), refined.x(), 1e-9);
+  EXPECT_NEAR(to_pose2(p->transform).theta(), refined.theta(), 1e-9);
+  // A tf that does not hold this agent's frame is a caller's mistake.
+  EXPECT_THROW(refined_map_tf(published, "robot3/map", refined, now), std::invalid_argument);
 }
 
 }  // namespace

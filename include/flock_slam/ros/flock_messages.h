@@ -91,6 +91,14 @@ class FlockMapOwner {
   // (wall), so that a meeting is atomic for the map as in flock offline; NaN
   // releases the hold.
   virtual void hold_scans_after(double stamp_s, double max_s) = 0;
+  // Where `peer`'s map frame is in this one now: its layer's relation as
+  // refined from this agent's scans since the merge (flock::PeerLayers,
+  // merge.refine_every_scans: the rigid fit over every sample). False when
+  // this agent holds no layer of `peer` (merge.layers off, or never merged).
+  virtual bool layer_relation(const std::string& peer, geometry::Pose2* peer_map_in_this_map) {
+    (void)peer, (void)peer_map_in_this_map;
+    return false;
+  }
 };
 
 // One step of a meeting, done: what to send, what to report, how it ended.
@@ -117,6 +125,15 @@ Answer answer_offer(const flock_slam::FlockExchange& offer, FlockMapOwner* owner
 // Which of `readings` (stamp order) an attempt on a peer scan of scan_s
 // uses: the last at or before it, else the first; nullptr when none.
 const RangeReading* reading_for(const std::vector<RangeReading>& readings, double scan_s);
+// The tf between two map frames that a merge published (`published`, from
+// the smaller name's frame to the greater's), at the layer's relation now
+// (peer_map_in_this_map: the peer's map frame in `map_frame`, this agent's):
+// the transform to send again, stamped `now`, when the relation moved it by
+// more than a millimetre or a tenth of a milliradian; none otherwise.
+std::optional<geometry_msgs::TransformStamped> refined_map_tf(const geometry_msgs::TransformStamped& published,
+                                                              const std::string& map_frame,
+                                                              const geometry::Pose2& peer_map_in_this_map,
+                                                              const ros::Time& now);
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);

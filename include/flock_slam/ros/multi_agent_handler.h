@@ -87,7 +87,12 @@ class MultiAgentHandler {
   ros::Subscriber exchange_sub_, rendezvous_sub_, proximity_sub_;
   ros::ServiceServer meet_srv_;
   ros::WallTimer timer_, presence_timer_;
-  tf2_ros::StaticTransformBroadcaster static_tf_;
+  tf2_ros::StaticTransformBroadcaster static_tf_;  // sent from the worker thread only
+  // By peer: the tf between the two map frames this agent published at its
+  // last merge with it, as computing agent, and last sent (worker thread only).
+  std::map<std::string, geometry_msgs::TransformStamped> map_tfs_;
+  // The map tfs again where the layers' relations moved (worker thread).
+  void refresh_map_tfs();
 
   std::mutex mutex_;  // guards exchange_, holds_, hypotheses_ and ranges_
   flock::Exchange exchange_;
