@@ -59,6 +59,7 @@ merge:
   refine_backlog_per_scan: 1  # this agent's map scans from before the merge matched a step (every refine_every_scans-th)
   refine_sigma_m: 0.05        # a match's position and heading in the fit
   refine_sigma_rad: 0.01
+  refine_line_samples: false  # true: an ambiguous match along a corridor (rivals along one line, same heading) counts across it
   refine_local_m: 2.0         # > 0: fitted place by place, each block of this map weighing the matches by a Gaussian
   refine_block_m: 1.0         # this wide around it, in blocks this size (0: one rigid relation)
 

@@ -814,13 +814,15 @@ void Run::write(const std::string& out) const {
       layers[c.part.name] = {{"scans_matched", layer->tried},
                              {"samples", layer->samples.size()},
                              {"samples_in_fit", layer->fit_used},
+                             {"line_samples", layer->line_samples},
                              {"moves", layer->moved},
                              {"refine_cpu_ms", layer->cpu_ms},
-                             {"sample_poses", [&] {  // [stamp_ns, x, y, theta in this map, x, y, theta in the layer]
+                             {"sample_poses", [&] {  // [stamp_ns, x, y, theta in this map, x, y, theta in the layer, line or null]
                                 json v = json::array();
                                 for (const RelationSample& x : layer->samples) {
                                   v.push_back({x.stamp_ns, x.in_this.x(), x.in_this.y(), x.in_this.theta(), x.in_layer.x(),
-                                               x.in_layer.y(), x.in_layer.theta()});
+                                               x.in_layer.y(), x.in_layer.theta(),
+                                               x.on_line() ? json(x.line_rad) : json(nullptr)});
                                 }
                                 return v;
                               }()},

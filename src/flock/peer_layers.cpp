@@ -21,8 +21,8 @@ using geometry::Pose2;
 // (q', p' the positions about their weighted means, d each sample's heading
 // difference), by Newton steps from the headings' mean direction; then the
 // translation puts the layer poses' mean on the own poses' mean.
-Pose2 weighted_fit(const std::vector<RelationSample>& s, const std::vector<double>& w, double sigma_m,
-                   double sigma_rad) {
+Pose2 closed_form_fit(const std::vector<RelationSample>& s, const std::vector<double>& w, double sigma_m,
+                      double sigma_rad) {
   double wsum = 0.0, qx = 0.0, qy = 0.0, px = 0.0, py = 0.0, dc = 0.0, ds = 0.0;
   for (std::size_t i = 0; i < s.size(); ++i) {
     wsum += w[i];
@@ -60,22 +60,136 @@ Pose2 weighted_fit(const std::vector<RelationSample>& s, const std::vector<doubl
   return Pose2(px - (c * qx - sn * qy), py - (sn * qx + c * qy), theta);
 }
 
-// A sample's distance from a relation: the position's, and the heading's in
-// metres (sigma_m per sigma_rad).
+// The same objective with samples on a line, whose position residual is its
+// component across the line (the line turns with the relation): Gauss-Newton
+// steps on (x, y, theta) from `start`. Along a direction no sample fixes
+// (every sample on parallel lines) the step is zero: the start's stands.
+Pose2 line_fit(const std::vector<RelationSample>& s, const std::vector<double>& w, double sigma_m, double sigma_rad,
+               const Pose2& start) {
+  double tx = start.x(), ty = start.y(), theta = start.theta();
+  const double km = 1.0 / (sigma_m * sigma_m), kr = 1.0 / (sigma_rad * sigma_rad);
+  for (int iteration = 0; iteration < 20; ++iteration) {
+    double H[3][3] = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}}, g[3] = {0.0, 0.0, 0.0};
+    const auto add = [&](const double J[3], double r, double k) {
+      for (int a = 0; a < 3; ++a) {
+        g[a] += k * J[a] * r;
+        for (int b = 0; b < 3; ++b) H[a][b] += k * J[a] * J[b];
+      }
+    };
+    const double c = std::cos(theta), sn = std::sin(theta);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (!(w[i] > 0.0)) continue;
+      const double qx = s[i].in_layer.x(), qy = s[i].in_layer.y();
+      const double rx = c * qx - sn * qy + tx - s[i].in_this.x(), ry = sn * qx + c * qy + ty - s[i].in_this.y();
+      const double jx = -sn * qx - c * qy, jy = c * qx - sn * qy;  // d(rx, ry) / dtheta
+      if (s[i].on_line()) {
+        const double phi = theta + s[i].line_rad;
+        const double nx = -std::sin(phi), ny = std::cos(phi);  // across the line, in this map
+        const double J[3] = {nx, ny, -std::cos(phi) * rx - std::sin(phi) * ry + nx * jx + ny * jy};
+        add(J, nx * rx + ny * ry, w[i] * km);
+      } else {
+        const double Jx[3] = {1.0, 0.0, jx}, Jy[3] = {0.0, 1.0, jy};
+        add(Jx, rx, w[i] * km);
+        add(Jy, ry, w[i] * km);
+      }
+      const double J[3] = {0.0, 0.0, -1.0};
+      add(J, normalize_angle(s[i].in_this.theta() - s[i].in_layer.theta() - theta), w[i] * kr);
+    }
+    // A hair of damping keeps the system solvable when a direction is free.
+    const double damping = 1e-9 * (H[0][0] + H[1][1] + H[2][2]);
+    for (int a = 0; a < 3; ++a) H[a][a] += damping;
+    // Solve H d = -g (Cramer's rule, 3 x 3).
+    const auto det3 = [](const double m[3][3]) {
+      return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
+             m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+    };
+    const double det = det3(H);
+    if (!(std::abs(det) > 0.0)) break;
+    double d[3];
+    for (int k = 0; k < 3; ++k) {
+      double m[3][3];
+      for (int a = 0; a < 3; ++a) {
+        for (int b = 0; b < 3; ++b) m[a][b] = b == k ? -g[a] : H[a][b];
+      }
+      d[k] = det3(m) / det;
+    }
+    tx += d[0], ty += d[1], theta = normalize_angle(theta + d[2]);
+    if (std::abs(d[0]) + std::abs(d[1]) < 1e-12 && std::abs(d[2]) < 1e-14) break;
+  }
+  return Pose2(tx, ty, theta);
+}
+
+// The fit of every sample: the closed form when none is on a line (the
+// refinement as it was without line samples, to the bit); else Gauss-Newton
+// steps from the closed form of the whole-position samples. With none of
+// those the steps start at `start` (where the samples leave the position
+// along their lines free, it stays there: a line sample's place along its
+// corridor is wherever the search found a best, not evidence), or, without
+// one, at the closed form of every sample, lines taken whole.
+Pose2 weighted_fit(const std::vector<RelationSample>& s, const std::vector<double>& w, double sigma_m,
+                   double sigma_rad, const Pose2* start = nullptr) {
+  bool lines = false, whole = false;
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (!(w[i] > 0.0)) continue;
+    (s[i].on_line() ? lines : whole) = true;
+  }
+  if (!lines) return closed_form_fit(s, w, sigma_m, sigma_rad);
+  if (!whole && start) return line_fit(s, w, sigma_m, sigma_rad, *start);
+  std::vector<double> start_w = w;
+  if (whole) {
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      if (s[i].on_line()) start_w[i] = 0.0;
+    }
+  }
+  return line_fit(s, w, sigma_m, sigma_rad, closed_form_fit(s, start_w, sigma_m, sigma_rad));
+}
+
+// A sample's distance from a relation: the position's (across its line, for
+// a sample on one), and the heading's in metres (sigma_m per sigma_rad).
 double residual(const RelationSample& s, const Pose2& relation, double sigma_m, double sigma_rad) {
   const Pose2 predicted = relation * s.in_layer;
-  const double dx = predicted.x() - s.in_this.x(), dy = predicted.y() - s.in_this.y();
+  double dx = predicted.x() - s.in_this.x(), dy = predicted.y() - s.in_this.y();
+  if (s.on_line()) {
+    const double phi = relation.theta() + s.line_rad;
+    dx = -std::sin(phi) * dx + std::cos(phi) * dy;
+    dy = 0.0;
+  }
   const double dt = normalize_angle(predicted.theta() - s.in_this.theta()) * sigma_m / sigma_rad;
   return std::sqrt(dx * dx + dy * dy + dt * dt);
 }
 
 }  // namespace
 
+bool along_a_line(const RelativePoseResult& match, double max_ambiguity, double max_turn_rad, double max_spread_rad,
+                  double* line_rad) {
+  if (match.verdict != MatchVerdict::kAmbiguous || !match.contenders_complete) return false;
+  // The rivals' directions from the best are axes (either way along the
+  // line): their mean is half the angle of the mean of twice theirs.
+  double c2 = 0.0, s2 = 0.0;
+  std::vector<double> directions;
+  for (const RelativePoseResult::Contender& k : match.contenders) {
+    if (k.share <= max_ambiguity) continue;
+    if (std::abs(normalize_angle(k.pose.theta() - match.pose.theta())) > max_turn_rad) return false;
+    const double dx = k.pose.x() - match.pose.x(), dy = k.pose.y() - match.pose.y();
+    if (!(std::hypot(dx, dy) > 0.0)) return false;
+    directions.push_back(std::atan2(dy, dx));
+    c2 += std::cos(2.0 * directions.back());
+    s2 += std::sin(2.0 * directions.back());
+  }
+  if (directions.empty()) return false;
+  const double mean = 0.5 * std::atan2(s2, c2);
+  for (const double d : directions) {
+    if (std::abs(0.5 * normalize_angle(2.0 * (d - mean))) > max_spread_rad) return false;
+  }
+  *line_rad = mean;
+  return true;
+}
+
 bool fit_relation(const std::vector<RelationSample>& samples, double sigma_m, double sigma_rad, Pose2* out, int* used,
-                  std::vector<char>* kept_mask) {
+                  std::vector<char>* kept_mask, const Pose2* start) {
   if (samples.empty()) return false;
   std::vector<double> w(samples.size(), 1.0);
-  const Pose2 first = weighted_fit(samples, w, sigma_m, sigma_rad);
+  const Pose2 first = weighted_fit(samples, w, sigma_m, sigma_rad, start);
   std::vector<double> r(samples.size());
   for (std::size_t i = 0; i < samples.size(); ++i) r[i] = residual(samples[i], first, sigma_m, sigma_rad);
   std::vector<double> sorted = r;
@@ -86,7 +200,7 @@ bool fit_relation(const std::vector<RelationSample>& samples, double sigma_m, do
     w[i] = r[i] <= limit ? 1.0 : 0.0;
     kept += r[i] <= limit;
   }
-  *out = weighted_fit(samples, w, sigma_m, sigma_rad);
+  *out = weighted_fit(samples, w, sigma_m, sigma_rad, start);
   if (used) *used = kept;
   if (kept_mask) {
     kept_mask->resize(samples.size());
@@ -150,7 +264,7 @@ RelationField fit_field(const std::vector<RelationSample>& samples, const std::v
         total += w.back();
       }
       if (near.empty()) continue;
-      const Pose2 local = weighted_fit(near, w, sigma_m, sigma_rad);
+      const Pose2 local = weighted_fit(near, w, sigma_m, sigma_rad, &base);
       const std::size_t k = static_cast<std::size_t>(by) * field.width + bx;
       field.blocks[k] = geometry::interpolate(base, local, total / (total + 1.0));
       field.weights[k] = static_cast<float>(total);
@@ -261,8 +375,17 @@ bool PeerLayers::refine(PeerLayer* layer, const geometry::LaserScan& scan, const
   const QueryPoints query = make_query(&scan, agent_->own_tbm_map(), pose, estimator.config());
   const RelativePoseResult match = estimator.estimate(query, layer->peer_map_in_this_map.inverse() * pose);
   ++layer->tried;
-  if (!match.accepted) return false;
-  layer->samples.push_back({scan.stamp_ns, pose, match.pose});
+  RelationSample sample{scan.stamp_ns, pose, match.pose};
+  // Along a corridor the rivals lie along it at the same heading: the match
+  // still fixes the heading and the position across it. (A tenth of a
+  // radian of turn, 10 degrees of spread: a corridor's rivals, not a
+  // room's.)
+  if (!match.accepted && !(config_.refine_line_samples &&
+                           along_a_line(match, estimator.config().max_ambiguity, 0.1, 0.17, &sample.line_rad))) {
+    return false;
+  }
+  layer->samples.push_back(sample);
+  layer->line_samples += sample.on_line();
   return true;
 }
 
@@ -275,7 +398,8 @@ bool PeerLayers::fit(PeerLayer* layer, const Pose2& where) {
   Pose2 fitted;
   int used = 0;
   std::vector<char> kept;
-  if (!fit_relation(layer->samples, config_.refine_sigma_m, config_.refine_sigma_rad, &fitted, &used, &kept)) {
+  if (!fit_relation(layer->samples, config_.refine_sigma_m, config_.refine_sigma_rad, &fitted, &used, &kept,
+                    &layer->merged_relation)) {
     return false;
   }
   layer->fit_used = used;

@@ -100,7 +100,7 @@ FlockConfig load_flock_config(const std::string& path) {
   if (const YAML::Node n = root["merge"]) {
     r.check_keys(n, "merge", {"rule", "conflict_weight", "layers", "track_composed", "refine_every_scans", "refine_window_m",
                               "refine_window_rad", "refine_min_score", "refine_min_samples", "refine_backlog_per_scan", "refine_sigma_m",
-                              "refine_sigma_rad", "refine_local_m", "refine_block_m"});
+                              "refine_sigma_rad", "refine_line_samples", "refine_local_m", "refine_block_m"});
     c.merge.rule = r.choice(n, "rule", "merge", c.merge.rule, {"dempster", "half_sum", "cautious"});
     c.merge.conflict_weight = r.in_range(n, "conflict_weight", "merge", c.merge.conflict_weight, 0.0, 1.0);
     r.get(n, "layers", "merge", &c.merge.layers);
@@ -113,6 +113,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.get(n, "refine_backlog_per_scan", "merge", &c.merge.refine_backlog_per_scan);
     r.get(n, "refine_sigma_m", "merge", &c.merge.refine_sigma_m);
     r.get(n, "refine_sigma_rad", "merge", &c.merge.refine_sigma_rad);
+    r.get(n, "refine_line_samples", "merge", &c.merge.refine_line_samples);
     r.get(n, "refine_local_m", "merge", &c.merge.refine_local_m);
     r.get(n, "refine_block_m", "merge", &c.merge.refine_block_m);
   }

@@ -654,6 +654,90 @@ TEST(LayerRelation, TheFitIsTheRigidTransformAndLeavesOutliersOut) {
   EXPECT_FALSE(fit_relation({}, 0.05, 0.01, &fit));
 }
 
+// merge.refine_line_samples: a match along a corridor lands anywhere along
+// it, so its sample counts its heading and its position across the line.
+// Samples slid along their lines by up to 0.8 m: counted across the lines
+// the fit is the truth; taken whole it is not. Two corridors at right angles
+// fix the relation with line samples alone; parallel ones leave the position
+// along them where the fit started, and fix the rest.
+TEST(LayerRelation, ALineSampleFixesItsHeadingAndItsPositionAcrossTheLine) {
+  const Pose2 truth(3.0, -2.0, 0.7);
+  common::Random random(3);
+  const auto slid = [&](double line_rad, int i, bool whole_too) {
+    const Pose2 in_layer(20.0 * random.uniform() - 10.0, 20.0 * random.uniform() - 10.0, 6.0 * random.uniform() - 3.0);
+    const double along = 1.6 * random.uniform() - 0.8;
+    RelationSample s{i, truth * in_layer,
+                     Pose2(in_layer.x() + along * std::cos(line_rad), in_layer.y() + along * std::sin(line_rad),
+                           in_layer.theta())};
+    if (!whole_too) s.line_rad = line_rad;
+    return s;
+  };
+  std::vector<RelationSample> mixed, taken_whole, crossed, parallel;
+  for (int i = 0; i < 30; ++i) {
+    const RelationSample line = slid(0.3, i, false);
+    mixed.push_back(i % 3 == 0 ? RelationSample{i, line.in_this, truth.inverse() * line.in_this} : line);
+    taken_whole.push_back(mixed.back());
+    taken_whole.back().line_rad = std::numeric_limits<double>::quiet_NaN();
+    crossed.push_back(slid(i % 2 ? 0.3 : 0.3 + M_PI / 2, i, false));
+    parallel.push_back(slid(0.3, i, false));
+  }
+  Pose2 fit;
+  int used = 0;
+  ASSERT_TRUE(fit_relation(mixed, 0.05, 0.01, &fit, &used));
+  EXPECT_EQ(used, 30);
+  EXPECT_NEAR(fit.x(), truth.x(), 1e-6);
+  EXPECT_NEAR(fit.y(), truth.y(), 1e-6);
+  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
+  ASSERT_TRUE(fit_relation(taken_whole, 0.05, 0.01, &fit, &used));
+  EXPECT_GT(truth.between(fit).translation_norm(), 0.02) << "slid samples taken whole pull the fit along the line";
+  ASSERT_TRUE(fit_relation(crossed, 0.05, 0.01, &fit, &used));
+  EXPECT_EQ(used, 30);
+  EXPECT_NEAR(fit.x(), truth.x(), 1e-6);
+  EXPECT_NEAR(fit.y(), truth.y(), 1e-6);
+  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
+  ASSERT_TRUE(fit_relation(parallel, 0.05, 0.01, &fit, &used));
+  ASSERT_TRUE(std::isfinite(fit.x()) && std::isfinite(fit.y()));
+  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
+  const Pose2 off = truth.between(fit);  // in the layer's frame, where the lines are
+  EXPECT_NEAR(-std::sin(0.3) * off.x() + std::cos(0.3) * off.y(), 0.0, 1e-6) << "across the lines: fixed";
+  // Given a start (the layer gives the meeting's relation), what the lines
+  // leave free stays where it started, not where the slid samples put it.
+  const Pose2 start = truth * Pose2(0.25 * std::cos(0.3), 0.25 * std::sin(0.3), 0.0);
+  ASSERT_TRUE(fit_relation(parallel, 0.05, 0.01, &fit, &used, nullptr, &start));
+  EXPECT_NEAR(fit.x(), start.x(), 1e-6);
+  EXPECT_NEAR(fit.y(), start.y(), 1e-6);
+  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
+}
+
+TEST(LayerRelation, OnlyRivalsAlongOneLineAtTheSameHeadingMakeALine) {
+  RelativePoseResult m;
+  m.verdict = MatchVerdict::kAmbiguous;
+  m.pose = Pose2(1.0, 2.0, 0.4);
+  const auto rival = [&](double along, double dir, double turn, double share) {
+    return RelativePoseResult::Contender{
+        Pose2(1.0 + along * std::cos(dir), 2.0 + along * std::sin(dir), 0.4 + turn), share};
+  };
+  m.contenders = {rival(0.8, 0.5, 0.01, 0.97), rival(-0.6, 0.52, -0.02, 0.95), rival(0.5, 2.0, 0.0, 0.5)};
+  double line = 0.0;
+  ASSERT_TRUE(along_a_line(m, 0.9, 0.1, 0.17, &line));  // the third is below max_ambiguity: not a rival
+  EXPECT_NEAR(line, 0.51, 0.02);
+  RelativePoseResult turned = m;
+  turned.contenders[1] = rival(-0.6, 0.52, 0.3, 0.95);  // the corridor's far end seen turned: not a slide
+  EXPECT_FALSE(along_a_line(turned, 0.9, 0.1, 0.17, &line));
+  RelativePoseResult corner = m;
+  corner.contenders[1] = rival(0.7, 0.5 + M_PI / 2, 0.0, 0.95);  // two directions: a room, not a corridor
+  EXPECT_FALSE(along_a_line(corner, 0.9, 0.1, 0.17, &line));
+  RelativePoseResult incomplete = m;
+  incomplete.contenders_complete = false;
+  EXPECT_FALSE(along_a_line(incomplete, 0.9, 0.1, 0.17, &line));
+  RelativePoseResult accepted = m;
+  accepted.verdict = MatchVerdict::kAccepted;
+  EXPECT_FALSE(along_a_line(accepted, 0.9, 0.1, 0.17, &line));
+  RelativePoseResult weak = m;
+  weak.verdict = MatchVerdict::kWeak;
+  EXPECT_FALSE(along_a_line(weak, 0.9, 0.1, 0.17, &line));
+}
+
 // merge.refine_local_m: two maps bent apart (the relation turns by 0.02 rad
 // over 40 m) are fitted place by place: each block's relation follows the
 // bend where samples are, and takes the base relation where none are.

@@ -56,6 +56,12 @@ struct MergeConfig {
   int refine_backlog_per_scan = 1; // this agent's scans from before the merge matched a step (0: none)
   double refine_sigma_m = 0.05;    // how a match's position and heading weigh in the fit
   double refine_sigma_rad = 0.01;
+  // An ambiguous match whose rivals all lie along one line through it, at
+  // its heading (a corridor), is a sample too: of its heading and of its
+  // position across the line (false: unambiguous matches only). Off: on the
+  // real logs it helps mit-csail and costs intel (docs/benchmarks.md, issue
+  // 19's ninth step).
+  bool refine_line_samples = false;
   // > 0: the relation is fitted place by place, each block of this map
   // (refine_block_m a side) weighing the samples by a Gaussian of this
   // width around it (the two maps bend apart: each robot's drift is its

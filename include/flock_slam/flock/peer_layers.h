@@ -30,6 +30,8 @@
 // ROS-free; the offline flock and flock_slam_node both hold one per agent.
 #pragma once
 
+#include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -48,20 +50,39 @@ struct RelationSample {
   geometry::StampNs stamp_ns = 0;
   geometry::Pose2 in_this;
   geometry::Pose2 in_layer;
+  // A match along a corridor (MergeConfig::refine_line_samples): poses along
+  // this direction (radians, in the layer's frame) score alike, so the sample
+  // fixes its heading and its position across the line, not along it. NaN:
+  // the whole position.
+  double line_rad = std::numeric_limits<double>::quiet_NaN();
+  bool on_line() const { return !std::isnan(line_rad); }
 };
+
+// Whether an ambiguous match is one along a line (a corridor): every pose
+// apart from the best that scores more than max_ambiguity of it has the
+// best's heading (within max_turn_rad) and lies along one direction from it
+// (within max_spread_rad of their mean, either way along it), and the list
+// of such poses is complete. `line_rad`: that direction, in the match's map.
+bool along_a_line(const RelativePoseResult& match, double max_ambiguity, double max_turn_rad, double max_spread_rad,
+                  double* line_rad);
 
 // The layer's map frame in this map that best puts the samples' layer
 // poses on their own-map poses: least squares over positions (sigma_m) and
 // headings (sigma_rad), the samples far off the first fit (three times the
-// median residual, at least 0.1 m) left out of the second. `used`: the
-// samples the second fit kept. False with no sample.
+// median residual, at least 0.1 m) left out of the second. A sample on a
+// line counts its position across the line only (Gauss-Newton steps from
+// the fit of the whole-position samples). `used`: the samples the second
+// fit kept. False with no sample.
+// `start`: where the fit starts when every sample is on a line (what the
+// lines leave free stays there: the layer passes the meeting's relation).
 bool fit_relation(const std::vector<RelationSample>& samples, double sigma_m, double sigma_rad, geometry::Pose2* out,
-                  int* used = nullptr, std::vector<char>* kept = nullptr);
+                  int* used = nullptr, std::vector<char>* kept = nullptr, const geometry::Pose2* start = nullptr);
 
 // The relation place by place (MergeConfig::refine_local_m): for each block
 // of `bounds_m` (this map, metres; blocks of block_m), the fit of the
 // `kept` samples weighted by a Gaussian of width local_m around the
-// block's centre (their positions in this map), blended with `base` by
+// block's centre (their positions in this map; a block whose samples are all on
+// lines starts from `base`, which keeps what the lines leave free), blended with `base` by
 // weight: a block with samples of total weight W near it takes W / (W + 1)
 // of the way from `base` to its own fit; `base` where none is near (the
 // layers take the meeting's relation: a fit of samples elsewhere says
@@ -91,6 +112,7 @@ struct PeerLayer {
   int tried = 0;     // scans matched in it
   int moved = 0;     // times its relation moved
   int fit_used = 0;  // samples the last fit kept
+  int line_samples = 0;  // of the samples, those on a line (merge.refine_line_samples)
   RelationField field;  // with refine_local_m, place by place (its fallback, where no sample is near: merged_relation)
   std::size_t field_samples = 0;  // the samples when it was fitted
   double cpu_ms = 0.0;  // matching, fitting and composing again
