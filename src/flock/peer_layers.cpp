@@ -230,12 +230,14 @@ RelationField fit_field(const std::vector<RelationSample>& samples, const std::v
   // run in the same order as over all samples, so the fit is the same to the bit.
   const double square_m = 3.0 * local_m * (1.0 + 1e-9);  // a hair wider: a sample at the reach is never two squares off
   const auto square_of = [square_m](double v) { return static_cast<std::int64_t>(std::floor(v / square_m)); };
-  const auto key = [](std::int64_t sx, std::int64_t sy) { return (sx << 32) ^ (sy & 0xffffffffLL); };
-  std::unordered_map<std::int64_t, std::vector<std::size_t>> squares;
+  const auto key = [](std::int64_t sx, std::int64_t sy) {  // unsigned: a negative square shifts without UB
+    return (static_cast<std::uint64_t>(sx) << 32) ^ (static_cast<std::uint64_t>(sy) & 0xffffffffULL);
+  };
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> squares;
   for (std::size_t i = 0; i < samples.size(); ++i) {
     if (kept[i]) squares[key(square_of(samples[i].in_this.x()), square_of(samples[i].in_this.y()))].push_back(i);
   }
-  std::unordered_map<std::int64_t, std::vector<std::size_t>> around;  // by a block's square: the 3 x 3 squares' samples
+  std::unordered_map<std::uint64_t, std::vector<std::size_t>> around;  // by a block's square: the 3 x 3 squares' samples
   std::vector<RelationSample> near;
   std::vector<double> w;
   for (int by = 0; by < field.height; ++by) {

@@ -302,7 +302,10 @@ std::optional<geometry_msgs::TransformStamped> refined_map_tf(const geometry_msg
                                 published.child_frame_id + " does not hold this map's frame " + map_frame);
   }
   const geometry::Pose2 now_pose = this_parent ? peer_map_in_this_map : peer_map_in_this_map.inverse();
-  const geometry::Pose2 moved = to_pose2(published.transform).between(now_pose);
+  // The relation's own change (the peer's map frame, as this map puts it
+  // then and now), whichever of the two frames is the tf's parent.
+  const geometry::Pose2 sent = to_pose2(published.transform);
+  const geometry::Pose2 moved = (this_parent ? sent : sent.inverse()).between(peer_map_in_this_map);
   if (moved.translation_norm() <= 1e-3 && std::abs(moved.theta()) <= 1e-4) return std::nullopt;
   geometry_msgs::TransformStamped t = published;
   t.header.stamp = now;

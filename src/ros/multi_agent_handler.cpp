@@ -56,11 +56,13 @@ void MultiAgentHandler::scan_processed(double stamp_s) {
 void MultiAgentHandler::publish_presence() {
   presence_pub_.publish(presence_msg(owner_, params_));
   // As often, the tfs between map frames follow the layers' refined
-  // relations: on the worker, which sends every static tf.
-  post([this] { refresh_map_tfs(); });
+  // relations: on the worker, which sends every static tf (one refresh
+  // queued at a time: a worker busy with a meeting does not pile them up).
+  if (!refresh_pending_.exchange(true)) post([this] { refresh_map_tfs(); });
 }
 
 void MultiAgentHandler::refresh_map_tfs() {
+  refresh_pending_.store(false);
   for (auto& [peer, published] : map_tfs_) {
     geometry::Pose2 relation;
     if (!owner_->layer_relation(peer, &relation)) continue;

@@ -700,13 +700,18 @@ TEST(LayerRelation, ALineSampleFixesItsHeadingAndItsPositionAcrossTheLine) {
   EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
   const Pose2 off = truth.between(fit);  // in the layer's frame, where the lines are
   EXPECT_NEAR(-std::sin(0.3) * off.x() + std::cos(0.3) * off.y(), 0.0, 1e-6) << "across the lines: fixed";
-  // Given a start (the layer gives the meeting's relation), what the lines
-  // leave free stays where it started, not where the slid samples put it.
-  const Pose2 start = truth * Pose2(0.25 * std::cos(0.3), 0.25 * std::sin(0.3), 0.0);
+  // Given a start (the layer gives the meeting's relation) 0.25 m along the
+  // lines, 0.1 m across them and 0.02 rad turned: the heading and the
+  // position across are fitted, and along the lines it stays near where it
+  // started (the turn moves it a little), not where the slid samples put it.
+  const double along0 = 0.25, across0 = 0.1;
+  const Pose2 start = truth * Pose2(along0 * std::cos(0.3) - across0 * std::sin(0.3),
+                                    along0 * std::sin(0.3) + across0 * std::cos(0.3), 0.02);
   ASSERT_TRUE(fit_relation(parallel, 0.05, 0.01, &fit, &used, nullptr, &start));
-  EXPECT_NEAR(fit.x(), start.x(), 1e-6);
-  EXPECT_NEAR(fit.y(), start.y(), 1e-6);
-  EXPECT_NEAR(fit.theta(), truth.theta(), 1e-9);
+  const Pose2 moved = truth.between(fit);
+  EXPECT_NEAR(moved.theta(), 0.0, 1e-9);
+  EXPECT_NEAR(-std::sin(0.3) * moved.x() + std::cos(0.3) * moved.y(), 0.0, 1e-6);
+  EXPECT_NEAR(std::cos(0.3) * moved.x() + std::sin(0.3) * moved.y(), along0, 0.02);
 }
 
 TEST(LayerRelation, OnlyRivalsAlongOneLineAtTheSameHeadingMakeALine) {

@@ -25,20 +25,26 @@ def angle_diff(a, b):
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
+def rundir(tmp_path_factory):
     if not os.path.exists(os.path.join(ROOT, ".ws", "devel", "lib", "flock_slam", "flock_slam_node")):
         pytest.skip("the workspace is not built")
     d = tmp_path_factory.mktemp("agreement")
     run(["offline", "--scenario", os.path.join(ROOT, "bags", "sim_three.flock.yaml")], str(d / "offline"))
     run(["online", "--bag", os.path.join(ROOT, "bags", "sim_three.bag")], str(d / "online"))
+    return d
+
+
+@pytest.fixture(scope="module")
+def runs(rundir):
+    d = rundir
     offline = json.load(open(d / "offline" / "merge_reports.json"))
     online = json.load(open(d / "online" / "online.json"))["reports"]
     return offline, online
 
 
 @pytest.fixture(scope="module")
-def map_tfs(runs, tmp_path_factory):
-    d = next(tmp_path_factory.getbasetemp().glob("agreement*"))
+def map_tfs(rundir):
+    d = rundir
     return (json.load(open(d / "offline" / "summary.json"))["agents"],
             json.load(open(d / "online" / "online.json"))["map_tfs"])
 
@@ -79,14 +85,13 @@ def read_tum(path):
     return poses
 
 
-def test_every_agent_maps_the_same_online_and_offline(runs, tmp_path_factory):
+def test_every_agent_maps_the_same_online_and_offline(rundir):
     # The meeting is atomic for each agent's map online too (it holds its
     # scans after the rendezvous' stamp while the exchange runs): every
     # published pose is the offline one.
-    base = tmp_path_factory.getbasetemp()
     for robot in ("robot1", "robot2", "robot3"):
-        online = read_tum(next(base.glob("agreement*")) / "online" / (robot + ".tum"))
-        offline = read_tum(next(base.glob("agreement*")) / "offline" / robot / "trajectory.tum")
+        online = read_tum(rundir / "online" / (robot + ".tum"))
+        offline = read_tum(rundir / "offline" / robot / "trajectory.tum")
         assert len(online) == len(offline) == 847, robot
         worst = max(math.hypot(online[t][0] - offline[t][0], online[t][1] - offline[t][1]) for t in offline)
         assert worst <= 0.01, (robot, worst)

@@ -22,7 +22,7 @@ DEBIAN = {
     "sensor_msgs": {"libsensor-msgs-dev", "ros-sensor-msgs", "python3-sensor-msgs"},
     "nav_msgs": {"libnav-msgs-dev", "python3-nav-msgs"},
     "geometry_msgs": {"libgeometry-msgs-dev", "ros-geometry-msgs", "python3-geometry-msgs"},
-    "tf2_msgs": {"libtf2-msgs-dev"},
+    "tf2_msgs": {"libtf2-msgs-dev", "python3-tf2-msgs"},  # scripts/flock_online reads /tf_static
     "tf2_ros": {"libtf2-ros-dev"},
     "yaml-cpp": {"libyaml-cpp-dev"},
     "eigen": {"libeigen3-dev"},

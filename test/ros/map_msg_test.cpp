@@ -182,9 +182,19 @@ TEST(MapFramesTf, FollowsTheRefinedRelationWhenItMoved) {
   published.header.stamp = ros::Time(100, 0);
   published.transform = to_transform(merged.inverse());
   const ros::Time now(130, 0);
-  // Unmoved, or by less than a millimetre: nothing to send.
+  // Unmoved, or by less than a millimetre and a tenth of a milliradian: nothing to send.
   EXPECT_FALSE(refined_map_tf(published, "robot2/map", merged, now));
   EXPECT_FALSE(refined_map_tf(published, "robot2/map", merged * geometry::Pose2(0.0005, 0.0, 0.00005), now));
+  // Either alone is enough: 3 mm without a turn, 0.5 mrad without a shift.
+  EXPECT_TRUE(refined_map_tf(published, "robot2/map", merged * geometry::Pose2(0.002, -0.002, 0.0), now));
+  EXPECT_TRUE(refined_map_tf(published, "robot2/map", merged * geometry::Pose2(0.0, 0.0, 0.0005), now));
+  // The relation's own change counts, not where the parent puts the other
+  // origin: 0.5 mm and 0.05 mrad is nothing to send seen from either side.
+  geometry_msgs::TransformStamped as_parent = published;
+  as_parent.header.frame_id = "robot2/map";
+  as_parent.child_frame_id = "robot1/map";
+  as_parent.transform = to_transform(merged);
+  EXPECT_FALSE(refined_map_tf(as_parent, "robot2/map", merged * geometry::Pose2(0.0005, 0.0, 0.00005), now));
   // Refined by 3 mm and 1.7 mrad: the new relation, the same frames, stamped now.
   const geometry::Pose2 refined = merged * geometry::Pose2(-0.002, 0.002, 0.0017);
   const auto t = refined_map_tf(published, "robot2/map", refined, now);

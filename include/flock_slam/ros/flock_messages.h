@@ -128,8 +128,9 @@ const RangeReading* reading_for(const std::vector<RangeReading>& readings, doubl
 // The tf between two map frames that a merge published (`published`, from
 // the smaller name's frame to the greater's), at the layer's relation now
 // (peer_map_in_this_map: the peer's map frame in `map_frame`, this agent's):
-// the transform to send again, stamped `now`, when the relation moved it by
-// more than a millimetre or a tenth of a milliradian; none otherwise.
+// the transform to send again, stamped `now`, when the relation moved by
+// more than a millimetre (the peer's map origin, in this map) or a tenth of
+// a milliradian; none otherwise.
 std::optional<geometry_msgs::TransformStamped> refined_map_tf(const geometry_msgs::TransformStamped& published,
                                                               const std::string& map_frame,
                                                               const geometry::Pose2& peer_map_in_this_map,

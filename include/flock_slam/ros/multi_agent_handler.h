@@ -93,6 +93,7 @@ class MultiAgentHandler {
   std::map<std::string, geometry_msgs::TransformStamped> map_tfs_;
   // The map tfs again where the layers' relations moved (worker thread).
   void refresh_map_tfs();
+  std::atomic<bool> refresh_pending_{false};  // one refresh queued at a time
 
   std::mutex mutex_;  // guards exchange_, holds_, hypotheses_ and ranges_
   flock::Exchange exchange_;
