@@ -815,6 +815,12 @@ void Run::write(const std::string& out) const {
                              {"samples", layer->samples.size()},
                              {"samples_in_fit", layer->fit_used},
                              {"line_samples", layer->line_samples},
+                             {"rejected", {{"weak_nothing_in_window", layer->weak_nothing},
+                                           {"weak_unobserved", layer->weak_unobserved},
+                                           {"weak_score", layer->weak_score},
+                                           {"ambiguous", layer->rejected_ambiguous},
+                                           {"ambiguous_on_a_line", layer->ambiguous_on_a_line},
+                                           {"too_few_points", layer->rejected_too_few}}},
                              {"moves", layer->moved},
                              {"refine_cpu_ms", layer->cpu_ms},
                              {"sample_poses", [&] {  // [stamp_ns, x, y, theta in this map, x, y, theta in the layer, line or null]

@@ -382,10 +382,21 @@ bool PeerLayers::refine(PeerLayer* layer, const geometry::LaserScan& scan, const
   // still fixes the heading and the position across it. (A tenth of a
   // radian of turn, 10 degrees of spread: a corridor's rivals, not a
   // room's.)
-  if (!match.accepted && !(config_.refine_line_samples &&
-                           along_a_line(match, estimator.config().max_ambiguity, 0.1, 0.17, &sample.line_rad))) {
+  const bool on_a_line = !match.accepted && along_a_line(match, estimator.config().max_ambiguity, 0.1, 0.17,
+                                                         &sample.line_rad);
+  if (!match.accepted && !(config_.refine_line_samples && on_a_line)) {
+    if (match.verdict == MatchVerdict::kWeak) {
+      const bool nothing = !(match.coarse_score > 0.0);  // the search found no pose at min_score
+      layer->weak_nothing += nothing;
+      layer->weak_unobserved += !nothing && match.observed_share < estimator.config().min_observed_share;
+      layer->weak_score += !nothing && match.observed_share >= estimator.config().min_observed_share;
+    }
+    layer->rejected_ambiguous += match.verdict == MatchVerdict::kAmbiguous;
+    layer->rejected_too_few += match.verdict == MatchVerdict::kTooFewPoints;
+    layer->ambiguous_on_a_line += on_a_line;
     return false;
   }
+  if (!on_a_line) sample.line_rad = std::numeric_limits<double>::quiet_NaN();
   layer->samples.push_back(sample);
   layer->line_samples += sample.on_line();
   return true;

@@ -614,6 +614,10 @@ TEST_F(TwoAgents, ALayerMergedOffIsMovedWhereTheAgentsScansFitIt) {
   const PeerLayer* layer = layers.find("b");
   ASSERT_NE(layer, nullptr);
   EXPECT_GE(layer->fit_used, 3);
+  // Every match is a sample or a rejection of one kind.
+  EXPECT_EQ(layer->tried, static_cast<int>(layer->samples.size()) + layer->weak_nothing + layer->weak_unobserved +
+                              layer->weak_score + layer->rejected_ambiguous + layer->rejected_too_few);
+  EXPECT_LE(layer->ambiguous_on_a_line, layer->rejected_ambiguous);
   // Compared along the route after the meeting, in b's map.
   double off_before = 0.0, off_after = 0.0;
   for (const Pose2& p : after) {

@@ -113,6 +113,12 @@ struct PeerLayer {
   int moved = 0;     // times its relation moved
   int fit_used = 0;  // samples the last fit kept
   int line_samples = 0;  // of the samples, those on a line (merge.refine_line_samples)
+  // The matches left out, by verdict: weak (nothing in the window scores
+  // min_score; under half the points on cells the layer observed; a best
+  // below min_score over those), ambiguous (of them, those whose rivals lie
+  // along one line at their heading), too few points.
+  int weak_nothing = 0, weak_unobserved = 0, weak_score = 0;
+  int rejected_ambiguous = 0, ambiguous_on_a_line = 0, rejected_too_few = 0;
   RelationField field;  // with refine_local_m, place by place (its fallback, where no sample is near: merged_relation)
   std::size_t field_samples = 0;  // the samples when it was fitted
   double cpu_ms = 0.0;  // matching, fitting and composing again
