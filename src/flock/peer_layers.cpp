@@ -7,6 +7,7 @@
 #include <unordered_map>
 
 #include "flock_slam/common/cpu_time.h"
+#include "flock_slam/geometry/solve3.h"
 #include "flock_slam/flock/rendezvous.h"
 
 namespace flock_slam::flock {
@@ -69,11 +70,11 @@ Pose2 line_fit(const std::vector<RelationSample>& s, const std::vector<double>& 
   double tx = start.x(), ty = start.y(), theta = start.theta();
   const double km = 1.0 / (sigma_m * sigma_m), kr = 1.0 / (sigma_rad * sigma_rad);
   for (int iteration = 0; iteration < 20; ++iteration) {
-    double H[3][3] = {{0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 0.0, 0.0}}, g[3] = {0.0, 0.0, 0.0};
+    double H[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0}, g[3] = {0.0, 0.0, 0.0};  // H: upper triangle, row by row
     const auto add = [&](const double J[3], double r, double k) {
-      for (int a = 0; a < 3; ++a) {
-        g[a] += k * J[a] * r;
-        for (int b = 0; b < 3; ++b) H[a][b] += k * J[a] * J[b];
+      for (int a = 0, n = 0; a < 3; ++a) {
+        g[a] -= k * J[a] * r;  // minus the gradient: the step solves H d = g
+        for (int b = a; b < 3; ++b) H[n++] += k * J[a] * J[b];
       }
     };
     const double c = std::cos(theta), sn = std::sin(theta);
@@ -96,23 +97,10 @@ Pose2 line_fit(const std::vector<RelationSample>& s, const std::vector<double>& 
       add(J, normalize_angle(s[i].in_this.theta() - s[i].in_layer.theta() - theta), w[i] * kr);
     }
     // A hair of damping keeps the system solvable when a direction is free.
-    const double damping = 1e-9 * (H[0][0] + H[1][1] + H[2][2]);
-    for (int a = 0; a < 3; ++a) H[a][a] += damping;
-    // Solve H d = -g (Cramer's rule, 3 x 3).
-    const auto det3 = [](const double m[3][3]) {
-      return m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1]) - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0]) +
-             m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
-    };
-    const double det = det3(H);
-    if (!(std::abs(det) > 0.0)) break;
+    const double damping = 1e-9 * (H[0] + H[3] + H[5]);
+    H[0] += damping, H[3] += damping, H[5] += damping;
     double d[3];
-    for (int k = 0; k < 3; ++k) {
-      double m[3][3];
-      for (int a = 0; a < 3; ++a) {
-        for (int b = 0; b < 3; ++b) m[a][b] = b == k ? -g[a] : H[a][b];
-      }
-      d[k] = det3(m) / det;
-    }
+    if (!geometry::solve_symmetric3(H, g, d)) break;
     tx += d[0], ty += d[1], theta = normalize_angle(theta + d[2]);
     if (std::abs(d[0]) + std::abs(d[1]) < 1e-12 && std::abs(d[2]) < 1e-14) break;
   }

@@ -14,6 +14,7 @@
 
 #include "flock_slam/common/random.h"
 #include "flock_slam/geometry/pose2.h"
+#include "flock_slam/geometry/solve3.h"
 #include "flock_slam/matching/scan_scorer.h"
 
 namespace flock_slam::matching {
@@ -134,13 +135,8 @@ void refine_match(const map::GridMap<Cell>& map, const ScanPoints& points, const
     a[0] = (a[0] + 2 * wt) * (1 + kDamping);
     a[3] = (a[3] + 2 * wt) * (1 + kDamping);
     a[5] = (a[5] + 2 * wr) * (1 + kDamping);
-    // The 3x3 symmetric system by its adjugate.
-    const double c00 = a[3] * a[5] - a[4] * a[4], c01 = a[2] * a[4] - a[1] * a[5], c02 = a[1] * a[4] - a[2] * a[3];
-    const double det = a[0] * c00 + a[1] * c01 + a[2] * c02;
-    if (!(det > 0.0)) return;
-    const double c11 = a[0] * a[5] - a[2] * a[2], c12 = a[1] * a[2] - a[0] * a[4], c22 = a[0] * a[3] - a[1] * a[1];
-    double d[3] = {(c00 * b[0] + c01 * b[1] + c02 * b[2]) / det, (c01 * b[0] + c11 * b[1] + c12 * b[2]) / det,
-                   (c02 * b[0] + c12 * b[1] + c22 * b[2]) / det};
+    double d[3];
+    if (!geometry::solve_symmetric3(a, b, d)) return;
     const double over = std::max(std::hypot(d[0], d[1]) / (radius * cell_m), std::abs(d[2]) / (radius * spread_rad));
     if (over > 1.0) {
       for (double& v : d) v /= over;
