@@ -2,13 +2,14 @@
 # (issue 18, docs/benchmarks.md "Speed": intel 3.28 M against 5.71 M, a
 # 1040-beam scan 9.72 M against 24.77 M): flock offline --config
 # config/fast.yaml, or a node's ~config_file. Every other key keeps its
-# default (config/slam.yaml). Opt-in, not the default: seeds 1-10 it is
-# better on aces, intel and mit-csail and 3 % worse on fr079 (the free-once
-# update), and in the thesis's experiments aces 2's backward part is worse
-# with it (0.092 m against 0.053), and after a merge its agents sit further
-# above their own parts alone when they tracked the composed map (intel 2 forward 1.17 x, the default then
-# 1.08 x; since issue 19's eighth step the flock's agents track their own map and both are 1.000;
-# docs/benchmarks.md, issue 19's seventh step).
+# default (config/slam.yaml). Opt-in, not the default (docs/benchmarks.md,
+# "Speed", seventh step): over 30 seeds its mean is lower on all four
+# Freiburg logs and it fails as many runs at half rate (27 of 80 each; the
+# 3 % on fr079 and aces 2's backward part at ten and five seeds were the
+# draw), but a robot starting from standstill keeps its first half second's
+# lag behind odometry more often with it (sim_two robot2 0.13 m, sim_three
+# robot3 0.13 m for good; the thesis's step lags too and mostly jumps back),
+# which the flock tests of sim_three's first meeting see.
 matcher:
   refine_iterations: 30  # below one cell of spread, Newton steps on the objective instead of samples
 scan_points:
