@@ -373,12 +373,9 @@ bool PeerLayers::refine(PeerLayer* layer, const geometry::LaserScan& scan, const
   const bool on_a_line = !match.accepted && along_a_line(match, estimator.config().max_ambiguity, 0.1, 0.17,
                                                          &sample.line_rad);
   if (!match.accepted && !(config_.refine_line_samples && on_a_line)) {
-    if (match.verdict == MatchVerdict::kWeak) {
-      const bool nothing = !(match.coarse_score > 0.0);  // the search found no pose at min_score
-      layer->weak_nothing += nothing;
-      layer->weak_unobserved += !nothing && match.observed_share < estimator.config().min_observed_share;
-      layer->weak_score += !nothing && match.observed_share >= estimator.config().min_observed_share;
-    }
+    layer->weak_nothing += match.weak == WeakReason::kNothingInWindow;
+    layer->weak_unobserved += match.weak == WeakReason::kUnobserved;
+    layer->weak_score += match.weak == WeakReason::kLowScore;
     layer->rejected_ambiguous += match.verdict == MatchVerdict::kAmbiguous;
     layer->rejected_too_few += match.verdict == MatchVerdict::kTooFewPoints;
     layer->ambiguous_on_a_line += on_a_line;

@@ -293,6 +293,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   if (!coarse.found) {
     result.cpu_ms = common::thread_cpu_ms() - start;
     result.verdict = MatchVerdict::kWeak;
+    result.weak = WeakReason::kNothingInWindow;
     result.reason = format("weak match: no pose in the window scores min_score %.3f (%.0f nodes)", config_.min_score,
                            static_cast<double>(coarse.nodes));
     if (ring) result.reason += format(" at the measured range (%.2f-%.2f m)", ring->min_m, ring->max_m);
@@ -359,14 +360,17 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   result.cpu_ms = common::thread_cpu_ms() - start;
   if (config_.score_observed_only && result.observed_share < config_.min_observed_share) {
     result.verdict = MatchVerdict::kWeak;
+    result.weak = WeakReason::kUnobserved;
     result.reason = format("weak match: %.2f of the points on cells this map observed, below min_observed_share %.2f",
                            result.observed_share, config_.min_observed_share);
   } else if (config_.score_observed_only && result.observed_score < config_.min_score) {
     result.verdict = MatchVerdict::kWeak;
+    result.weak = WeakReason::kLowScore;
     result.reason = format("weak match: score %.3f on observed cells below min_score %.3f", result.observed_score,
                            config_.min_score);
   } else if (!config_.score_observed_only && result.score < config_.min_score) {
     result.verdict = MatchVerdict::kWeak;
+    result.weak = WeakReason::kLowScore;
     result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
   } else if (result.ambiguity > config_.max_ambiguity) {
     result.verdict = MatchVerdict::kAmbiguous;

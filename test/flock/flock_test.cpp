@@ -220,12 +220,17 @@ TEST_F(TwoAgents, RecentScansAreJudgedWhereThisMapCanJudgeThem) {
   const RelativePoseResult all = RelativePoseEstimator(map_a_, every).estimate(query, prior);
   EXPECT_FALSE(all.accepted);
   EXPECT_NE(all.reason.find("below min_score"), std::string::npos) << all.reason;
+  // Its kind said as such (a layer's counters read it; with score_observed_only
+  // off there is no observed share to tell it by).
+  EXPECT_EQ(all.weak, WeakReason::kLowScore);
+  EXPECT_EQ(r.weak, WeakReason::kNone);
   // And too little of the query where A can judge it is weak, whatever it scores there.
   RelativePoseConfig strict = config;
   strict.min_observed_share = 0.99;
   const RelativePoseResult few = RelativePoseEstimator(map_a_, strict).estimate(query, prior);
   EXPECT_FALSE(few.accepted);
   EXPECT_NE(few.reason.find("cells this map observed"), std::string::npos) << few.reason;
+  EXPECT_EQ(few.weak, WeakReason::kUnobserved);
 }
 
 TEST_F(TwoAgents, BadPeerDataIsRejectedWithAReason) {

@@ -143,10 +143,15 @@ QueryPoints make_query(const geometry::LaserScan* scan, const map::GridMap<map::
 // tried again with a later scan; the others not.
 enum class MatchVerdict : std::uint8_t { kAccepted, kTooFewPoints, kWeak, kAmbiguous };
 const char* to_string(MatchVerdict verdict);
+// Of a weak match, which test it failed: no pose in the window at min_score
+// (the coarse search), too few points on cells this map observed, or a best
+// pose below min_score.
+enum class WeakReason : std::uint8_t { kNone, kNothingInWindow, kUnobserved, kLowScore };
 
 struct RelativePoseResult {
   bool accepted = false;
   MatchVerdict verdict = MatchVerdict::kTooFewPoints;
+  WeakReason weak = WeakReason::kNone;  // with verdict kWeak
   std::string reason;       // the verdict for people, with its figures"
   geometry::Pose2 pose;     // the scan's base in this map (accepted or not: the best found)
   double score = 0.0;       // fine score at `pose`
