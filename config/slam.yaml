@@ -84,6 +84,10 @@ odometry_gate:           # a match further from odometry's prior than both allow
   sigmas: 3.0                # allowed: this many times both
   constant_velocity: true    # also search from the motion kept until now when odometry's step disputes it
 
+young_map:               # while the map holds its first scans, odometry is the better witness of where the robot went
+  scans: 0                      # > 0: until the map holds this many scans (and odometry is there) ...
+  prior_translation_weight: 20.0  # ... the prior's translation weight is at least this (per m²); a resumed map is not young
+
 loop_closure:            # the global layer (docs/loop_closure.md): submaps, loop search, pose graph
   enabled: true
   submap_scans: 40       # map scans per submap, a node of the pose graph

@@ -252,6 +252,7 @@ class GridAgent : public Agent {
     last_motion_dt_ns_ = 0.0;
     last_odom_.reset();
     initialized_ = false;
+    map_scans_ = 0;
     resuming_ = false;
     last_stamp_ns_ = 0;
     random_ = common::Random(config_.seed);
@@ -327,6 +328,7 @@ class GridAgent : public Agent {
     map_ = std::move(loaded);
     // The saved map's scans are not here: loop closures correct poses only.
     foreign_map_ = true;
+    map_scans_ = config_.young_map.scans;  // not young
     pose_ = pose;
     resume_map_to_odom_ = map_to_odom;
     resuming_ = true;
@@ -404,6 +406,7 @@ class GridAgent : public Agent {
   // A map scan into this agent's own evidence, and into the composed map
   // when there is one apart from it.
   void add_to_maps(const geometry::LaserScan& scan, const Pose2& pose) {
+    ++map_scans_;
     if (own_ && track_own_) {  // the composed map follows when it is read
       map::add_scan(&*own_, scan, pose, config_.map_update);
       composed_stale_ = true;
@@ -481,8 +484,15 @@ class GridAgent : public Agent {
 
   // Odometry loosens the prior with the size of its step; with no odometry
   // the motion is unknown and the prior (the last pose) gets the least weight.
+  // While the map is young (YoungMapConfig) odometry weighs at least so much.
   matching::MonteCarloConfig prior_weights(const std::optional<Pose2>& odom, const Pose2& odom_step) const {
-    if (odom) return matching::scaled_for_step(config_.matcher, odom_step.translation_norm(), odom_step.theta());
+    if (odom) {
+      matching::MonteCarloConfig m = config_.matcher;
+      if (map_scans_ < config_.young_map.scans) {
+        m.prior_translation_weight = std::max(m.prior_translation_weight, config_.young_map.prior_translation_weight);
+      }
+      return matching::scaled_for_step(m, odom_step.translation_norm(), odom_step.theta());
+    }
     matching::MonteCarloConfig m = config_.matcher;
     m.prior_translation_weight *= m.prior_min_share;
     m.prior_rotation_weight *= m.prior_min_share;
@@ -543,6 +553,7 @@ class GridAgent : public Agent {
   double last_motion_dt_ns_ = 0.0;  // ... over this time (0: none yet)
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;
+  int map_scans_ = 0;  // scans this agent added to its map (a resumed map counts as grown: YoungMapConfig)
   bool resuming_ = false;  // a saved map was loaded: the next scan starts from it
   std::optional<Pose2> resume_map_to_odom_;
   std::unique_ptr<LoopClosure> loop_;  // the global layer; null when loop_closure.enabled is false

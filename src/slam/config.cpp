@@ -10,7 +10,7 @@ SlamConfig load_slam_config(const std::string& path) {
   SlamConfig c;
   if (root.IsNull()) return c;  // an empty file means the defaults
   r.check_keys(root, "slam",
-               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher", "odometry_gate", "loop_closure",
+               {"input", "cell_model", "cell_size_m", "use_odometry", "seed", "filter", "correlation_filter", "map_update", "scan_points", "matcher", "odometry_gate", "young_map", "loop_closure",
                 "min_valid_points", "max_odom_jump_m", "max_odom_jump_rad", "min_update_travel_m",
                 "min_update_rotation_rad", "occupied_threshold", "free_threshold"});
   c.cell_model = r.choice(root, "cell_model", "slam", c.cell_model, {"tbm", "bayes"});
@@ -145,6 +145,14 @@ SlamConfig load_slam_config(const std::string& path) {
     g.scan_sigma_rad = r.positive(n, "scan_sigma_rad", w, g.scan_sigma_rad);
     g.sigmas = r.positive(n, "sigmas", w, g.sigmas);
     r.get(n, "constant_velocity", w, &g.constant_velocity);
+  }
+  if (const YAML::Node n = root["young_map"]) {
+    const std::string w = "young_map";
+    r.check_keys(n, w, {"scans", "prior_translation_weight"});
+    r.get(n, "scans", w, &c.young_map.scans);
+    if (c.young_map.scans < 0) r.fail(w + ".scans", "is " + std::to_string(c.young_map.scans) + ", must be >= 0");
+    c.young_map.prior_translation_weight =
+        r.non_negative(n, "prior_translation_weight", w, c.young_map.prior_translation_weight);
   }
   if (const YAML::Node n = root["loop_closure"]) {
     const std::string w = "loop_closure";

@@ -230,6 +230,8 @@ TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
   expect_config_error("odometry_gate: {sigmas: 0}\n", "odometry_gate.sigmas");
   expect_config_error("odometry_gate: {rotation_per_rad: -0.1}\n", "rotation_per_rad");
   expect_config_error("odometry_gate: {sigma: 3}\n", "sigmas");
+  expect_config_error("young_map: {scans: -1}\n", "young_map.scans");
+  expect_config_error("young_map: {prior_translation_weight: -1}\n", "prior_translation_weight");
   expect_config_error("correlation_filter: {max_travel_m: -1}\n", "max_travel_m");
   expect_config_error("correlation_filter: {max_turn_rad: -0.5}\n", "max_turn_rad");
   SlamConfig bad;
@@ -311,6 +313,8 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.odometry_gate.scan_sigma_rad, code.odometry_gate.scan_sigma_rad);
   EXPECT_EQ(file.odometry_gate.sigmas, code.odometry_gate.sigmas);
   EXPECT_EQ(file.odometry_gate.constant_velocity, code.odometry_gate.constant_velocity);
+  EXPECT_EQ(file.young_map.scans, code.young_map.scans);
+  EXPECT_EQ(file.young_map.prior_translation_weight, code.young_map.prior_translation_weight);
   EXPECT_EQ(file.matcher.budget_evaluations, code.matcher.budget_evaluations);
   EXPECT_EQ(file.matcher.sigma_translation_m, code.matcher.sigma_translation_m);
   EXPECT_EQ(file.matcher.sigma_rotation_rad, code.matcher.sigma_rotation_rad);

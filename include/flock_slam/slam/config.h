@@ -49,6 +49,19 @@ struct OdometryGateConfig {
   bool constant_velocity = true;
 };
 
+// A young map (issue 18): while the agent's map holds its first few scans,
+// it is the scene as seen from where the robot started, and a match against
+// it can settle where that scene fits best rather than where the robot went
+// (along a corridor the first scans hardly fix the position). Odometry over
+// those first centimetres is the better witness, so the prior's translation
+// weight is at least `prior_translation_weight` until the map holds `scans`
+// scans, and only where odometry is there. A resumed map is not young.
+// 0 scans: off.
+struct YoungMapConfig {
+  int scans = 0;
+  double prior_translation_weight = 20.0;  // per m², as matcher.prior_translation_weight
+};
+
 struct SlamConfig {
   InputConfig input;
   std::string cell_model = "tbm";  // tbm | bayes
@@ -61,6 +74,7 @@ struct SlamConfig {
   matching::ScanPointsConfig scan_points;
   matching::MonteCarloConfig matcher;
   OdometryGateConfig odometry_gate;
+  YoungMapConfig young_map;
   LoopClosureConfig loop_closure;  // the global layer: submaps, loop search, pose graph
   int min_valid_points = 10;       // fewer valid returns: the scan is not used
   double max_odom_jump_m = 2.0;    // larger odometry steps between scans are ignored
