@@ -62,7 +62,7 @@ bench: build
 	@scripts/install_deps.sh valgrind
 	@BENCH_SEEDS="$(or $(BENCH_SEEDS),1 2 3 4 5)" scripts/bench_all
 
-# Speed against accuracy: the default step against config/fast.yaml
+# Speed against accuracy: the thesis's step (config/thesis_step.yaml) against the default
 # (callgrind instructions, per-scan CPU, relations error; seeds 1-5, ~25 min).
 bench-speed: build
 	@BENCH_SEEDS="$(or $(BENCH_SEEDS),1 2 3 4 5)" scripts/bench_all speed

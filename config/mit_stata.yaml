@@ -45,13 +45,13 @@ map_update:              # [§2.1] how one scan is added to the grid
   blur_strength: 0.6     # the blur's peak as a share of the hit's occupancy
   no_return_free_m: 3.0  # beams with no return free space this far
   max_range_m: 0.0       # > 0: returns beyond are treated as no return
-  free_once_per_scan: false # true: a scan frees a cell once, however many of its beams cross it (config/fast.yaml)
+  free_once_per_scan: true  # a scan frees a cell once, however many of its beams cross it; false: once per beam, as the thesis (config/thesis_step.yaml)
 
 scan_points:             # [§2.2] the points the matcher scores
   weighted: true         # favour points straight ahead, times sqrt(range)
   min_spacing_m: 0.0     # thin consecutive points closer than this
   max_range_m: 0.0       # > 0: ignore returns beyond
-  merge_within_m: 0.0    # > 0: consecutive points this close become one (weighted centroid, summed weight)
+  merge_within_m: 0.05   # > 0: consecutive points this close become one (weighted centroid, summed weight); 0: every point, as the thesis
 
 matcher:                 # [§2.3] Monte-Carlo scan matcher
   budget_evaluations: 400

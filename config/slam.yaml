@@ -44,7 +44,7 @@ map_update:              # [§2.1] how one scan is added to the grid
   blur_strength: 0.6     # the blur's peak as a share of the hit's occupancy
   no_return_free_m: 3.0  # beams with no return free space this far
   max_range_m: 0.0       # > 0: returns beyond are treated as no return
-  free_once_per_scan: false # true: a scan frees a cell once, however many of its beams cross it (config/fast.yaml)
+  free_once_per_scan: true  # a scan frees a cell once, however many of its beams cross it; false: once per beam, as the thesis (config/thesis_step.yaml)
 
 scan_points:             # [§2.2] the points the matcher scores
   weighted: true         # favour points straight ahead, times sqrt(range)
@@ -54,7 +54,7 @@ scan_points:             # [§2.2] the points the matcher scores
   near_ahead_weight: 2.0
   min_spacing_m: 0.0     # thin consecutive points closer than this
   max_range_m: 0.0       # > 0: ignore returns beyond
-  merge_within_m: 0.0    # > 0: consecutive points this close become one (weighted centroid, summed weight)
+  merge_within_m: 0.05   # > 0: consecutive points this close become one (weighted centroid, summed weight); 0: every point, as the thesis
 
 matcher:                 # [§2.3] Monte-Carlo scan matcher
   budget_evaluations: 400
@@ -71,7 +71,7 @@ matcher:                 # [§2.3] Monte-Carlo scan matcher
   far_restarts: 3                 # > 0: a match this far from the prior is searched again this many times (best kept)
   far_translation_m: 0.3
   far_rotation_rad: 0.15
-  refine_iterations: 0            # > 0: below one cell of spread, at most this many Newton steps instead of samples
+  refine_iterations: 30           # > 0: below one cell of spread, at most this many Newton steps instead of samples; 0: samples to the budget, as the thesis
 
 odometry_gate:           # a match further from odometry's prior than both allow is disputed: the next scan is also matched from odometry's pose for it
   enabled: true
@@ -84,8 +84,8 @@ odometry_gate:           # a match further from odometry's prior than both allow
   sigmas: 3.0                # allowed: this many times both
   constant_velocity: true    # also search from the motion kept until now when odometry's step disputes it
 
-young_map:               # while the map holds its first scans, odometry is the better witness of where the robot went
-  scans: 0                      # > 0: until the map holds this many scans (and odometry is there) ...
+young_map:               # until the robot has left its first scans' blur, odometry is the better witness of where it went
+  travel_m: 0.3                 # > 0: until a map scan was this far from the map's first pose (and odometry is there) ...
   prior_translation_weight: 20.0  # ... the prior's translation weight is at least this (per m²); a resumed map is not young
 
 loop_closure:            # the global layer (docs/loop_closure.md): submaps, loop search, pose graph

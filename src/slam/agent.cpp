@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <deque>
+#include <limits>
 #include <stdexcept>
 #include <type_traits>
 #include <utility>
@@ -252,7 +253,7 @@ class GridAgent : public Agent {
     last_motion_dt_ns_ = 0.0;
     last_odom_.reset();
     initialized_ = false;
-    map_scans_ = 0;
+    reach_m_ = 0.0;
     resuming_ = false;
     last_stamp_ns_ = 0;
     random_ = common::Random(config_.seed);
@@ -328,7 +329,7 @@ class GridAgent : public Agent {
     map_ = std::move(loaded);
     // The saved map's scans are not here: loop closures correct poses only.
     foreign_map_ = true;
-    map_scans_ = config_.young_map.scans;  // not young
+    reach_m_ = std::numeric_limits<double>::infinity();  // not young
     pose_ = pose;
     resume_map_to_odom_ = map_to_odom;
     resuming_ = true;
@@ -406,7 +407,7 @@ class GridAgent : public Agent {
   // A map scan into this agent's own evidence, and into the composed map
   // when there is one apart from it.
   void add_to_maps(const geometry::LaserScan& scan, const Pose2& pose) {
-    ++map_scans_;
+    reach_m_ = std::max(reach_m_, pose.translation_norm());
     if (own_ && track_own_) {  // the composed map follows when it is read
       map::add_scan(&*own_, scan, pose, config_.map_update);
       composed_stale_ = true;
@@ -488,7 +489,7 @@ class GridAgent : public Agent {
   matching::MonteCarloConfig prior_weights(const std::optional<Pose2>& odom, const Pose2& odom_step) const {
     if (odom) {
       matching::MonteCarloConfig m = config_.matcher;
-      if (map_scans_ < config_.young_map.scans) {
+      if (reach_m_ < config_.young_map.travel_m) {
         m.prior_translation_weight = std::max(m.prior_translation_weight, config_.young_map.prior_translation_weight);
       }
       return matching::scaled_for_step(m, odom_step.translation_norm(), odom_step.theta());
@@ -553,7 +554,7 @@ class GridAgent : public Agent {
   double last_motion_dt_ns_ = 0.0;  // ... over this time (0: none yet)
   geometry::StampNs last_stamp_ns_ = 0;
   bool initialized_ = false;
-  int map_scans_ = 0;  // scans this agent added to its map (a resumed map counts as grown: YoungMapConfig)
+  double reach_m_ = 0.0;  // the furthest a map scan was from the map's first pose (a resumed map: grown, YoungMapConfig)
   bool resuming_ = false;  // a saved map was loaded: the next scan starts from it
   std::optional<Pose2> resume_map_to_odom_;
   std::unique_ptr<LoopClosure> loop_;  // the global layer; null when loop_closure.enabled is false

@@ -148,9 +148,8 @@ SlamConfig load_slam_config(const std::string& path) {
   }
   if (const YAML::Node n = root["young_map"]) {
     const std::string w = "young_map";
-    r.check_keys(n, w, {"scans", "prior_translation_weight"});
-    r.get(n, "scans", w, &c.young_map.scans);
-    if (c.young_map.scans < 0) r.fail(w + ".scans", "is " + std::to_string(c.young_map.scans) + ", must be >= 0");
+    r.check_keys(n, w, {"travel_m", "prior_translation_weight"});
+    c.young_map.travel_m = r.non_negative(n, "travel_m", w, c.young_map.travel_m);
     c.young_map.prior_translation_weight =
         r.non_negative(n, "prior_translation_weight", w, c.young_map.prior_translation_weight);
   }

@@ -189,7 +189,7 @@ TEST_F(OfficeMatch, CuttingCandidatesShortLeavesTheSearchUnchanged) {
 TEST_F(OfficeMatch, RefinementMatchesTheSampledSearchForFewerEvaluations) {
   MonteCarloConfig sampled, refined;
   sampled.refine_iterations = 0;
-  refined.refine_iterations = 30;  // config/fast.yaml
+  refined.refine_iterations = 30;  // the agent's default (slam::default_matcher)
   int sampled_evaluations = 0, refined_evaluations = 0, refined_not_lower = 0;
   double sampled_error = 0.0, refined_error = 0.0;
   const int trials = 12;

@@ -125,7 +125,10 @@ def test_the_tf_between_map_frames_follows_the_refined_relation(map_tfs):
         # Online and offline poses agree within 0.01 m; their refinements a little less.
         assert off_refined <= 0.006, t
         assert math.degrees(angle_diff(yaw, refined[2])) <= 0.05, t
-        if math.hypot(refined[0] - meeting[0], refined[1] - meeting[1]) > 0.008:  # offline moved it this far
+        # Offline moved it this far: with the young-map prior (issue 18) the
+        # meetings start within a few mm of where refinement takes them (3 mm
+        # for robot2 -> robot3, 10 values sent), so the bar is that, not 8 mm.
+        if math.hypot(refined[0] - meeting[0], refined[1] - meeting[1]) > 0.002:
             followed += 1
             assert t["values"] >= 2, t
             assert off_refined < 0.5 * off_meeting, t

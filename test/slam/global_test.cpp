@@ -162,13 +162,20 @@ class LoopInOffice : public ::testing::Test {
     return truth;
   }
 
-  // every_return: the thesis's points (scan_points.merge_within_m: 0), whatever the default.
+  // thesis_step: the thesis's local step (config/thesis_step.yaml: every
+  // return a point, sampled to the budget, a free observation per beam, no
+  // young-map prior), whatever the default: the laps below are pinned to it.
   // records: the scans and odometry fed to the agent, for a second consumer.
   Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false,
-            bool every_return = false, std::vector<ScanRecord>* records = nullptr) {
+            bool thesis_step = false, std::vector<ScanRecord>* records = nullptr) {
     lidar_.range_max_m = range_m;
     SlamConfig config;
-    if (every_return) config.scan_points.merge_within_m = 0.0;
+    if (thesis_step) {
+      config.scan_points.merge_within_m = 0.0;
+      config.matcher.refine_iterations = 0;
+      config.map_update.free_once_per_scan = false;
+      config.young_map.travel_m = 0.0;
+    }
     config.loop_closure.enabled = loop_closure;
     config.loop_closure.background = background;
     std::unique_ptr<Agent> agent = make_agent(config);
@@ -375,10 +382,11 @@ TEST_F(LoopInOffice, ChangesNothingWhereTheLocalSlamClosesItsLoops) {
 
 // With a 5 m lidar the corridors hold the heading but not the position
 // along them: the local SLAM comes back to the start off by decimetres.
-// This is the lap where that holds for the thesis's points (pinned here);
-// with close points merged (config/fast.yaml's merge_within_m) the local
+// This is the lap where that holds for the thesis's step (pinned here);
+// with close points merged (the agent's default merge_within_m) the local
 // SLAM brings the same lap back within 0.15 m, and there the one correction
-// makes the second lap worse (0.21 m).
+// makes the second lap worse (0.21 m); with the whole default step the
+// second lap is 0.22 m worst without loop closure and 0.24 with it.
 // A single correction spread along the graph is no better than the local
 // SLAM at this scale in most of the drifted laps tried (docs/loop_closure.md,
 // "Decimetre loops"): an open problem, not what this test is about.
@@ -398,9 +406,11 @@ TEST_F(LoopInOffice, ClosesTheLoopThatTheLocalSlamLeavesOpen) {
 // path, a map scan later, and the run does not depend on the thread's
 // timing: twice the same run, the same trajectory bit for bit.
 TEST_F(LoopInOffice, ABackgroundSearchClosesTheLoopAndIsReproducible) {
-  const Run inline_run = drive(true, 5.0, 1.03, false);
-  const Run first = drive(true, 5.0, 1.03, true);
-  const Run second = drive(true, 5.0, 1.03, true);
+  // The thesis's step, where the lap has a loop to close (with the default
+  // step the local SLAM ends this lap within 0.1 m and no loop is closed).
+  const Run inline_run = drive(true, 5.0, 1.03, false, true);
+  const Run first = drive(true, 5.0, 1.03, true, true);
+  const Run second = drive(true, 5.0, 1.03, true, true);
   EXPECT_GE(first.stats.loop_closures, 1);
   EXPECT_LT(first.worst_m, inline_run.worst_m + 0.05);
   // On the worker: the scan path paid for planning and optimising only.
@@ -440,7 +450,10 @@ TEST_F(LoopInOffice, TheFlockRunnerWritesTheOptimisedTrajectory) {
   };
   flock::FlockScenario scenario;
   scenario.path = "office.yaml";
-  scenario.slam.scan_points.merge_within_m = 0.0;
+  scenario.slam.scan_points.merge_within_m = 0.0;  // the drive's thesis step
+  scenario.slam.matcher.refine_iterations = 0;
+  scenario.slam.map_update.free_once_per_scan = false;
+  scenario.slam.young_map.travel_m = 0.0;
   scenario.slam.loop_closure.background = false;
   scenario.agents.push_back(flock::AgentPart{});
   scenario.agents.back().name = "robot";

@@ -193,7 +193,7 @@ void add_scan(GridMap<Cell>* map, const geometry::LaserScan& scan, const geometr
     }
     // The visitor inlined into the walk, whatever GCC's budget for the unit
     // that instantiates it: called instead, once per cell, it cost a 1040-beam
-    // scan 20 % more instructions (11.8 against 9.8 M with config/fast.yaml).
+    // scan 20 % more instructions (11.8 against 9.8 M with issue 18's step, now the default).
     detail::walk_cells(x0, y0, x1, y1, [&](int ix, int iy, double t_enter, double t_exit, bool last) __attribute__((always_inline)) {
       Cell& cell = cursor.at(ix, iy);
       if (last && hit) {

@@ -48,7 +48,7 @@ struct MonteCarloConfig {
   // the bilinear score is smooth and its slope points to the maximum), it
   // hands over to at most this many Gauss-Newton steps on the objective,
   // each kept only when the objective rises (0: sample to the budget, as
-  // the thesis; config/fast.yaml: 30).
+  // the thesis; the agent's default, slam::default_matcher(): 30).
   int refine_iterations = 0;
 };
 

@@ -49,18 +49,40 @@ struct OdometryGateConfig {
   bool constant_velocity = true;
 };
 
-// A young map (issue 18): while the agent's map holds its first few scans,
-// it is the scene as seen from where the robot started, and a match against
-// it can settle where that scene fits best rather than where the robot went
-// (along a corridor the first scans hardly fix the position). Odometry over
-// those first centimetres is the better witness, so the prior's translation
-// weight is at least `prior_translation_weight` until the map holds `scans`
-// scans, and only where odometry is there. A resumed map is not young.
-// 0 scans: off.
+// A young map (issue 18, docs/benchmarks.md "Speed", eighth step). The
+// first scans' map is the scene seen from where the robot started, with an
+// occupied blur reaching map_update.blur_m in front of every wall: until the
+// robot has moved beyond it, a match can slide inside that blur towards
+// where the first scans were taken and stay there, the whole map shifted
+// (a quarter of the simulated robots' starts, 0.08-0.28 m, with either
+// step). Odometry over those first decimetres is the better witness, so
+// the prior's translation weight is at least `prior_translation_weight`
+// until the robot has been `travel_m` from the map's first pose, and only
+// where odometry is there. A resumed map is not young. 0: off.
 struct YoungMapConfig {
-  int scans = 0;
+  double travel_m = 0.3;                   // the default blur's reach
   double prior_translation_weight = 20.0;  // per m², as matcher.prior_translation_weight
 };
+
+// The default per-scan step (issue 18, docs/benchmarks.md "Speed"): the
+// components' own defaults are the thesis's (config/thesis_step.yaml puts
+// them back); the agent's default leaves them in three places, for half the
+// instructions and a lower error on the Freiburg logs.
+inline map::ScanUpdateConfig default_map_update() {
+  map::ScanUpdateConfig c;
+  c.free_once_per_scan = true;  // a scan frees a cell once
+  return c;
+}
+inline matching::ScanPointsConfig default_scan_points() {
+  matching::ScanPointsConfig c;
+  c.merge_within_m = 0.05;  // a dense lidar's near returns become one point
+  return c;
+}
+inline matching::MonteCarloConfig default_matcher() {
+  matching::MonteCarloConfig c;
+  c.refine_iterations = 30;  // Newton steps below a cell of spread
+  return c;
+}
 
 struct SlamConfig {
   InputConfig input;
@@ -70,9 +92,9 @@ struct SlamConfig {
   std::uint64_t seed = 1;
   std::string filter = "none";  // none | correlation (method.md §3)
   filter::FilterConfig correlation_filter;
-  map::ScanUpdateConfig map_update;
-  matching::ScanPointsConfig scan_points;
-  matching::MonteCarloConfig matcher;
+  map::ScanUpdateConfig map_update = default_map_update();
+  matching::ScanPointsConfig scan_points = default_scan_points();
+  matching::MonteCarloConfig matcher = default_matcher();
   OdometryGateConfig odometry_gate;
   YoungMapConfig young_map;
   LoopClosureConfig loop_closure;  // the global layer: submaps, loop search, pose graph
