@@ -19,7 +19,9 @@
 #include "flock_slam/flock/exchange.h"
 #include "flock_slam/geometry/pose_timeline.h"
 #include "flock_slam/io/tum.h"
+#include "flock_slam/ros/bag_reader.h"
 #include "flock_slam/ros/flock_runner.h"
+#include "flock_slam/slam/agent.h"
 
 namespace flock_slam::ros_bridge {
 namespace {
@@ -207,6 +209,57 @@ void expect_true_relations(const std::vector<Attempt>& attempts, int merges, boo
   } else {
     EXPECT_EQ(merged, merges) << "every meeting merges";
   }
+}
+
+// A robot driving off from standstill (every simulated robot does): its
+// first scans' map has an occupied blur in front of every wall, inside which
+// a match can slide back towards where those scans were taken and stay
+// there, shifting the whole map (issue 18's eighth step: 17 of 48 starts of
+// the simulated robots with the default's step, 12 with the thesis's). Held
+// to odometry until it has left that blur (young_map), no start drifts;
+// without it some do, which is what this scenario is here to show.
+TEST(YoungMap, ARobotDrivingOffFromStandstillKeepsItsStart) {
+  const std::string bags = source_dir() + "/bags";
+  struct Robot {
+    std::string bag, name;
+  };
+  const std::vector<Robot> robots = {{"sim_two", "robot1"}, {"sim_two", "robot2"}, {"sim_three", "robot1"},
+                                     {"sim_three", "robot2"}, {"sim_three", "robot3"}};
+  int lagging_without = 0;
+  for (const bool young : {true, false}) {
+    for (const Robot& robot : robots) {
+      geometry::PoseTimeline truth;
+      for (const auto& p : io::read_tum(bags + "/" + robot.bag + "." + robot.name + ".gt.tum")) truth.add(p.stamp_ns, p.pose);
+      for (const std::uint64_t seed : {1u, 2u, 3u, 4u}) {
+        slam::SlamConfig config;
+        config.seed = seed;
+        if (!young) config.young_map.travel_m = 0.0;
+        std::unique_ptr<slam::Agent> agent = slam::make_agent(config);
+        BagReaderOptions options;
+        options.scan_topic = "/" + robot.name + "/scan";
+        BagReader reader(bags + "/" + robot.bag + ".bag", options);
+        std::optional<geometry::Pose2> first;
+        double error = 0.0;
+        for (int i = 0; i < 60; ++i) {  // 6 s, 2.5-3 m driven
+          const std::optional<slam::ScanRecord> r = reader.next();
+          ASSERT_TRUE(r);
+          const slam::StepResult step = agent->process(r->scan, r->odom_pose);
+          const std::optional<geometry::Pose2> at = truth.at(r->scan.stamp_ns, 0);
+          ASSERT_TRUE(at);
+          if (!first) first = *at;
+          error = first->between(*at).between(step.pose).translation_norm();
+        }
+        if (young) {
+          EXPECT_LT(error, 0.06) << robot.bag << " " << robot.name << " seed " << seed;
+        } else if (error > 0.07) {
+          ++lagging_without;
+        }
+      }
+    }
+  }
+  std::printf("without the young-map prior %d of %zu starts end more than 0.07 m off\n", lagging_without,
+              4 * robots.size());
+  EXPECT_GE(lagging_without, 2);
 }
 
 }  // namespace
