@@ -378,6 +378,7 @@ TEST_F(LoopInOffice, ChangesNothingWhereTheLocalSlamClosesItsLoops) {
   EXPECT_EQ(closed.stats.rerenders, 0);
   EXPECT_NEAR(closed.worst_m, open.worst_m, 1e-9);
   EXPECT_LT(closed.worst_m, 0.1);
+  std::printf("second lap worst %.3f m, %d anchors\n", closed.worst_m, closed.stats.loop_anchors);
 }
 
 // With a 5 m lidar the corridors hold the heading but not the position
@@ -385,8 +386,9 @@ TEST_F(LoopInOffice, ChangesNothingWhereTheLocalSlamClosesItsLoops) {
 // This is the lap where that holds for the thesis's step (pinned here);
 // with close points merged (the agent's default merge_within_m) the local
 // SLAM brings the same lap back within 0.15 m, and there the one correction
-// makes the second lap worse (0.21 m); with the whole default step the
-// second lap is 0.22 m worst without loop closure and 0.24 with it.
+// makes the second lap worse (0.21 m); with the Newton steps and one free
+// per scan too (issue 18's seventh step) the second lap was 0.22 m worst
+// without loop closure and 0.24 with it.
 // A single correction spread along the graph is no better than the local
 // SLAM at this scale in most of the drifted laps tried (docs/loop_closure.md,
 // "Decimetre loops"): an open problem, not what this test is about.
