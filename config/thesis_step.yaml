@@ -4,7 +4,7 @@
 # and the map's first scans weigh as much as any. flock offline --config
 # config/thesis_step.yaml, or a node's ~config_file. Every other key keeps
 # its default (config/slam.yaml). About twice the default's instructions
-# per scan (intel 5.7 M against 3.3 M).
+# per scan (intel 5.71 M against 3.24 M).
 matcher:
   refine_iterations: 0     # samples to the budget
 scan_points:

@@ -243,6 +243,7 @@ TEST(YoungMap, ARobotDrivingOffFromStandstillKeepsItsStart) {
         for (int i = 0; i < 60; ++i) {  // 6 s, 2.5-3 m driven
           const std::optional<slam::ScanRecord> r = reader.next();
           ASSERT_TRUE(r);
+          ASSERT_TRUE(r->has_odom);  // the prior holds to odometry: it must be there
           const slam::StepResult step = agent->process(r->scan, r->odom_pose);
           const std::optional<geometry::Pose2> at = truth.at(r->scan.stamp_ns, 0);
           ASSERT_TRUE(at);

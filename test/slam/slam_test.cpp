@@ -107,6 +107,7 @@ TEST_F(AgentInOffice, AScanStampedAtTheWrongTimeDoesNotTurnTheRobot) {
       // (30 -> 31, which holds the 0.45 rad) may climb to the same optimum
       // and win by a hair: the pose is checked above, not the count.
       EXPECT_GE(agent->global_stats().alternatives_taken, 1);
+      EXPECT_LE(agent->global_stats().alternatives_taken, 2);
       EXPECT_LE(agent->global_stats().alternative_searches, 3);  // only after a dispute
     } else {
       EXPECT_LT(after.prior_score, 0.5);
@@ -307,9 +308,15 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.map_update.blur_strength, code.map_update.blur_strength);
   EXPECT_EQ(file.map_update.no_return_free_m, code.map_update.no_return_free_m);
   EXPECT_EQ(file.map_update.max_range_m, code.map_update.max_range_m);
+  EXPECT_EQ(file.map_update.free_once_per_scan, code.map_update.free_once_per_scan);
   EXPECT_EQ(file.scan_points.weighted, code.scan_points.weighted);
   EXPECT_EQ(file.scan_points.min_spacing_m, code.scan_points.min_spacing_m);
   EXPECT_EQ(file.scan_points.max_range_m, code.scan_points.max_range_m);
+  EXPECT_EQ(file.scan_points.merge_within_m, code.scan_points.merge_within_m);
+  EXPECT_EQ(file.scan_points.ahead_cos, code.scan_points.ahead_cos);
+  EXPECT_EQ(file.scan_points.ahead_weight, code.scan_points.ahead_weight);
+  EXPECT_EQ(file.scan_points.near_ahead_cos, code.scan_points.near_ahead_cos);
+  EXPECT_EQ(file.scan_points.near_ahead_weight, code.scan_points.near_ahead_weight);
   EXPECT_EQ(file.odometry_gate.enabled, code.odometry_gate.enabled);
   EXPECT_EQ(file.odometry_gate.translation_per_m, code.odometry_gate.translation_per_m);
   EXPECT_EQ(file.odometry_gate.translation_per_rad, code.odometry_gate.translation_per_rad);
@@ -332,6 +339,10 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.matcher.prior_translation_scale_m, code.matcher.prior_translation_scale_m);
   EXPECT_EQ(file.matcher.prior_rotation_scale_rad, code.matcher.prior_rotation_scale_rad);
   EXPECT_EQ(file.matcher.prior_min_share, code.matcher.prior_min_share);
+  EXPECT_EQ(file.matcher.far_restarts, code.matcher.far_restarts);
+  EXPECT_EQ(file.matcher.far_translation_m, code.matcher.far_translation_m);
+  EXPECT_EQ(file.matcher.far_rotation_rad, code.matcher.far_rotation_rad);
+  EXPECT_EQ(file.matcher.refine_iterations, code.matcher.refine_iterations);
   EXPECT_EQ(file.min_valid_points, code.min_valid_points);
   EXPECT_EQ(file.max_odom_jump_m, code.max_odom_jump_m);
   EXPECT_EQ(file.max_odom_jump_rad, code.max_odom_jump_rad);
@@ -339,6 +350,22 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(file.min_update_rotation_rad, code.min_update_rotation_rad);
   EXPECT_EQ(file.occupied_threshold, code.occupied_threshold);
   EXPECT_EQ(file.free_threshold, code.free_threshold);
+}
+
+// config/thesis_step.yaml is the thesis's step: the components' own
+// defaults where the agent's default leaves them, and no young-map prior.
+TEST(SlamConfig, ThesisStepPresetIsTheComponentsDefaults) {
+  const SlamConfig thesis = load_slam_config(flock_slam::testing::source_dir() + "/config/thesis_step.yaml");
+  EXPECT_EQ(thesis.matcher.refine_iterations, matching::MonteCarloConfig().refine_iterations);
+  EXPECT_EQ(thesis.scan_points.merge_within_m, matching::ScanPointsConfig().merge_within_m);
+  EXPECT_EQ(thesis.map_update.free_once_per_scan, map::ScanUpdateConfig().free_once_per_scan);
+  EXPECT_EQ(thesis.young_map.travel_m, 0.0);
+  // ... and the default differs from it in each (else the preset says nothing).
+  const SlamConfig code;
+  EXPECT_NE(code.matcher.refine_iterations, thesis.matcher.refine_iterations);
+  EXPECT_NE(code.scan_points.merge_within_m, thesis.scan_points.merge_within_m);
+  EXPECT_NE(code.map_update.free_once_per_scan, thesis.map_update.free_once_per_scan);
+  EXPECT_GT(code.young_map.travel_m, 0.0);
 }
 
 }  // namespace

@@ -36,6 +36,7 @@ struct ScanUpdateConfig {
   // counting each would make the free belief near the robot depend on the
   // lidar's beam density (a 1040-beam scan crosses a cell 1 m away ~11
   // times, a 180-beam one ~3 times). Hits and blur count per beam.
+  // (false here, the thesis; the agent's default, slam::default_map_update(): true)
   bool free_once_per_scan = false;
 };
 

@@ -22,6 +22,7 @@ struct ScanPointsConfig {
   // weights: the score changes only by the interpolation's curvature over
   // that distance, while a dense lidar's near returns cost one evaluation
   // each instead of many (docs/benchmarks.md, "Speed").
+  // (0 here, the thesis; the agent's default, slam::default_scan_points(): 0.05)
   double merge_within_m = 0.0;
   double max_range_m = 0.0;     // > 0: ignore returns beyond
 };
