@@ -54,7 +54,7 @@ struct OdometryGateConfig {
 // occupied blur reaching map_update.blur_m in front of every wall: until the
 // robot has moved beyond it, a match can slide inside that blur towards
 // where the first scans were taken and stay there, the whole map shifted
-// (a quarter of the simulated robots' starts, 0.08-0.28 m, with either
+// (a quarter of the simulated robots' starts, 0.07-0.28 m, with either
 // step). Odometry over those first decimetres is the better witness, so
 // the prior's translation weight is at least `prior_translation_weight`
 // until the robot has been `travel_m` from the map's first pose, and only
