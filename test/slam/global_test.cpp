@@ -162,6 +162,11 @@ class LoopInOffice : public ::testing::Test {
     return truth;
   }
 
+  // The shipped preset of the thesis's step, over the defaults.
+  static SlamConfig thesis_step_config() {
+    return load_slam_config(flock_slam::testing::source_dir() + "/config/thesis_step.yaml");
+  }
+
   // thesis_step: the thesis's local step (config/thesis_step.yaml: every
   // return a point, sampled to the budget, a free observation per beam, no
   // young-map prior), whatever the default: the laps below are pinned to it.
@@ -169,13 +174,7 @@ class LoopInOffice : public ::testing::Test {
   Run drive(bool loop_closure, double range_m, double odometry_scale, bool background = false,
             bool thesis_step = false, std::vector<ScanRecord>* records = nullptr) {
     lidar_.range_max_m = range_m;
-    SlamConfig config;
-    if (thesis_step) {
-      config.scan_points.merge_within_m = 0.0;
-      config.matcher.refine_iterations = 0;
-      config.map_update.free_once_per_scan = false;
-      config.young_map.travel_m = 0.0;
-    }
+    SlamConfig config = thesis_step ? thesis_step_config() : SlamConfig();
     config.loop_closure.enabled = loop_closure;
     config.loop_closure.background = background;
     std::unique_ptr<Agent> agent = make_agent(config);
@@ -452,10 +451,7 @@ TEST_F(LoopInOffice, TheFlockRunnerWritesTheOptimisedTrajectory) {
   };
   flock::FlockScenario scenario;
   scenario.path = "office.yaml";
-  scenario.slam.scan_points.merge_within_m = 0.0;  // the drive's thesis step
-  scenario.slam.matcher.refine_iterations = 0;
-  scenario.slam.map_update.free_once_per_scan = false;
-  scenario.slam.young_map.travel_m = 0.0;
+  scenario.slam = thesis_step_config();  // the drive's
   scenario.slam.loop_closure.background = false;
   scenario.agents.push_back(flock::AgentPart{});
   scenario.agents.back().name = "robot";
