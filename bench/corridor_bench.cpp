@@ -26,7 +26,7 @@ struct Region {
 int main(int argc, char** argv) {
   using namespace flock_slam;
   try {
-    const io::CommandLine cli(argc, argv, {"world", "samples", "accuracy", "threshold", "max-width", "min-length"});
+    const io::CommandLine cli(argc, argv, {"world", "samples", "accuracy", "threshold", "max-width", "min-length", "max-beams"});
     const sim::World world = sim::World::load(cli.get("world", "bags/worlds/office.yaml"));
     const int samples = static_cast<int>(cli.get_int("samples", 400));
     const double accuracy = cli.get_double("accuracy", 0.03);
@@ -36,6 +36,8 @@ int main(int argc, char** argv) {
     config.threshold = threshold;
     config.max_width_m = cli.get_double("max-width", 2.5);
     config.min_length_m = cli.get_double("min-length", config.min_length_m);
+    // The filter's reading of a scan (correlation_filter.max_beams): 0 signs every beam.
+    const int max_beams = static_cast<int>(cli.get_int("max-beams", filter::FilterConfig().max_beams));
     // The office world of scripts/make_worlds.py: ring corridor and cross corridor, and rooms.
     const std::vector<Region> corridors = {{6.5, 4.5, 23.5, 5.5, 0.0},        {6.5, 14.5, 23.5, 15.5, 0.0},
                                            {4.5, 6.5, 5.5, 13.5, M_PI / 2},  {24.5, 6.5, 25.5, 13.5, M_PI / 2},
@@ -58,7 +60,7 @@ int main(int argc, char** argv) {
         const geometry::LaserScan scan = geometry::make_scan(0, "laser", lidar.angle_min_rad(), lidar.angle_increment_rad(),
                                                              lidar.range_min_m, lidar.range_max_m, ranges, lidar.mount);
         ++*total;
-        const filter::CorridorVerdict v = filter::check_corridor(scan, config);
+        const filter::CorridorVerdict v = filter::check_corridor(scan, config, nullptr, max_beams);
         if (std::abs(v.score) > threshold) ++flagged[0];
         if (v.width_m < config.max_width_m && v.along_m >= config.min_length_m) ++flagged[1];
         if (v.corridor) ++flagged[2];

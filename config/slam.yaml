@@ -27,6 +27,7 @@ correlation_filter:      # used when filter: correlation (presets: config/filter
   max_turn_rad: 0.0      # > 0: the same once odometry turned this far (sum of |dtheta|)
   max_range_m: 0.0       # range bins up to this (0: the scan's range_max)
   travel_smoothing: 0.1  # window 0: each scan's travel enters the moving average with this weight
+  max_beams: 256         # a scan of more beams is read every floor(n/256)-th beam (histogram, corridor signs); 0: all
   corridor: true         # never drop a scan the corridor detector flags [§4.4]
   corridor_range_accuracy_m: 0.03   # the lidar's range error, for the alpha spacing
   corridor_threshold: 0.5

@@ -36,11 +36,25 @@ const char* to_string(HistogramKind kind) {
 }
 
 std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m) {
+  std::vector<double> histogram;
+  make_histogram(scan, kind, bins, max_range_m, &histogram);
+  return histogram;
+}
+
+std::size_t beam_stride(std::size_t beams, int max_beams) {
+  if (max_beams <= 0) return 1;
+  return std::max<std::size_t>(1, beams / static_cast<std::size_t>(max_beams));
+}
+
+void make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m,
+                    std::vector<double>* out, std::size_t stride) {
   if (bins < 2) throw std::invalid_argument("a histogram needs at least 2 bins");
-  std::vector<double> histogram(static_cast<std::size_t>(bins), 0.0);
+  if (stride < 1) throw std::invalid_argument("a histogram's beam stride must be >= 1");
+  out->assign(static_cast<std::size_t>(bins), 0.0);
+  double* histogram = out->data();
   const double max_range = max_range_m > 0.0 ? max_range_m : scan.range_max_m;
   const std::size_t n = scan.beams.size();
-  if (n == 0) return histogram;
+  if (n == 0) return;
   const double bins_per_metre = bins / max_range;
   if (kind == HistogramKind::kRangeCount) {
     // Two interleaved tallies: neighbouring beams mostly share a bin, and one
@@ -62,17 +76,18 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
       ++into[2 * static_cast<unsigned>(std::min(bins - 1, static_cast<int>(beam.range_m * bins_per_metre)))];
     };
     std::size_t i = 0;
-    for (; i + 1 < n; i += 2) {  // even beams into the first tally, odd into the second
+    for (; i + stride < n; i += 2 * stride) {  // alternate beams into the two tallies
       count(beams[i], tally);
-      count(beams[i + 1], tally + 1);
+      count(beams[i + stride], tally + 1);
     }
     if (i < n) count(beams[i], tally);
     for (int b = 0; b < bins; ++b) histogram[b] = tally[2 * b] + tally[2 * b + 1];
-    return histogram;
+    return;
   }
   if (kind == HistogramKind::kRangeMedian) {
     std::vector<std::vector<double>> ranges(bins);
-    for (const Beam& beam : scan.beams) {
+    for (std::size_t i = 0; i < n; i += stride) {
+      const Beam& beam = scan.beams[i];
       if (!valid(beam) || beam.range_m >= max_range) continue;
       ranges[std::min(bins - 1, static_cast<int>(beam.range_m * bins_per_metre))].push_back(beam.range_m);
     }
@@ -82,17 +97,20 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
       std::nth_element(r.begin(), r.begin() + r.size() / 2, r.end());
       histogram[b] = r[r.size() / 2];
     }
-    return histogram;
+    return;
   }
   // Angle bins: beam i falls in bin floor(i·bins / n), i.e. bin b holds
-  // beams ceil(b·n/bins) .. ceil((b+1)·n/bins) − 1.
+  // beams ceil(b·n/bins) .. ceil((b+1)·n/bins) − 1; of those, the multiples
+  // of the stride, narrowed so that a bin keeps at least 4 beams (a mean or
+  // a variance of fewer says little).
   const auto first_beam = [&](int b) { return (static_cast<std::size_t>(b) * n + bins - 1) / bins; };
+  stride = std::min(stride, std::max<std::size_t>(1, n / (4 * static_cast<std::size_t>(bins))));
   for (int b = 0; b < bins; ++b) {
-    const std::size_t first = first_beam(b);
+    const std::size_t first = (first_beam(b) + stride - 1) / stride * stride;
     const std::size_t last = first_beam(b + 1);
     double sum = 0.0, sum_sq = 0.0;
     int count = 0;
-    for (std::size_t i = first; i < last; ++i) {
+    for (std::size_t i = first; i < last; i += stride) {
       const Beam& beam = scan.beams[i];
       if (!valid(beam)) continue;
       sum += beam.range_m;
@@ -103,7 +121,6 @@ std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKin
     const double mean = sum / count;
     histogram[b] = kind == HistogramKind::kAngleMean ? mean : std::max(0.0, sum_sq / count - mean * mean);
   }
-  return histogram;
 }
 
 double pearson(const std::vector<double>& a, const std::vector<double>& b) {
@@ -128,13 +145,16 @@ double pearson(const std::vector<double>& a, const std::vector<double>& b) {
   return cov / std::sqrt(var_a * var_b);
 }
 
-CentredHistogram::CentredHistogram(std::vector<double> histogram) : values(std::move(histogram)) {
+CentredHistogram::CentredHistogram(std::vector<double> histogram) : values(std::move(histogram)) { centre(); }
+
+void CentredHistogram::centre() {
   // The same operations in the same order as pearson(): the same bits.
   const std::size_t n = values.size();
   double mean = 0.0;
   for (std::size_t i = 0; i < n; ++i) mean += values[i];
   if (n > 0) mean /= n;
   deviations.resize(n);
+  sum_sq = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     deviations[i] = values[i] - mean;
     sum_sq += deviations[i] * deviations[i];
@@ -164,12 +184,13 @@ const std::uint16_t* CorridorTable::beams_for(double increment_rad, double range
   return beams_.data();
 }
 
-double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m) {
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, int max_beams) {
   CorridorTable table;
-  return corridor_score(scan, range_accuracy_m, &table);
+  return corridor_score(scan, range_accuracy_m, &table, max_beams);
 }
 
-double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* corridor_table) {
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* corridor_table,
+                      int max_beams) {
   const std::size_t n = scan.beams.size();
   if (n < 8) return 0.0;
   const double increment = std::abs(scan.beams[1].angle_rad - scan.beams[0].angle_rad);
@@ -185,23 +206,29 @@ double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, 
   // one loop per quarter, no branch on the sign.
   const std::size_t bounds[5] = {0, n / 4, n / 2, 3 * n / 4, n};
   const Beam* beams = scan.beams.data();
-  // A sign per beam: some 500 of them decide the score as well as 1000 do.
-  const std::size_t stride = std::max<std::size_t>(1, n / 512);
+  // A sign from every stride-th beam (max_beams of them); r_next is still
+  // the first valid beam at least α on, among all beams.
+  const std::size_t stride = beam_stride(n, max_beams);
   int total = 0;
   int points = 0;
   for (int quarter = 0; quarter < 4; ++quarter) {
-    int sum = 0;
-    for (std::size_t i = bounds[quarter]; i < bounds[quarter + 1]; i += stride) {
+    int sum = 0, count = 0;
+    const std::size_t end = bounds[quarter + 1];
+    for (std::size_t i = bounds[quarter]; i < end; i += stride) {
       const Beam& beam = beams[i];
       if (!valid(beam)) continue;
-      std::size_t j = i + table[std::min(kSteps, static_cast<int>(beam.range_m * (1.0 / kStep)))];
-      while (j < n && !valid(beams[j])) ++j;
-      if (j >= n) continue;
-      const double difference = beam.range_m - beams[j].range_m;
-      sum += (difference > 0) - (difference < 0);
-      ++points;
+      const double r = beam.range_m;
+      const int step = static_cast<int>(r * (1.0 / kStep));
+      for (std::size_t j = i + table[step < kSteps ? step : kSteps]; j < n; ++j) {
+        if (!valid(beams[j])) continue;
+        const double other = beams[j].range_m;
+        sum += (r > other) - (r < other);
+        ++count;
+        break;
+      }
     }
     total += quarter % 2 == 0 ? sum : -sum;
+    points += count;
   }
   return points > 0 ? static_cast<double>(total) / points : 0.0;
 }
@@ -241,9 +268,11 @@ double corridor_width(const geometry::LaserScan& scan, double* along_m) {
   return best;
 }
 
-CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config, CorridorTable* table) {
+CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config, CorridorTable* table,
+                               int max_beams) {
   CorridorVerdict v;
-  v.score = table ? corridor_score(scan, config.range_accuracy_m, table) : corridor_score(scan, config.range_accuracy_m);
+  v.score = table ? corridor_score(scan, config.range_accuracy_m, table, max_beams)
+                  : corridor_score(scan, config.range_accuracy_m, max_beams);
   if (std::abs(v.score) > config.threshold) {
     v.corridor = true;
     v.by = "score";
@@ -268,10 +297,14 @@ CorrelationFilter::CorrelationFilter(const FilterConfig& config) : config_(confi
   if (config_.max_consecutive_drops < 0) throw std::invalid_argument("filter: max_consecutive_drops must be >= 0");
   if (!(config_.max_travel_m >= 0.0)) throw std::invalid_argument("filter: max_travel_m must be >= 0 (0 = off)");
   if (!(config_.max_turn_rad >= 0.0)) throw std::invalid_argument("filter: max_turn_rad must be >= 0 (0 = off)");
+  if (config_.max_beams < 0) throw std::invalid_argument("filter: max_beams must be >= 0 (0 = every beam)");
+  // The window in use never exceeds this: a fixed k, or the automatic one bounded by max_window.
+  window_.resize(static_cast<std::size_t>(std::max(config_.window, config_.max_window)));
 }
 
 void CorrelationFilter::reset() {
-  window_.clear();
+  window_oldest_ = 0;
+  window_count_ = 0;
   consecutive_drops_ = 0;
   travel_since_kept_m_ = 0.0;
   turn_since_kept_rad_ = 0.0;
@@ -304,22 +337,32 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     decision.rule = "too few valid returns: passed through unfiltered";
     return decision;
   }
-  CentredHistogram histogram(make_histogram(scan, config_.kind, config_.bins, config_.max_range_m));
+  make_histogram(scan, config_.kind, config_.bins, config_.max_range_m, &scratch_.values,
+                 beam_stride(scan.beams.size(), config_.max_beams));
+  scratch_.centre();
   const auto accept = [&](const char* rule) {
     decision.keep = true;
     decision.rule = rule;
     consecutive_drops_ = 0;
     travel_since_kept_m_ = 0.0;
     turn_since_kept_rad_ = 0.0;
-    window_.push_back(std::move(histogram));
-    while (static_cast<int>(window_.size()) > std::max(decision.window, config_.max_window)) window_.pop_front();
+    // Into the next slot, or over the oldest when the ring is full; the
+    // slot's old storage becomes the next scan's scratch.
+    std::size_t slot = (window_oldest_ + window_count_) % window_.size();
+    if (window_count_ < window_.size()) {
+      ++window_count_;
+    } else {
+      slot = window_oldest_;
+      window_oldest_ = (window_oldest_ + 1) % window_.size();
+    }
+    std::swap(window_[slot], scratch_);
     return decision;
   };
-  if (static_cast<int>(window_.size()) < decision.window) return accept("window filling");
+  if (static_cast<int>(window_count_) < decision.window) return accept("window filling");
   decision.min_pair = 1.0;
   decision.common = 1.0;
   for (int k = 0; k < decision.window; ++k) {
-    const double p = pearson(histogram, window_[window_.size() - 1 - k]);
+    const double p = pearson(scratch_, recent(static_cast<std::size_t>(k)));
     decision.min_pair = std::min(decision.min_pair, p);
     decision.common *= p;
   }
@@ -327,7 +370,7 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
   // Only a scan about to be dropped needs the corridor detector: a corridor
   // scan is never dropped.
   if (config_.corridor.enabled) {
-    const CorridorVerdict corridor = check_corridor(scan, config_.corridor, &corridor_table_);
+    const CorridorVerdict corridor = check_corridor(scan, config_.corridor, &corridor_table_, config_.max_beams);
     decision.corridor = corridor.score;
     if (corridor.corridor) return accept(corridor.by[0] == 's' ? "corridor" : "corridor (width)");
   }

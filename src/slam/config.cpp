@@ -41,7 +41,7 @@ SlamConfig load_slam_config(const std::string& path) {
     const std::string w = "correlation_filter";
     r.check_keys(n, w,
                  {"histogram", "bins", "window", "max_window", "p_pair", "p_common", "max_consecutive_drops",
-                  "max_travel_m", "max_turn_rad", "max_range_m", "travel_smoothing", "corridor", "corridor_range_accuracy_m",
+                  "max_travel_m", "max_turn_rad", "max_range_m", "travel_smoothing", "max_beams", "corridor", "corridor_range_accuracy_m",
                   "corridor_threshold", "corridor_max_width_m", "corridor_min_length_m"});
     auto& f = c.correlation_filter;
     const std::string kind = r.choice(n, "histogram", w, filter::to_string(f.kind),
@@ -61,6 +61,8 @@ SlamConfig load_slam_config(const std::string& path) {
     f.max_turn_rad = r.non_negative(n, "max_turn_rad", w, f.max_turn_rad);
     f.max_range_m = r.non_negative(n, "max_range_m", w, f.max_range_m);
     f.travel_smoothing = r.in_range(n, "travel_smoothing", w, f.travel_smoothing, 0.0, 1.0);
+    r.get(n, "max_beams", w, &f.max_beams);
+    if (f.max_beams < 0) r.fail(w + ".max_beams", "is " + std::to_string(f.max_beams) + ", must be >= 0 (0 = every beam)");
     r.get(n, "corridor", w, &f.corridor.enabled);
     f.corridor.range_accuracy_m = r.positive(n, "corridor_range_accuracy_m", w, f.corridor.range_accuracy_m);
     f.corridor.threshold = r.in_range(n, "corridor_threshold", w, f.corridor.threshold, 0.0, 1.0);

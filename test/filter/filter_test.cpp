@@ -68,6 +68,51 @@ class OfficeScans : public ::testing::Test {
   const Pose2 corridor_{10.0, 1.0, 0.0};  // in the long corridor, looking along it
 };
 
+TEST(BeamStride, ReadsAboutMaxBeamsOfAScan) {
+  EXPECT_EQ(beam_stride(1040, 256), 4u);  // the simulated lidar: 260 beams read, 1 degree apart
+  EXPECT_EQ(beam_stride(1024, 256), 4u);
+  EXPECT_EQ(beam_stride(361, 256), 1u);   // a Freiburg log's SICK: every beam
+  EXPECT_EQ(beam_stride(100, 512), 1u);
+  EXPECT_EQ(beam_stride(1040, 0), 1u);    // 0: every beam, as the thesis
+  EXPECT_EQ(beam_stride(0, 256), 1u);
+}
+
+TEST_F(OfficeScans, AStridedHistogramIsTheHistogramOfTheThinnedScan) {
+  const geometry::LaserScan full = scan_at(room_);
+  ASSERT_EQ(full.beams.size(), 1040u);
+  const std::size_t stride = beam_stride(full.beams.size(), kDefaultMaxBeams);
+  geometry::LaserScan thinned = full;
+  thinned.beams.clear();
+  for (std::size_t i = 0; i < full.beams.size(); i += stride) thinned.beams.push_back(full.beams[i]);
+  std::vector<double> strided;
+  for (const HistogramKind kind : {HistogramKind::kRangeCount, HistogramKind::kRangeMedian}) {
+    make_histogram(full, kind, 30, 0.0, &strided, stride);
+    EXPECT_EQ(strided, make_histogram(thinned, kind, 30, 0.0)) << to_string(kind);
+  }
+  // Range counts from a quarter of the beams are about a quarter of the
+  // counts and correlate with the full histogram as two scans of one view do.
+  make_histogram(full, HistogramKind::kRangeCount, 30, 0.0, &strided, stride);
+  EXPECT_GT(pearson(strided, make_histogram(full, HistogramKind::kRangeCount, 30, 0.0)), 0.99);
+  // Angle bins: the default stride keeps the shape; a stride wider than a
+  // quarter of a bin is narrowed to it, so no bin that has returns is left
+  // without any.
+  for (const HistogramKind kind : {HistogramKind::kAngleMean, HistogramKind::kAngleVariance}) {
+    const std::vector<double> every = make_histogram(full, kind, 30, 0.0);
+    make_histogram(full, kind, 30, 0.0, &strided, stride);
+    EXPECT_GT(pearson(strided, every), 0.9) << to_string(kind);
+    make_histogram(full, kind, 30, 0.0, &strided, 1000);
+    std::vector<double> widest;
+    make_histogram(full, kind, 30, 0.0, &widest, full.beams.size() / (4 * 30));
+    EXPECT_EQ(strided, widest) << to_string(kind);
+    for (int b = 0; b < 30; ++b) {
+      if (kind == HistogramKind::kAngleMean && every[b] > 0.0) {
+        EXPECT_GT(strided[b], 0.0) << "bin " << b;
+      }
+    }
+  }
+  EXPECT_THROW(make_histogram(full, HistogramKind::kRangeCount, 30, 0.0, &strided, 0), std::invalid_argument);
+}
+
 TEST_F(OfficeScans, IdenticalScansAreDroppedAndAMovedOrTurnedOneIsKept) {
   FilterConfig config;
   config.window = 3;
@@ -88,21 +133,28 @@ TEST_F(OfficeScans, IdenticalScansAreDroppedAndAMovedOrTurnedOneIsKept) {
 }
 
 TEST_F(OfficeScans, ACorridorScanIsNeverDropped) {
-  FilterConfig config;
-  config.window = 2;
-  CorrelationFilter filter(config);
-  const geometry::LaserScan first = corridor_scan(corridor_);
-  EXPECT_GT(std::abs(corridor_score(first, config.corridor.range_accuracy_m)), config.corridor.threshold);
-  for (int i = 0; i < 20; ++i) {
-    const Decision d = filter.decide(corridor_scan(corridor_));
-    EXPECT_TRUE(d.keep);
-    EXPECT_EQ(d.rule, i < config.window ? "window filling" : "corridor");
+  for (const int max_beams : {kDefaultMaxBeams, 0}) {  // a quarter of the beams read, and all of them
+    SCOPED_TRACE("max_beams " + std::to_string(max_beams));
+    FilterConfig config;
+    config.window = 2;
+    config.max_beams = max_beams;
+    CorrelationFilter filter(config);
+    const geometry::LaserScan first = corridor_scan(corridor_);
+    EXPECT_GT(std::abs(corridor_score(first, config.corridor.range_accuracy_m, max_beams)), config.corridor.threshold);
+    for (int i = 0; i < 20; ++i) {
+      const Decision d = filter.decide(corridor_scan(corridor_));
+      EXPECT_TRUE(d.keep);
+      EXPECT_EQ(d.rule, i < config.window ? "window filling" : "corridor");
+    }
+    config.corridor.enabled = false;  // without the detector the same scans go
+    CorrelationFilter plain(config);
+    int dropped = 0;
+    for (int i = 0; i < 20; ++i) dropped += plain.decide(corridor_scan(corridor_)).keep ? 0 : 1;
+    EXPECT_GT(dropped, 10);
   }
-  config.corridor.enabled = false;  // without the detector the same scans go
-  CorrelationFilter plain(config);
-  int dropped = 0;
-  for (int i = 0; i < 20; ++i) dropped += plain.decide(corridor_scan(corridor_)).keep ? 0 : 1;
-  EXPECT_GT(dropped, 10);
+  FilterConfig bad;
+  bad.max_beams = -1;
+  EXPECT_THROW(CorrelationFilter{bad}, std::invalid_argument);
 }
 
 TEST_F(OfficeScans, WidthTestFlagsACorridorAndNotTheOpenRoom) {

@@ -11,7 +11,10 @@
 #include <sensor_msgs/LaserScan.h>
 
 #include "../test_util.h"
+#include "flock_slam/filter/correlation_filter.h"
 #include "flock_slam/io/tum.h"
+#include "flock_slam/ros/bag_reader.h"
+#include "flock_slam/slam/config.h"
 
 namespace {
 
@@ -162,6 +165,41 @@ TEST(FlockOffline, AnUnusableBagLeavesAnEarlierResultUntouched) {
   const RunResult range = run(kOffline + " --bag " + dir + "/bad.bag --out " + out + " --max-scans -5");
   EXPECT_EQ(range.exit_code, 2);
   EXPECT_NE(range.output.find("--max-scans expects an integer at least 1, got '-5'"), std::string::npos) << range.output;
+}
+
+// The filter reads a quarter of a 1040-beam scan (correlation_filter.max_beams
+// 256). On the shipped 40 Hz bag, scan by scan, its histogram must be the
+// full reading's shape and its corridor verdict the full reading's nearly
+// always; over the bag it must drop as much as reading every beam does.
+TEST(CorrelationFilter, AQuarterOfTheBeamsDecidesAsEveryBeamDoes) {
+  using namespace flock_slam;
+  const slam::SlamConfig config = slam::load_slam_config(source_dir() + "/config/filter_fast.yaml");
+  const filter::FilterConfig& f = config.correlation_filter;
+  ASSERT_EQ(f.max_beams, filter::kDefaultMaxBeams);
+  filter::FilterConfig every_beam = f;
+  every_beam.max_beams = 0;
+  filter::CorrelationFilter quarter(f), full(every_beam);
+  filter::CorridorTable table;
+  ros_bridge::BagReader reader(source_dir() + "/bags/sim_single.bag", ros_bridge::BagReaderOptions());
+  int scans = 0, alike_shape = 0, alike_corridor = 0, dropped_quarter = 0, dropped_full = 0;
+  std::vector<double> strided;
+  while (const auto record = reader.next()) {
+    const geometry::LaserScan& scan = record->scan;
+    ASSERT_EQ(scan.beams.size(), 1040u);
+    ++scans;
+    filter::make_histogram(scan, f.kind, f.bins, f.max_range_m, &strided, filter::beam_stride(1040, f.max_beams));
+    alike_shape += filter::pearson(strided, filter::make_histogram(scan, f.kind, f.bins, f.max_range_m)) > 0.98;
+    const double a = filter::corridor_score(scan, f.corridor.range_accuracy_m, &table, f.max_beams);
+    const double b = filter::corridor_score(scan, f.corridor.range_accuracy_m, &table, 0);
+    alike_corridor += (std::abs(a) > f.corridor.threshold) == (std::abs(b) > f.corridor.threshold);
+    dropped_quarter += quarter.decide(scan).keep ? 0 : 1;
+    dropped_full += full.decide(scan).keep ? 0 : 1;
+  }
+  ASSERT_GT(scans, 3000);
+  EXPECT_GT(alike_shape, 0.99 * scans) << alike_shape << " of " << scans;
+  EXPECT_GT(alike_corridor, 0.95 * scans) << alike_corridor << " of " << scans;
+  EXPECT_GT(dropped_quarter, scans / 2);  // the bag's bar: at least half the scans dropped
+  EXPECT_NEAR(dropped_quarter, dropped_full, 0.02 * scans);
 }
 
 }  // namespace

@@ -241,6 +241,7 @@ TEST(SlamConfig, UnknownKeysAndModelsAreErrors) {
   expect_config_error("young_map: {prior_translation_weight: -1}\n", "prior_translation_weight");
   expect_config_error("correlation_filter: {max_travel_m: -1}\n", "max_travel_m");
   expect_config_error("correlation_filter: {max_turn_rad: -0.5}\n", "max_turn_rad");
+  expect_config_error("correlation_filter: {max_beams: -1}\n", "max_beams");
   SlamConfig bad;
   bad.cell_model = "nope";
   EXPECT_THROW(make_agent(bad), std::invalid_argument);
@@ -293,6 +294,8 @@ TEST(SlamConfig, ShippedFileEqualsTheDefaults) {
   EXPECT_EQ(ff.max_travel_m, cf.max_travel_m);
   EXPECT_EQ(ff.max_turn_rad, cf.max_turn_rad);
   EXPECT_EQ(ff.max_range_m, cf.max_range_m);
+  EXPECT_EQ(ff.max_beams, cf.max_beams);
+  EXPECT_EQ(ff.travel_smoothing, cf.travel_smoothing);
   EXPECT_EQ(ff.corridor.enabled, cf.corridor.enabled);
   EXPECT_EQ(ff.corridor.range_accuracy_m, cf.corridor.range_accuracy_m);
   EXPECT_EQ(ff.corridor.threshold, cf.corridor.threshold);

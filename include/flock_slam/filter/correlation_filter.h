@@ -7,7 +7,6 @@
 #pragma once
 
 #include <cstdint>
-#include <deque>
 #include <string>
 #include <vector>
 
@@ -30,6 +29,19 @@ const char* to_string(HistogramKind kind);
 // Only valid returns count; `max_range_m` bounds the range bins (<= 0: the
 // scan's range_max). Empty bins hold 0.
 std::vector<double> make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m);
+// The same into `histogram` (resized to `bins`), reusing its storage, from
+// every stride-th beam only (angle bins: narrowed to n / (4 bins), so that
+// a bin keeps at least 4 beams).
+void make_histogram(const geometry::LaserScan& scan, HistogramKind kind, int bins, double max_range_m,
+                    std::vector<double>* histogram, std::size_t stride = 1);
+
+// How many beams apart the decision reads a scan of `beams` beams so that it
+// reads about `max_beams` of them: floor(beams / max_beams), at least 1;
+// max_beams <= 0: 1 (every beam).
+std::size_t beam_stride(std::size_t beams, int max_beams);
+// The filter's default: 256 beams read of a scan. A 1040-beam scan
+// (0.26° apart) is read 1° apart; a Freiburg log's 361 beams are all read.
+constexpr int kDefaultMaxBeams = 256;
 
 // Pearson correlation (eq. 4.2). Two constant vectors correlate 1 when equal
 // and 0 otherwise; vectors of different sizes throw std::invalid_argument.
@@ -42,7 +54,10 @@ struct CentredHistogram {
   std::vector<double> values;
   std::vector<double> deviations;
   double sum_sq = 0.0;
+  CentredHistogram() = default;
   explicit CentredHistogram(std::vector<double> histogram);
+  // Works deviations and sum_sq out of `values` again, in place.
+  void centre();
 };
 // pearson(a.values, b.values), to the last bit.
 double pearson(const CentredHistogram& a, const CentredHistogram& b);
@@ -85,15 +100,18 @@ class CorridorTable {
   std::vector<std::uint16_t> beams_;
 };
 CorridorVerdict check_corridor(const geometry::LaserScan& scan, const CorridorConfig& config,
-                               CorridorTable* table = nullptr);  // null: a table of its own
+                               CorridorTable* table = nullptr,  // null: a table of its own
+                               int max_beams = kDefaultMaxBeams);
 
 // The corridor score of §4.4 in [-1, 1]: over the four angular quarters,
 // sign(r_i − r_next) added in quarters 1 and 3 and subtracted in 2 and 4,
 // divided by the number of points; r_next is the first beam at least α away,
-// cos α = r / (r + 2Δ), so that sensor noise cannot flip the sign.
-double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m);
+// cos α = r / (r + 2Δ), so that sensor noise cannot flip the sign. The signs
+// come from every beam_stride(n, max_beams)-th beam.
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, int max_beams = kDefaultMaxBeams);
 
-double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* table);
+double corridor_score(const geometry::LaserScan& scan, double range_accuracy_m, CorridorTable* table,
+                      int max_beams = kDefaultMaxBeams);
 
 struct FilterConfig {
   HistogramKind kind = HistogramKind::kAngleMean;
@@ -114,6 +132,10 @@ struct FilterConfig {
   // The automatic window follows the travel per scan, smoothed: each scan's
   // travel enters the moving average with this weight.
   double travel_smoothing = 0.1;
+  // > 0: a scan of more beams is read at every beam_stride(n, max_beams)-th
+  // beam, for its histogram and its corridor signs; 0: every beam, as the
+  // thesis does.
+  int max_beams = kDefaultMaxBeams;
   CorridorConfig corridor;
 };
 
@@ -143,7 +165,15 @@ class CorrelationFilter {
  private:
   FilterConfig config_;
   CorridorTable corridor_table_;
-  std::deque<CentredHistogram> window_;
+  // The accepted histograms, newest last, in a ring of max(window,
+  // max_window) slots: a kept scan's histogram takes the oldest slot's
+  // storage, so a decision allocates nothing once the ring is full.
+  std::vector<CentredHistogram> window_;
+  std::size_t window_oldest_ = 0, window_count_ = 0;
+  CentredHistogram scratch_;  // the scan being decided
+  const CentredHistogram& recent(std::size_t k) const {  // k = 0: the newest
+    return window_[(window_oldest_ + window_count_ - 1 - k) % window_.size()];
+  }
   int consecutive_drops_ = 0;
   double travel_since_kept_m_ = 0.0;
   double turn_since_kept_rad_ = 0.0;
