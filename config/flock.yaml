@@ -94,6 +94,7 @@ places:                       # place recognition between agents, no meeting nee
   agree_m: 0.5                # verified (relative_pose search around the candidate) only when it puts the peer this
   agree_rad: 0.15             # near where the candidate does, and turned at most this
   max_verifications_per_min: 4.0  # per agent: each costs a meeting's search
+  max_comparisons_per_min: 3000.0  # per agent and minute of its clock: a heard place against one own place each (~0.5 ms); 0: unbounded
   confirm_m: 2.0              # a verified place merges when a second one confirms it: another own place, a peer
   confirm_rad: 0.1            # place this far from the first's, the peer put within these of the first's relation
   confirm_separation_m: 8.0   # at both (a symmetric corridor passes the search alone)

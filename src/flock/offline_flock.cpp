@@ -90,6 +90,21 @@ struct AgentState {
       PlaceMatch match;
     };
     std::vector<Candidate> pending;
+    // Heard places waiting for their comparisons (max_comparisons_per_min):
+    // each against this agent's own places [next, end), end fixed when it
+    // was heard (own places described later meet it on the peer's side).
+    struct Heard {
+      PlaceDescriptor place;
+      std::size_t next = 0, end = 0;
+      double heard_at_s = 0.0;
+      std::optional<Candidate> best;
+    };
+    std::deque<Heard> heard;
+    long allowance_minute = -1;                     // the clock minute the allowance is for ...
+    double allowance = 0.0;                         // ... and the comparisons it still allows
+    int waited = 0;                                 // heard places compared later than heard (the budget bound)
+    double max_wait_s = 0.0;                        // the longest such wait, on the agent's clock
+    long minute = -1, in_minute = 0, peak_per_min = 0;  // comparisons per minute of the clock, and the most
     std::map<std::string, std::vector<VerifiedPlace>> verified;  // by peer: borne out, waiting for a confirmation
     double next_verification_s = 0.0;
     int described = 0, featureless = 0, candidates = 0, verifications = 0, merges = 0;
@@ -271,9 +286,12 @@ class Run {
       a.recent->add(record.scan, result.pose, result.loop_closed);
       a.layers->observe(scan, result);  // the layers' relations refined from this scan (merge.refine_every_scans)
       if (scenario_.flock.place_recognition) {
-        describe(a, record.scan, scan.stamp_ns, result.pose);
-        // Every agent's queue, the finished ones' too (a robot that stopped still answers).
-        for (AgentState& c : agents_) verify_next(c, step.clock_s);
+        describe(a, record.scan, scan.stamp_ns, result.pose, step.clock_s);
+        // Every agent's queues, the finished ones' too (a robot that stopped still answers).
+        for (AgentState& c : agents_) {
+          compare_heard(c, step.clock_s);
+          verify_next(c, step.clock_s);
+        }
       }
     }
   }
@@ -286,7 +304,8 @@ class Run {
 
   // Every spacing_m driven: the place around the agent, sent to every peer
   // it has not merged with; each compares it with its own places.
-  void describe(AgentState& a, const geometry::LaserScan& scan, geometry::StampNs stamp, const Pose2& pose) {
+  void describe(AgentState& a, const geometry::LaserScan& scan, geometry::StampNs stamp, const Pose2& pose,
+                double clock_s) {
     const PlaceConfig& config = scenario_.flock.places;
     AgentState::Places& p = a.places;
     if (p.last_pose) p.driven_m += p.last_pose->between(pose).translation_norm();
@@ -309,26 +328,56 @@ class Run {
     for (AgentState& c : agents_) {
       if (&c == &a || merged(a.part.name, c.part.name)) continue;
       p.descriptor_bytes += d.encoded_bytes();
-      compare(c, d);
+      c.places.heard.push_back({d, 0, c.places.own.size(), clock_s, std::nullopt});
     }
   }
 
-  // A peer's place against every own place: the best transform, a
-  // candidate when enough matches agree.
-  void compare(AgentState& c, const PlaceDescriptor& heard) {
+  // The heard places against the own places, as far as the comparisons'
+  // budget allows now; each heard place's best transform is a candidate
+  // when enough matches agree.
+  void compare_heard(AgentState& c, double clock_s) {
     const PlaceConfig& config = scenario_.flock.places;
     AgentState::Places& p = c.places;
+    if (p.heard.empty()) return;
+    const bool bounded = config.max_comparisons_per_min > 0.0;
+    // The budget is per minute of the agent's clock: a new minute allows
+    // max_comparisons_per_min again, nothing carried over.
+    const long minute = static_cast<long>(std::floor(clock_s / 60.0));
+    if (bounded && minute != p.allowance_minute) {
+      p.allowance_minute = minute;
+      p.allowance = config.max_comparisons_per_min;
+    }
     const double start = common::thread_cpu_ms();
-    std::optional<AgentState::Places::Candidate> best;
-    for (const PlaceDescriptor& own : p.own) {
-      ++p.comparisons;
-      const PlaceMatch m = match_places(own, heard, config);
-      if (m.candidate(config) && (!best || m.inliers > best->match.inliers)) best = {heard.agent, heard.id, own.id, m};
+    while (!p.heard.empty()) {
+      AgentState::Places::Heard& h = p.heard.front();
+      if (merged(c.part.name, h.place.agent)) {
+        p.heard.pop_front();
+        continue;
+      }
+      for (; h.next < h.end; ++h.next) {
+        if (bounded && p.allowance < 1.0) break;
+        if (bounded) p.allowance -= 1.0;
+        ++p.comparisons;
+        if (minute != p.minute) p.minute = minute, p.in_minute = 0;
+        p.peak_per_min = std::max(p.peak_per_min, ++p.in_minute);
+        const PlaceDescriptor& own = p.own[h.next];
+        const PlaceMatch m = match_places(own, h.place, config);
+        if (m.candidate(config) && (!h.best || m.inliers > h.best->match.inliers)) {
+          h.best = AgentState::Places::Candidate{h.place.agent, h.place.id, own.id, m};
+        }
+      }
+      if (h.next < h.end) break;  // out of budget: the rest waits
+      if (clock_s > h.heard_at_s) {
+        ++p.waited;
+        p.max_wait_s = std::max(p.max_wait_s, clock_s - h.heard_at_s);
+      }
+      if (h.best) {
+        ++p.candidates;
+        p.pending.push_back(*h.best);
+      }
+      p.heard.pop_front();
     }
     p.compare_ms += common::thread_cpu_ms() - start;
-    if (!best) return;
-    ++p.candidates;
-    p.pending.push_back(*best);
   }
 
   // The candidate with the most agreeing matches, when the budget allows:
@@ -844,6 +893,8 @@ void Run::write(const std::string& out) const {
       const double minutes = std::max(1e-9, (a.part_end_s - a.part_begin_s) / 60.0);
       places = {{"described", p.described}, {"featureless", p.featureless}, {"descriptor_bytes_sent", p.descriptor_bytes},
                 {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"comparisons", p.comparisons},
+                {"peak_comparisons_per_min", p.peak_per_min}, {"comparisons_waited", p.waited},
+                {"max_comparison_wait_s", p.max_wait_s},
                 {"candidates", p.candidates}, {"verifications", p.verifications}, {"merges", p.merges},
                 {"request_bytes", p.request_bytes}, {"describe_ms", p.describe_ms}, {"compare_ms", p.compare_ms},
                 {"verify_ms", p.verify_ms}};

@@ -162,7 +162,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.check_keys(n, w,
                  {"enabled", "spacing_m", "radius_m", "orb_features", "min_keypoints", "occupied", "max_hamming", "ratio",
                   "max_matches", "inlier_tolerance_m", "min_inliers", "agree_m", "agree_rad",
-                  "max_verifications_per_min", "confirm_m", "confirm_rad", "confirm_separation_m",
+                  "max_verifications_per_min", "max_comparisons_per_min", "confirm_m", "confirm_rad", "confirm_separation_m",
                   "max_flagged_share"});
     PlaceConfig& p = c.places;
     r.get(n, "enabled", w, &c.place_recognition);
@@ -179,6 +179,7 @@ FlockConfig load_flock_config(const std::string& path) {
     p.agree_m = r.positive(n, "agree_m", w, p.agree_m);
     p.agree_rad = r.positive(n, "agree_rad", w, p.agree_rad);
     p.max_verifications_per_min = r.positive(n, "max_verifications_per_min", w, p.max_verifications_per_min);
+    p.max_comparisons_per_min = r.non_negative(n, "max_comparisons_per_min", w, p.max_comparisons_per_min);
     p.confirm_m = r.positive(n, "confirm_m", w, p.confirm_m);
     p.confirm_rad = r.positive(n, "confirm_rad", w, p.confirm_rad);
     p.confirm_separation_m = r.non_negative(n, "confirm_separation_m", w, p.confirm_separation_m);

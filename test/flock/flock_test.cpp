@@ -380,6 +380,7 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   EXPECT_EQ(shipped.places.min_inliers, defaults.places.min_inliers);
   EXPECT_EQ(shipped.places.spacing_m, defaults.places.spacing_m);
   EXPECT_EQ(shipped.places.max_verifications_per_min, defaults.places.max_verifications_per_min);
+  EXPECT_EQ(shipped.places.max_comparisons_per_min, defaults.places.max_comparisons_per_min);
   const std::string dir = flock_slam::testing::temp_dir();
   for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
                                  "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
@@ -387,7 +388,8 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
                                  "conflicts: {min_cluster_matches: 1}\n", "places: {spacing_m: 0}\n",
                                  "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n",
                                  "places: {radius_m: 60}\n", "places: {min_inliers: 120}\n",
-                                 "places: {min_keypoints: 300}\n", "merge: {refine_every_scans: -1}\n",
+                                 "places: {min_keypoints: 300}\n", "places: {max_comparisons_per_min: -1}\n",
+                                 "merge: {refine_every_scans: -1}\n",
                                  "merge: {refine_window_m: 0}\n", "merge: {refine_min_score: 1.5}\n",
                                  "merge: {refine_local_m: -2}\n", "merge: {refine_sigma_rad: 0}\n"}) {
     flock_slam::testing::write_file(dir + "/bad.yaml", bad);

@@ -417,6 +417,57 @@ TEST(FlockRunner, PlacesMergeAgentsThatNeverMeetAndNotAnotherBuilding) {
   EXPECT_FALSE(agents[2]["linked_to_first"].as<bool>()) << "the hall's robot merged with the office";
 }
 
+// The comparisons' budget (places.max_comparisons_per_min): with 20 a
+// minute the three agents of the test above compare no more than that in
+// any minute of their clocks, heard places wait for it, and the two parts of
+// sim_two's robot1 still merge, later; with the default (3000, far above
+// the ~240 a minute of this run) nothing waits.
+TEST(FlockRunner, PlaceComparisonsKeepToTheirBudgetAndStillMerge) {
+  const std::string bags = source_dir() + "/bags";
+  const std::string dir = flock_slam::testing::temp_dir();
+  const auto run = [&](const std::string& name, const std::string& flock_config) {
+    write_file(dir + "/" + name + ".yaml",
+               "slam_config: " + source_dir() + "/config/slam.yaml\n"
+               "flock_config: " + flock_config + "\n"
+               "place_recognition: true\n"
+               "agents:\n"
+               "  - {name: first, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan, end_s: 120}\n"
+               "  - {name: second, bag: " + bags + "/sim_two.bag, scan_topic: /robot1/scan, begin_s: 80, reverse: true}\n"
+               "  - {name: stranger, bag: " + bags + "/sim_three.bag, scan_topic: /robot2/scan}\n");
+    const FlockRunSummary summary =
+        run_flock_scenario(load_flock_scenario(dir + "/" + name + ".yaml"), dir + "/" + name, 1);
+    return std::make_pair(summary, YAML::LoadFile(dir + "/" + name + "/summary.json")["agents"]);
+  };
+  write_file(dir + "/tight.flock.yaml", "places: {max_comparisons_per_min: 20}\n");
+  const auto [tight, tight_agents] = run("tight", dir + "/tight.flock.yaml");
+  const auto [loose, loose_agents] = run("loose", source_dir() + "/config/flock.yaml");
+  ASSERT_EQ(tight_agents.size(), 3u);
+  int waited = 0;
+  for (const YAML::Node& a : tight_agents) {
+    const YAML::Node p = a["places"];
+    EXPECT_LE(p["peak_comparisons_per_min"].as<long>(), 20) << a["name"];
+    EXPECT_GT(p["comparisons"].as<long>(), 20) << a["name"] << ": more than one minute's worth over the run";
+    waited += p["comparisons_waited"].as<int>();
+  }
+  EXPECT_GT(waited, 0);
+  long loose_peak = 0;
+  for (const YAML::Node& a : loose_agents) {
+    EXPECT_EQ(a["places"]["comparisons_waited"].as<int>(), 0) << a["name"];
+    loose_peak = std::max(loose_peak, a["places"]["peak_comparisons_per_min"].as<long>());
+  }
+  EXPECT_GT(loose_peak, 20) << "the tight budget binds only if the run needs more";
+  EXPECT_EQ(tight.merges_accepted, 1);
+  EXPECT_EQ(loose.merges_accepted, 1);
+  double tight_merge_s = -1.0, loose_merge_s = -1.0;
+  for (const YAML::Node& r : YAML::LoadFile(dir + "/tight/merge_reports.json")) {
+    if (r["accepted"].as<bool>()) tight_merge_s = r["time_s"].as<double>();
+  }
+  for (const YAML::Node& r : YAML::LoadFile(dir + "/loose/merge_reports.json")) {
+    if (r["accepted"].as<bool>()) loose_merge_s = r["time_s"].as<double>();
+  }
+  EXPECT_GT(tight_merge_s, loose_merge_s) << "the comparisons that found the merge waited";
+}
+
 TEST(FlockRunner, BadScenariosNameTheFileAndKey) {
   const std::string dir = flock_slam::testing::temp_dir();
   const std::string bag = source_dir() + "/bags/sim_two.bag";

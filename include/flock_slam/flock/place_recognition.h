@@ -16,7 +16,9 @@
 // only when the search accepts and puts the peer where the candidate does
 // (agree_m, agree_rad): two independent pieces of evidence. Verifications
 // are budgeted (max_verifications_per_min) since each costs a meeting's
-// search. ROS-free; flock offline runs it (scenario key place_recognition).
+// search, and so are comparisons (max_comparisons_per_min), whose number a
+// minute grows with the places an agent holds. ROS-free; flock offline runs
+// it (scenario key place_recognition).
 #pragma once
 
 #include <array>
@@ -44,6 +46,12 @@ struct PlaceConfig {
   double agree_m = 0.5;       // the verified relation puts the peer this near where the candidate does ...
   double agree_rad = 0.15;    // ... and turned at most this
   double max_verifications_per_min = 4.0;  // per agent, on its clock (each is a meeting's search)
+  // Comparisons of a heard place with one own place (~0.5 ms each), at most
+  // this many in each minute of the agent's clock (0: unbounded; nothing
+  // carried over to the next minute). Heard places wait in arrival order;
+  // each pair of places is still compared once, later when the budget
+  // binds: it bounds the CPU that a long run's growing place lists cost.
+  double max_comparisons_per_min = 3000.0;
   // A verified place merges only when a second one confirms it: another
   // own place, a peer place at least confirm_separation_m from the first
   // (their described regions mostly apart), and a relation that puts the
