@@ -322,6 +322,10 @@ int CorrelationFilter::window_size() const {
 
 Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double travel_m, double turn_rad) {
   Decision decision;
+  if (window_.empty()) {  // a moved-from filter: its ring again, empty
+    window_.resize(static_cast<std::size_t>(std::max(config_.window, config_.max_window)));
+    window_oldest_ = window_count_ = 0;
+  }
   if (std::isfinite(turn_rad)) turn_since_kept_rad_ += std::abs(turn_rad);
   if (travel_m >= 0.0) {
     travel_since_kept_m_ += travel_m;

@@ -288,10 +288,10 @@ class Run {
       if (scenario_.flock.place_recognition) {
         describe(a, record.scan, scan.stamp_ns, result.pose, step.clock_s);
         // Every agent's queues, the finished ones' too (a robot that stopped still answers).
-        for (AgentState& c : agents_) {
-          compare_heard(c, step.clock_s);
-          verify_next(c, step.clock_s);
-        }
+        // (All comparisons first: a place described this step is compared
+        // before any verification of this step merges its pair.)
+        for (AgentState& c : agents_) compare_heard(c, step.clock_s);
+        for (AgentState& c : agents_) verify_next(c, step.clock_s);
       }
     }
   }
@@ -894,7 +894,11 @@ void Run::write(const std::string& out) const {
       places = {{"described", p.described}, {"featureless", p.featureless}, {"descriptor_bytes_sent", p.descriptor_bytes},
                 {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"comparisons", p.comparisons},
                 {"peak_comparisons_per_min", p.peak_per_min}, {"comparisons_waited", p.waited},
-                {"max_comparison_wait_s", p.max_wait_s},
+                {"max_comparison_wait_s", p.max_wait_s}, {"comparisons_left", [&] {
+                  long left = 0;  // still waiting for the budget when the run ended
+                  for (const AgentState::Places::Heard& h : p.heard) left += static_cast<long>(h.end - h.next);
+                  return left;
+                }()},
                 {"candidates", p.candidates}, {"verifications", p.verifications}, {"merges", p.merges},
                 {"request_bytes", p.request_bytes}, {"describe_ms", p.describe_ms}, {"compare_ms", p.compare_ms},
                 {"verify_ms", p.verify_ms}};

@@ -29,7 +29,8 @@ void validate(const PlaceConfig& c) {
   require(c.min_inliers >= 3 && c.min_inliers <= c.max_matches, "min_inliers must be in [3, max_matches]");
   require(c.agree_m > 0.0 && c.agree_rad > 0.0, "agree_m and agree_rad must be > 0");
   require(c.max_verifications_per_min > 0.0, "max_verifications_per_min must be > 0");
-  require(c.max_comparisons_per_min >= 0.0, "max_comparisons_per_min must be >= 0 (0: unbounded)");
+  require(c.max_comparisons_per_min == 0.0 || c.max_comparisons_per_min >= 1.0,
+          "max_comparisons_per_min must be 0 (unbounded) or >= 1 (whole comparisons a minute)");
   require(c.confirm_m > 0.0 && c.confirm_rad > 0.0, "confirm_m and confirm_rad must be > 0");
   require(c.confirm_separation_m >= 0.0, "confirm_separation_m must be >= 0");
   require(c.max_flagged_share >= 0.0 && c.max_flagged_share <= 1.0, "max_flagged_share must be in [0, 1]");

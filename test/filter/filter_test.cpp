@@ -89,6 +89,14 @@ TEST_F(OfficeScans, AStridedHistogramIsTheHistogramOfTheThinnedScan) {
     make_histogram(full, kind, 30, 0.0, &strided, stride);
     EXPECT_EQ(strided, make_histogram(thinned, kind, 30, 0.0)) << to_string(kind);
   }
+  // An odd number of beams read (every third of 1040: 347), for the two
+  // interleaved tallies' last beam.
+  geometry::LaserScan thirds = full;
+  thirds.beams.clear();
+  for (std::size_t i = 0; i < full.beams.size(); i += 3) thirds.beams.push_back(full.beams[i]);
+  ASSERT_EQ(thirds.beams.size() % 2, 1u);
+  make_histogram(full, HistogramKind::kRangeCount, 30, 0.0, &strided, 3);
+  EXPECT_EQ(strided, make_histogram(thirds, HistogramKind::kRangeCount, 30, 0.0));
   // Range counts from a quarter of the beams are about a quarter of the
   // counts and correlate with the full histogram as two scans of one view do.
   make_histogram(full, HistogramKind::kRangeCount, 30, 0.0, &strided, stride);
@@ -130,6 +138,51 @@ TEST_F(OfficeScans, IdenticalScansAreDroppedAndAMovedOrTurnedOneIsKept) {
   EXPECT_LT(turned.min_pair, config.p_pair);
   const Decision moved = filter.decide(scan_at(room_ * Pose2(1.0, 0.3, 0.0)));
   EXPECT_TRUE(moved.keep) << moved.rule << " " << moved.min_pair;
+}
+
+// The window is a ring of max(window, max_window) slots: over many kept
+// scans each decision must be the one against the last `window` kept scans'
+// histograms, as a plain list of every kept histogram gives it; reset()
+// empties it; a moved-from filter starts again empty.
+TEST_F(OfficeScans, TheWindowRingHoldsTheLastKeptScans) {
+  FilterConfig config;
+  config.window = 3;
+  config.max_window = 4;
+  config.corridor.enabled = false;
+  config.p_pair = 0.98;
+  CorrelationFilter filter(config);
+  std::vector<geometry::LaserScan> scans;
+  for (int i = 0; i < 40; ++i) {  // pairs of one view, then a step on: some dropped, most kept
+    const Pose2 pose(room_.x() + 0.05 * (i / 2), room_.y(), room_.theta() + 0.04 * (i / 2));
+    scans.push_back(scan_at(pose));
+  }
+  const auto check = [&](CorrelationFilter& f) {
+    std::vector<CentredHistogram> kept;
+    int dropped = 0, compared = 0;
+    for (const geometry::LaserScan& scan : scans) {
+      std::vector<double> values;
+      make_histogram(scan, config.kind, config.bins, config.max_range_m, &values,
+                     beam_stride(scan.beams.size(), config.max_beams));
+      const CentredHistogram h(values);
+      const Decision d = f.decide(scan);
+      if (kept.size() >= 3) {
+        double min_pair = 1.0;
+        for (std::size_t k = 0; k < 3; ++k) min_pair = std::min(min_pair, pearson(h, kept[kept.size() - 1 - k]));
+        EXPECT_EQ(d.min_pair, min_pair) << "scan " << compared;
+        ++compared;
+      }
+      if (d.keep) kept.push_back(h); else ++dropped;
+    }
+    EXPECT_GT(compared, 30);
+    EXPECT_GT(dropped, 3);
+    EXPECT_GT(kept.size(), 10u);  // the ring of 4 went round
+  };
+  check(filter);
+  filter.reset();
+  check(filter);
+  CorrelationFilter moved = std::move(filter);
+  check(moved);
+  check(filter);  // NOLINT: moved from, and usable again
 }
 
 TEST_F(OfficeScans, ACorridorScanIsNeverDropped) {

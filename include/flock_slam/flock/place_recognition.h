@@ -50,7 +50,9 @@ struct PlaceConfig {
   // this many in each minute of the agent's clock (0: unbounded; nothing
   // carried over to the next minute). Heard places wait in arrival order;
   // each pair of places is still compared once, later when the budget
-  // binds: it bounds the CPU that a long run's growing place lists cost.
+  // binds (offline, pairs still waiting when the run ends are counted in
+  // summary.json's comparisons_left): it bounds the CPU that a long run's
+  // growing place lists cost.
   double max_comparisons_per_min = 3000.0;
   // A verified place merges only when a second one confirms it: another
   // own place, a peer place at least confirm_separation_m from the first
