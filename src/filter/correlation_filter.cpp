@@ -298,13 +298,10 @@ CorrelationFilter::CorrelationFilter(const FilterConfig& config) : config_(confi
   if (!(config_.max_travel_m >= 0.0)) throw std::invalid_argument("filter: max_travel_m must be >= 0 (0 = off)");
   if (!(config_.max_turn_rad >= 0.0)) throw std::invalid_argument("filter: max_turn_rad must be >= 0 (0 = off)");
   if (config_.max_beams < 0) throw std::invalid_argument("filter: max_beams must be >= 0 (0 = every beam)");
-  // The window in use never exceeds this: a fixed k, or the automatic one bounded by max_window.
-  window_.resize(static_cast<std::size_t>(std::max(config_.window, config_.max_window)));
 }
 
 void CorrelationFilter::reset() {
-  window_oldest_ = 0;
-  window_count_ = 0;
+  window_.clear();
   consecutive_drops_ = 0;
   travel_since_kept_m_ = 0.0;
   turn_since_kept_rad_ = 0.0;
@@ -322,10 +319,6 @@ int CorrelationFilter::window_size() const {
 
 Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double travel_m, double turn_rad) {
   Decision decision;
-  if (window_.empty()) {  // a moved-from filter: its ring again, empty
-    window_.resize(static_cast<std::size_t>(std::max(config_.window, config_.max_window)));
-    window_oldest_ = window_count_ = 0;
-  }
   if (std::isfinite(turn_rad)) turn_since_kept_rad_ += std::abs(turn_rad);
   if (travel_m >= 0.0) {
     travel_since_kept_m_ += travel_m;
@@ -350,23 +343,18 @@ Decision CorrelationFilter::decide(const geometry::LaserScan& scan, double trave
     consecutive_drops_ = 0;
     travel_since_kept_m_ = 0.0;
     turn_since_kept_rad_ = 0.0;
-    // Into the next slot, or over the oldest when the ring is full; the
-    // slot's old storage becomes the next scan's scratch.
-    std::size_t slot = (window_oldest_ + window_count_) % window_.size();
-    if (window_count_ < window_.size()) {
-      ++window_count_;
-    } else {
-      slot = window_oldest_;
-      window_oldest_ = (window_oldest_ + 1) % window_.size();
+    window_.push_back(std::move(scratch_));
+    while (static_cast<int>(window_.size()) > std::max(decision.window, config_.max_window)) {
+      scratch_ = std::move(window_.front());  // its storage for the next scan's histogram
+      window_.pop_front();
     }
-    std::swap(window_[slot], scratch_);
     return decision;
   };
-  if (static_cast<int>(window_count_) < decision.window) return accept("window filling");
+  if (static_cast<int>(window_.size()) < decision.window) return accept("window filling");
   decision.min_pair = 1.0;
   decision.common = 1.0;
   for (int k = 0; k < decision.window; ++k) {
-    const double p = pearson(scratch_, recent(static_cast<std::size_t>(k)));
+    const double p = pearson(scratch_, window_[window_.size() - 1 - k]);
     decision.min_pair = std::min(decision.min_pair, p);
     decision.common *= p;
   }

@@ -100,11 +100,9 @@ struct AgentState {
       std::optional<Candidate> best;
     };
     std::deque<Heard> heard;
-    long allowance_minute = -1;                     // the clock minute the allowance is for ...
-    double allowance = 0.0;                         // ... and the comparisons it still allows
     int waited = 0;                                 // heard places compared later than heard (the budget bound)
     double max_wait_s = 0.0;                        // the longest such wait, on the agent's clock
-    long minute = -1, in_minute = 0, peak_per_min = 0;  // comparisons per minute of the clock, and the most
+    long minute = -1, in_minute = 0, peak_per_min = 0;  // comparisons in this minute of the clock, and the most
     std::map<std::string, std::vector<VerifiedPlace>> verified;  // by peer: borne out, waiting for a confirmation
     double next_verification_s = 0.0;
     int described = 0, featureless = 0, candidates = 0, verifications = 0, merges = 0;
@@ -342,10 +340,9 @@ class Run {
     const bool bounded = config.max_comparisons_per_min > 0.0;
     // The budget is per minute of the agent's clock: a new minute allows
     // max_comparisons_per_min again, nothing carried over.
-    const long minute = static_cast<long>(std::floor(clock_s / 60.0));
-    if (bounded && minute != p.allowance_minute) {
-      p.allowance_minute = minute;
-      p.allowance = config.max_comparisons_per_min;
+    if (const long minute = static_cast<long>(std::floor(clock_s / 60.0)); minute != p.minute) {
+      p.minute = minute;
+      p.in_minute = 0;
     }
     const double start = common::thread_cpu_ms();
     while (!p.heard.empty()) {
@@ -355,10 +352,8 @@ class Run {
         continue;
       }
       for (; h.next < h.end; ++h.next) {
-        if (bounded && p.allowance < 1.0) break;
-        if (bounded) p.allowance -= 1.0;
+        if (bounded && static_cast<double>(p.in_minute + 1) > config.max_comparisons_per_min) break;
         ++p.comparisons;
-        if (minute != p.minute) p.minute = minute, p.in_minute = 0;
         p.peak_per_min = std::max(p.peak_per_min, ++p.in_minute);
         const PlaceDescriptor& own = p.own[h.next];
         const PlaceMatch m = match_places(own, h.place, config);

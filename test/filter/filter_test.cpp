@@ -140,11 +140,12 @@ TEST_F(OfficeScans, IdenticalScansAreDroppedAndAMovedOrTurnedOneIsKept) {
   EXPECT_TRUE(moved.keep) << moved.rule << " " << moved.min_pair;
 }
 
-// The window is a ring of max(window, max_window) slots: over many kept
-// scans each decision must be the one against the last `window` kept scans'
-// histograms, as a plain list of every kept histogram gives it; reset()
-// empties it; a moved-from filter starts again empty.
-TEST_F(OfficeScans, TheWindowRingHoldsTheLastKeptScans) {
+// The window keeps max(window, max_window) histograms, lending the storage
+// of the one that leaves to the next scan's: over many kept scans each
+// decision must be the one against the last `window` kept scans' histograms,
+// as a plain list of every kept histogram gives it; reset() empties it; a
+// moved-from filter starts again empty.
+TEST_F(OfficeScans, TheWindowHoldsTheLastKeptScans) {
   FilterConfig config;
   config.window = 3;
   config.max_window = 4;
@@ -175,7 +176,7 @@ TEST_F(OfficeScans, TheWindowRingHoldsTheLastKeptScans) {
     }
     EXPECT_GT(compared, 30);
     EXPECT_GT(dropped, 3);
-    EXPECT_GT(kept.size(), 10u);  // the ring of 4 went round
+    EXPECT_GT(kept.size(), 10u);  // more kept than the window's 4: histograms left it
   };
   check(filter);
   filter.reset();

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <string>
 #include <vector>
 
@@ -165,15 +166,11 @@ class CorrelationFilter {
  private:
   FilterConfig config_;
   CorridorTable corridor_table_;
-  // The accepted histograms, newest last, in a ring of max(window,
-  // max_window) slots: a kept scan's histogram takes the oldest slot's
-  // storage, so a decision allocates nothing once the ring is full.
-  std::vector<CentredHistogram> window_;
-  std::size_t window_oldest_ = 0, window_count_ = 0;
+  // The accepted histograms, newest last. The one that leaves the window
+  // lends its storage to the next scan's (scratch_), so a decision does not
+  // allocate its histogram.
+  std::deque<CentredHistogram> window_;
   CentredHistogram scratch_;  // the scan being decided
-  const CentredHistogram& recent(std::size_t k) const {  // k = 0: the newest
-    return window_[(window_oldest_ + window_count_ - 1 - k) % window_.size()];
-  }
   int consecutive_drops_ = 0;
   double travel_since_kept_m_ = 0.0;
   double turn_since_kept_rad_ = 0.0;
