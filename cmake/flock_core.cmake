@@ -21,6 +21,7 @@ set(FLOCK_CORE_SOURCES
   src/flock/peer_layers.cpp
   src/flock/conflict.cpp
   src/flock/place_recognition.cpp
+  src/flock/places.cpp
   src/flock/rendezvous.cpp
   src/flock/exchange.cpp
   src/flock/offline_flock.cpp

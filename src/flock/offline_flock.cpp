@@ -17,6 +17,7 @@
 
 #include "flock_slam/common/cpu_time.h"
 #include "flock_slam/flock/peer_layers.h"
+#include "flock_slam/flock/places.h"
 #include "flock_slam/io/config_reader.h"
 #include "flock_slam/io/map_image.h"
 #include "flock_slam/io/paths.h"
@@ -76,40 +77,8 @@ struct AgentState {
   double part_begin_s = 0.0, part_end_s = 0.0;  // bag stamps of the part's first and last scans
   double bag_first_s = 0.0;                     // bag stamp of the bag's first scan
   io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
-  // Place recognition (place_recognition.h): what it described, the
-  // candidates waiting for a verification, what it verified, counts.
-  struct Places {
-    double driven_m = 0.0, described_at_m = 0.0;
-    std::optional<Pose2> last_pose;
-    std::vector<PlaceDescriptor> own;
-    std::vector<geometry::LaserScan> own_scans;  // the scan at each own place (sent when a peer asks)
-    std::vector<geometry::StampNs> own_stamps;   // its stamp as processed (the pose graph's key)
-    struct Candidate {
-      std::string peer;
-      int peer_place = 0, own_place = 0;
-      PlaceMatch match;
-    };
-    std::vector<Candidate> pending;
-    // Heard places waiting for their comparisons (max_comparisons_per_min):
-    // each against this agent's own places [next, end), end fixed when it
-    // was heard (own places described later meet it on the peer's side).
-    struct Heard {
-      PlaceDescriptor place;
-      std::size_t next = 0, end = 0;
-      double heard_at_s = 0.0;
-      std::optional<Candidate> best;
-    };
-    std::deque<Heard> heard;
-    int waited = 0;                                 // heard places compared later than heard (the budget bound)
-    double max_wait_s = 0.0;                        // the longest such wait, on the agent's clock
-    long minute = -1, in_minute = 0, peak_per_min = 0;  // comparisons in this minute of the clock, and the most
-    std::map<std::string, std::vector<VerifiedPlace>> verified;  // by peer: borne out, waiting for a confirmation
-    double next_verification_s = 0.0;
-    int described = 0, featureless = 0, candidates = 0, verifications = 0, merges = 0;
-    long comparisons = 0;
-    std::size_t descriptor_bytes = 0, request_bytes = 0;
-    double describe_ms = 0.0, compare_ms = 0.0, verify_ms = 0.0;
-  } places;
+  // Place recognition (places.h): what it described, heard, verified, counts.
+  std::unique_ptr<PlaceRecognizer> places;
   // The bag stamp of a flock clock instant (clock_of's inverse).
   double bag_of(double clock_s) const {
     return part.reverse ? part_end_s - (clock_s - part.delay_s) : part_begin_s + (clock_s - part.delay_s);
@@ -187,7 +156,10 @@ class Run {
  public:
   Run(const FlockScenario& scenario, std::vector<AgentState> agents)
       : scenario_(scenario), agents_(std::move(agents)) {
-    for (std::size_t k = 0; k < agents_.size(); ++k) index_[agents_[k].part.name] = k;
+    for (std::size_t k = 0; k < agents_.size(); ++k) {
+      index_[agents_[k].part.name] = k;
+      agents_[k].places = std::make_unique<PlaceRecognizer>(agents_[k].part.name, scenario_.flock.places);
+    }
     agents_[0].linked = true;
   }
 
@@ -304,184 +276,49 @@ class Run {
   // it has not merged with; each compares it with its own places.
   void describe(AgentState& a, const geometry::LaserScan& scan, geometry::StampNs stamp, const Pose2& pose,
                 double clock_s) {
-    const PlaceConfig& config = scenario_.flock.places;
-    AgentState::Places& p = a.places;
-    if (p.last_pose) p.driven_m += p.last_pose->between(pose).translation_norm();
-    p.last_pose = pose;
-    if (p.driven_m - p.described_at_m < config.spacing_m) return;
-    p.described_at_m = p.driven_m;
-    const double start = common::thread_cpu_ms();
-    PlaceDescriptor d = describe_place(*std::as_const(*a.agent).tbm_map(), pose, config);
-    p.describe_ms += common::thread_cpu_ms() - start;
-    if (d.keypoints.empty()) {
-      ++p.featureless;
-      return;
-    }
-    d.agent = a.part.name;
-    d.id = static_cast<int>(p.own.size());
-    ++p.described;
-    p.own.push_back(d);
-    p.own_scans.push_back(scan);
-    p.own_stamps.push_back(stamp);
+    const PlaceDescriptor* d = a.places->observe(*std::as_const(*a.agent).tbm_map(), scan, stamp, pose);
+    if (!d) return;
     for (AgentState& c : agents_) {
       if (&c == &a || merged(a.part.name, c.part.name)) continue;
-      p.descriptor_bytes += d.encoded_bytes();
-      c.places.heard.push_back({d, 0, c.places.own.size(), clock_s, std::nullopt});
+      a.places->counts().descriptor_bytes += d->encoded_bytes();
+      c.places->hear(*d, clock_s);
     }
   }
 
-  // The heard places against the own places, as far as the comparisons'
-  // budget allows now; each heard place's best transform is a candidate
-  // when enough matches agree.
-  void compare_heard(AgentState& c, double clock_s) {
-    const PlaceConfig& config = scenario_.flock.places;
-    AgentState::Places& p = c.places;
-    if (p.heard.empty()) return;
-    const bool bounded = config.max_comparisons_per_min > 0.0;
-    // The budget is per minute of the agent's clock: a new minute allows
-    // max_comparisons_per_min again, nothing carried over.
-    if (const long minute = static_cast<long>(std::floor(clock_s / 60.0)); minute != p.minute) {
-      p.minute = minute;
-      p.in_minute = 0;
-    }
-    const double start = common::thread_cpu_ms();
-    while (!p.heard.empty()) {
-      AgentState::Places::Heard& h = p.heard.front();
-      if (merged(c.part.name, h.place.agent)) {
-        p.heard.pop_front();
-        continue;
-      }
-      for (; h.next < h.end; ++h.next) {
-        if (bounded && static_cast<double>(p.in_minute + 1) > config.max_comparisons_per_min) break;
-        ++p.comparisons;
-        p.peak_per_min = std::max(p.peak_per_min, ++p.in_minute);
-        const PlaceDescriptor& own = p.own[h.next];
-        const PlaceMatch m = match_places(own, h.place, config);
-        if (m.candidate(config) && (!h.best || m.inliers > h.best->match.inliers)) {
-          h.best = AgentState::Places::Candidate{h.place.agent, h.place.id, own.id, m};
-        }
-      }
-      if (h.next < h.end) break;  // out of budget: the rest waits
-      if (clock_s > h.heard_at_s) {
-        ++p.waited;
-        p.max_wait_s = std::max(p.max_wait_s, clock_s - h.heard_at_s);
-      }
-      if (h.best) {
-        ++p.candidates;
-        p.pending.push_back(*h.best);
-      }
-      p.heard.pop_front();
-    }
-    p.compare_ms += common::thread_cpu_ms() - start;
+  PlaceRecognizer::MergedWith merged_with(const AgentState& c) const {
+    return [this, &c](const std::string& peer) { return merged(c.part.name, peer); };
   }
-
-  // The candidate with the most agreeing matches, when the budget allows:
-  // the peer's map and place scan are requested and searched as a meeting is.
+  void compare_heard(AgentState& c, double clock_s) { c.places->compare(clock_s, merged_with(c)); }
   void verify_next(AgentState& c, double clock_s) {
-    AgentState::Places& p = c.places;
-    // Called after every scan of every agent: nothing to do until the budget allows one.
-    if (p.pending.empty() || clock_s < p.next_verification_s) return;
-    p.pending.erase(std::remove_if(p.pending.begin(), p.pending.end(),
-                                   [&](const AgentState::Places::Candidate& k) { return merged(c.part.name, k.peer); }),
-                    p.pending.end());
-    if (p.pending.empty()) return;
-    // First a candidate that would confirm a verified place (judged at the
-    // peer's place as described: an ordering, the verification looks the pose
-    // up), then the most agreeing matches (ties: the earliest).
-    std::map<std::string, std::vector<VerifiedPlace>> earlier;
-    std::vector<std::pair<bool, int>> rank;
-    for (const AgentState::Places::Candidate& k : p.pending) {
-      const AgentState& a = agents_[index_.at(k.peer)];
-      if (!earlier.count(k.peer)) earlier[k.peer] = verified(c, a);
-      const Pose2& at = a.places.own[static_cast<std::size_t>(k.peer_place)].pose;
-      // (this agent's own place pose does not enter the confirmation)
-      const VerifiedPlace candidate{k.own_place, k.peer_place, at, k.match.peer_map_in_this_map, Pose2()};
-      rank.emplace_back(confirmed_by(earlier[k.peer], candidate, scenario_.flock.places) >= 0,
-                        k.match.inliers);
-    }
-    const auto pick = p.pending.begin() + (std::max_element(rank.begin(), rank.end()) - rank.begin());
-    const AgentState::Places::Candidate k = *pick;
-    p.pending.erase(pick);
-    p.next_verification_s = clock_s + 60.0 / scenario_.flock.places.max_verifications_per_min;
-    verify(c, k, clock_s);
+    if (const auto k = c.places->next_verification(clock_s, merged_with(c))) verify(c, *k, clock_s);
   }
 
   // Where an agent's place is now: its scan's pose after the agent's last
   // optimisation (a loop closure may have moved it and re-rendered the map
   // since it was described), else the pose it was described at.
   static Pose2 place_pose(const AgentState& a, int id) {
-    const geometry::StampNs stamp = a.places.own_stamps[static_cast<std::size_t>(id)];
+    const geometry::StampNs stamp = a.places->own_stamp(id);
     const std::vector<slam::TimedPose> t = a.agent->optimized_trajectory();
     const auto at = std::lower_bound(t.begin(), t.end(), stamp,
                                      [](const slam::TimedPose& x, geometry::StampNs s) { return x.stamp_ns < s; });
-    return at != t.end() && at->stamp_ns == stamp ? at->pose : a.places.own[static_cast<std::size_t>(id)].pose;
+    return at != t.end() && at->stamp_ns == stamp ? at->pose : a.places->own()[static_cast<std::size_t>(id)].pose;
   }
 
-  // What c and a verified of each other, from c's side (a's own as the
-  // peer's: they tell each other, a few bytes).
-  static std::vector<VerifiedPlace> verified(const AgentState& c, const AgentState& a) {
-    std::vector<VerifiedPlace> out;
-    if (const auto v = c.places.verified.find(a.part.name); v != c.places.verified.end()) out = v->second;
-    if (const auto v = a.places.verified.find(c.part.name); v != a.places.verified.end()) {
-      for (const VerifiedPlace& w : v->second) {
-        out.push_back({w.peer_place, w.own_place, w.own_place_pose, w.relation.inverse(), w.peer_place_pose});
-      }
-    }
-    return out;
-  }
-
-  void verify(AgentState& c, const AgentState::Places::Candidate& k, double clock_s) {
+  // The peer's map and place scan requested, and searched as a meeting is (PlaceRecognizer::verify).
+  void verify(AgentState& c, const PlaceRecognizer::Candidate& k, double clock_s) {
     const FlockConfig& config = scenario_.flock;
     AgentState& a = agents_[index_.at(k.peer)];
-    const geometry::LaserScan& scan = a.places.own_scans[static_cast<std::size_t>(k.peer_place)];
-    ++c.places.verifications;
+    const geometry::LaserScan& scan = a.places->own_scan(k.peer_place);
     const double start = common::thread_cpu_ms();
     const TbmGrid peer_map = map_for(a, c.part.name);
     const std::size_t request = map::encoded_size(peer_map) + scan.beams.size() * 4 + 64;
-    c.places.request_bytes += request;
-    const TbmGrid& own = *std::as_const(*c.agent).tbm_map();
+    c.places->counts().request_bytes += request;
     const Pose2 at = place_pose(a, k.peer_place);
-    const Pose2 prior = k.match.peer_map_in_this_map * at;
-    // The conflict check decides here even when merges keep no regions out (conflicts.enabled false).
-    FlockConfig search = config;
-    search.detect_conflicts = true;
-    Alignment alignment = align_peer(own, prior, {a.part.name, &peer_map, &scan, at, nullptr}, search);
-    const Pose2 off = (k.match.peer_map_in_this_map * at).between(alignment.peer_map_in_this_map * at);
-    std::string refused;
-    if (alignment.accepted && !relations_within(alignment.peer_map_in_this_map, k.match.peer_map_in_this_map, at,
-                                                config.places.agree_m, config.places.agree_rad)) {
-      char why[200];
-      std::snprintf(why, sizeof(why), "the search puts the peer %.2f m and %.3f rad from where the place match does",
-                    off.translation_norm(), off.theta());
-      alignment.accepted = false;
-      alignment.reason = why;
-      refused = "disagrees with the place match";
-    }
-    if (alignment.accepted && alignment.conflicts.flagged_share > config.places.max_flagged_share) {
-      char why[200];
-      std::snprintf(why, sizeof(why), "the maps disagree at that relation: %.1f %% of them flagged (max_flagged_share %.1f %%)",
-                    100.0 * alignment.conflicts.flagged_share, 100.0 * config.places.max_flagged_share);
-      alignment.accepted = false;
-      alignment.reason = why;
-      refused = "conflicting";
-    }
-    // Borne out by the search: merged when an earlier verification confirms it, else kept for one.
-    bool to_confirm = false;
-    if (alignment.accepted) {
-      const std::vector<VerifiedPlace> earlier = verified(c, a);
-      const VerifiedPlace now{k.own_place, k.peer_place, at, alignment.peer_map_in_this_map, place_pose(c, k.own_place)};
-      const int by = confirmed_by(earlier, now, config.places);
-      if (by < 0) {
-        c.places.verified[a.part.name].push_back(now);
-        alignment.accepted = false;
-        to_confirm = true;
-        alignment.reason = "verified, waiting for a second place to confirm it";
-      } else {
-        const VerifiedPlace& e = earlier[static_cast<std::size_t>(by)];
-        alignment.reason = "merged: confirmed by " + a.part.name + "#" + std::to_string(e.peer_place) + " -> " +
-                           c.part.name + "#" + std::to_string(e.own_place);
-      }
-    }
+    PlaceRecognizer::Verdict v =
+        c.places->verify(k, *std::as_const(*c.agent).tbm_map(), peer_map, scan, at, place_pose(c, k.own_place), config);
+    if (v.verified) a.places->told(c.part.name, *v.verified);  // they tell each other (a few bytes)
+    Alignment& alignment = v.alignment;
+    const Pose2& off = v.off;
     const Instant now{clock_s, clock_s};
     json r = report_base(now, a.part.name, c.part.name, Source::kCommand);
     r["source"] = "place";
@@ -502,12 +339,11 @@ class Run {
       merged_pairs_.insert(pair_of(a.part.name, c.part.name));
       c.hypotheses[a.part.name].merged = alignment.peer_map_in_this_map;
       a.hypotheses[c.part.name].merged = alignment.peer_map_in_this_map.inverse();
-      ++c.places.merges;
     }
     fill(&r, alignment, stats, bytes);
-    if (to_confirm) r["verdict"] = "to be confirmed";
-    if (!refused.empty()) r["verdict"] = refused;
-    c.places.verify_ms += common::thread_cpu_ms() - start;
+    if (v.to_confirm) r["verdict"] = "to be confirmed";
+    if (!v.refused.empty()) r["verdict"] = v.refused;
+    c.places->counts().verify_ms += common::thread_cpu_ms() - start;
     const Pose2& t = k.match.peer_map_in_this_map;
     r["place"] = {{"peer_place", k.peer_place}, {"own_place", k.own_place},
                   {"peer_place_pose", {at.x(), at.y(), at.theta()}}, {"matches", k.match.matches},
@@ -884,16 +720,12 @@ void Run::write(const std::string& out) const {
     }
     json places;
     if (scenario_.flock.place_recognition) {
-      const AgentState::Places& p = a.places;
+      const PlaceRecognizer::Counts& p = a.places->counts();
       const double minutes = std::max(1e-9, (a.part_end_s - a.part_begin_s) / 60.0);
       places = {{"described", p.described}, {"featureless", p.featureless}, {"descriptor_bytes_sent", p.descriptor_bytes},
                 {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"comparisons", p.comparisons},
                 {"peak_comparisons_per_min", p.peak_per_min}, {"comparisons_waited", p.waited},
-                {"max_comparison_wait_s", p.max_wait_s}, {"comparisons_left", [&] {
-                  long left = 0;  // still waiting for the budget when the run ended
-                  for (const AgentState::Places::Heard& h : p.heard) left += static_cast<long>(h.end - h.next);
-                  return left;
-                }()},
+                {"max_comparison_wait_s", p.max_wait_s}, {"comparisons_left", a.places->comparisons_left()},
                 {"candidates", p.candidates}, {"verifications", p.verifications}, {"merges", p.merges},
                 {"request_bytes", p.request_bytes}, {"describe_ms", p.describe_ms}, {"compare_ms", p.compare_ms},
                 {"verify_ms", p.verify_ms}};

@@ -55,6 +55,31 @@ PlaceDescriptor describe_place(const TbmGrid& map, const geometry::Pose2& pose, 
     std::memcpy(d.data(), desc.ptr<std::uint8_t>(static_cast<int>(i)), d.size());
     out.descriptors.push_back(d);
   }
+  // As they travel (1 cm), so that a peer compares what was described.
+  out.keypoints = keypoints_from_offsets(pose, keypoint_offsets_cm(out));
+  return out;
+}
+
+std::vector<std::int16_t> keypoint_offsets_cm(const PlaceDescriptor& place) {
+  std::vector<std::int16_t> out;
+  out.reserve(2 * place.keypoints.size());
+  for (const geometry::Point2& p : place.keypoints) {
+    for (const double d : {p.x - place.pose.x(), p.y - place.pose.y()}) {
+      const double cm = std::round(d * 100.0);
+      if (!(std::abs(cm) <= 32767.0)) throw std::invalid_argument("place keypoint more than 327 m from its pose");
+      out.push_back(static_cast<std::int16_t>(cm));
+    }
+  }
+  return out;
+}
+
+std::vector<geometry::Point2> keypoints_from_offsets(const geometry::Pose2& pose, const std::vector<std::int16_t>& cm) {
+  if (cm.size() % 2 != 0) throw std::invalid_argument("place keypoints: an odd count of offsets");
+  std::vector<geometry::Point2> out;
+  out.reserve(cm.size() / 2);
+  for (std::size_t i = 0; i < cm.size(); i += 2) {
+    out.push_back({pose.x() + cm[i] / 100.0, pose.y() + cm[i + 1] / 100.0});
+  }
   return out;
 }
 

@@ -68,6 +68,7 @@ FlockNodeParams read_flock_params(const ros::NodeHandle& pnh, const std::string&
   r.param("flock/tick_period_s", &t.tick_period_s);
   r.param("flock/offer_wait_s", &t.offer_wait_s);
   r.param("flock/hold_max_s", &t.hold_max_s);
+  r.param("flock/place_recognition", &p.flock.place_recognition);
   try {
     flock::validate(t);
   } catch (const std::invalid_argument& error) {
@@ -221,6 +222,22 @@ const RangeReading* reading_for(const std::vector<RangeReading>& readings, doubl
   return pick;
 }
 
+geometry_msgs::TransformStamped map_frames_tf(const FlockNodeParams& params, const std::string& peer,
+                                             const std::string& peer_frame_id, const geometry::Pose2& peer_map_in_this_map) {
+  // Always from the smaller name's frame to the greater's, so that the
+  // flock's frames form a tree whoever computes.
+  const std::string peer_frame = peer_frame_id.empty() ? peer + "/map" : peer_frame_id;
+  geometry_msgs::TransformStamped t;
+  t.header.stamp = ros::Time::now();
+  const bool me_parent = params.agent_id < peer;
+  t.header.frame_id = me_parent ? params.map_frame : peer_frame;
+  t.child_frame_id = me_parent ? peer_frame : params.map_frame;
+  t.transform = to_transform(me_parent ? peer_map_in_this_map : peer_map_in_this_map.inverse());
+  return t;
+}
+
+std::uint64_t message_bytes(const flock_slam::FlockExchange& msg) { return wire_bytes(msg); }
+
 Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
                     const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory,
                     const std::vector<RangeReading>* readings) {
@@ -267,16 +284,7 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
     report.excluded_fraction = excluded_fraction(stats);
     report.merge_ms = stats.cpu_ms;
     report.accepted = true;
-    // tf between the two map frames, always from the smaller name's to the
-    // greater's, so that the flock's frames form a tree whoever computes.
-    const std::string peer_frame = offer->map.header.frame_id.empty() ? peer + "/map" : offer->map.header.frame_id;
-    geometry_msgs::TransformStamped t;
-    t.header.stamp = ros::Time::now();
-    const bool me_parent = me < peer;
-    t.header.frame_id = me_parent ? params.map_frame : peer_frame;
-    t.child_frame_id = me_parent ? peer_frame : params.map_frame;
-    t.transform = to_transform(me_parent ? alignment.peer_map_in_this_map : alignment.peer_map_in_this_map.inverse());
-    out.tf = t;
+    out.tf = map_frames_tf(params, peer, offer->map.header.frame_id, alignment.peer_map_in_this_map);
     // The peer merges this map as it was before: the same evidence both ways
     // (with layers, without the peer's own).
     reply.map = to_map_msg(own.to_send(), me, own.map_version, params.map_frame, report.header.stamp);
@@ -347,6 +355,64 @@ Answer take_reply(const flock_slam::FlockExchange& reply_msg, FlockMapOwner* own
   }
   out.outcome = report.accepted ? flock::Outcome::kMerged : flock::Outcome::kRejected;
   return out;
+}
+
+flock_slam::FlockExchange place_msg(const flock::PlaceDescriptor& place, const std::string& agent) {
+  flock_slam::FlockExchange m;
+  m.kind = flock_slam::FlockExchange::PLACE;
+  m.from_agent = agent;
+  m.place_id = place.id;
+  m.place_pose = to_pose2d(place.pose);
+  m.place_keypoints_cm = flock::keypoint_offsets_cm(place);
+  m.place_descriptors.reserve(32 * place.descriptors.size());
+  for (const auto& d : place.descriptors) m.place_descriptors.insert(m.place_descriptors.end(), d.begin(), d.end());
+  return m;
+}
+
+flock::PlaceDescriptor decode_place(const flock_slam::FlockExchange& m, std::size_t max_keypoints) {
+  if (!within_reach(m.place_pose)) {
+    throw std::runtime_error("its place pose is not finite or beyond " +
+                             std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+  }
+  const std::size_t n = m.place_descriptors.size() / 32;
+  if (m.place_descriptors.size() % 32 != 0 || m.place_keypoints_cm.size() != 2 * n || n > max_keypoints) {
+    throw std::runtime_error(std::to_string(m.place_keypoints_cm.size()) + " keypoint offsets and " +
+                             std::to_string(m.place_descriptors.size()) +
+                             " descriptor bytes (2 offsets and 32 bytes a keypoint, at most " +
+                             std::to_string(max_keypoints) + " keypoints)");
+  }
+  if (m.place_id < 0) throw std::runtime_error("a negative place id");
+  flock::PlaceDescriptor d;
+  d.agent = m.from_agent;
+  d.id = m.place_id;
+  d.pose = from_pose2d(m.place_pose);
+  d.keypoints = flock::keypoints_from_offsets(d.pose, m.place_keypoints_cm);
+  d.descriptors.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::copy_n(m.place_descriptors.begin() + static_cast<long>(32 * i), 32, d.descriptors[i].begin());
+  }
+  return d;
+}
+
+flock_slam::FlockExchange verified_msg(const flock::VerifiedPlace& v, const std::string& from, const std::string& to) {
+  flock_slam::FlockExchange m;
+  m.kind = flock_slam::FlockExchange::PLACE_VERIFIED;
+  m.from_agent = from;
+  m.to_agent = to;
+  m.place_id = v.peer_place;
+  m.place_pose = to_pose2d(v.peer_place_pose);
+  m.other_place = v.own_place;
+  m.other_pose = to_pose2d(v.own_place_pose);
+  m.relation = to_pose2d(v.relation);
+  return m;
+}
+
+flock::VerifiedPlace decode_verified(const flock_slam::FlockExchange& m) {
+  if (!within_reach(m.place_pose) || !within_reach(m.other_pose) || !within_reach(m.relation)) {
+    throw std::runtime_error("a pose of its verification is not finite or beyond " +
+                             std::to_string(static_cast<int>(kMaxCoordinate_m)) + " m");
+  }
+  return {m.other_place, m.place_id, from_pose2d(m.place_pose), from_pose2d(m.relation), from_pose2d(m.other_pose)};
 }
 
 void log_report(const flock_slam::MergeReport& report) {

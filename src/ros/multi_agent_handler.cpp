@@ -27,6 +27,12 @@ MultiAgentHandler::MultiAgentHandler(ros::NodeHandle nh, ros::NodeHandle private
                                [this](const ros::WallTimerEvent&) { tick(); });
   presence_timer_ = nh_.createWallTimer(ros::WallDuration(params_.presence_period_s),
                                         [this](const ros::WallTimerEvent&) { publish_presence(); });
+  if (params_.flock.place_recognition) {
+    places_.emplace(params_.agent_id, params_.flock.places);
+    ROS_INFO("flock: %s: place recognition on: a place every %.1f m driven, at most %.0f comparisons and %.1f "
+             "verifications a minute", params_.agent_id.c_str(), params_.flock.places.spacing_m,
+             params_.flock.places.max_comparisons_per_min, params_.flock.places.max_verifications_per_min);
+  }
   worker_ = std::thread(&MultiAgentHandler::work, this);  // last: nothing after it may throw
   ROS_INFO("flock: agent '%s' (map frame %s) on %s, %s; proximity on %s (<= %.1f m or >= %.0f dBm)%s",
            params_.agent_id.c_str(), params_.map_frame.c_str(), params_.rendezvous_topic.c_str(),
@@ -51,6 +57,9 @@ flock::Instant MultiAgentHandler::now() const { return {ros::WallTime::now().toS
 void MultiAgentHandler::scan_processed(double stamp_s) {
   scan_stamp_s_.store(stamp_s);
   tick();
+  // The comparisons and verifications after every scan, as flock offline
+  // (on the worker: one step queued at a time).
+  if (places_ && !place_step_pending_.exchange(true)) post([this] { place_step(); });
 }
 
 void MultiAgentHandler::publish_presence() {
@@ -192,7 +201,12 @@ void MultiAgentHandler::on_rendezvous(const flock_slam::Rendezvous::ConstPtr& ms
 }
 
 void MultiAgentHandler::on_exchange(const flock_slam::FlockExchange::ConstPtr& msg) {
-  if (msg->to_agent != params_.agent_id || msg->from_agent == params_.agent_id) return;
+  if (msg->from_agent == params_.agent_id) return;
+  if (msg->kind >= flock_slam::FlockExchange::PLACE && msg->kind <= flock_slam::FlockExchange::PLACE_REPLY) {
+    if (msg->kind == flock_slam::FlockExchange::PLACE || msg->to_agent == params_.agent_id) on_place_message(msg);
+    return;
+  }
+  if (msg->to_agent != params_.agent_id) return;
   const bool offer = msg->kind == flock_slam::FlockExchange::OFFER;
   if (!offer && msg->kind != flock_slam::FlockExchange::REPLY) {
     ROS_WARN_THROTTLE(5.0, "flock: %s: an exchange message of unknown kind %u from '%s' ignored",
@@ -285,6 +299,10 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
     static_tf_.sendTransform(*answer.tf);
     map_tfs_[offer->from_agent] = *answer.tf;
   }
+  if (answer.outcome == flock::Outcome::kMerged) {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    merged_peers_.insert(offer->from_agent);
+  }
   exchange_pub_.publish(answer.reply);
   finish(offer->from_agent, answer.outcome, &answer.report);
   publish_report(answer.report);
@@ -292,6 +310,10 @@ void MultiAgentHandler::compute(const flock_slam::FlockExchange::ConstPtr& offer
 
 void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& reply) {
   Answer answer = take_reply(*reply, owner_, params_, peer_limits_);
+  if (answer.outcome == flock::Outcome::kMerged) {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    merged_peers_.insert(reply->from_agent);
+  }
   finish(reply->from_agent, answer.outcome, &answer.report);
   publish_report(answer.report);
 }
@@ -299,6 +321,242 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
 void MultiAgentHandler::publish_report(flock_slam::MergeReport report) {
   log_report(report);
   report_pub_.publish(report);
+}
+
+// ---- place recognition ------------------------------------------------------
+
+void MultiAgentHandler::scan_observed(const flock::TbmGrid& map, const geometry::LaserScan& scan,
+                                      const sensor_msgs::LaserScan::ConstPtr& msg, const geometry::Pose2& mount,
+                                      const geometry::Pose2& pose) {
+  if (!places_) return;
+  flock_slam::FlockExchange out;
+  {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    const flock::PlaceDescriptor* d = places_->observe(map, scan, scan.stamp_ns, pose);
+    if (!d) return;
+    place_scans_.push_back({msg, mount});
+    out = place_msg(*d, params_.agent_id);
+    places_->counts().descriptor_bytes += d->encoded_bytes();  // one broadcast, whoever hears it
+  }
+  exchange_pub_.publish(out);
+}
+
+bool MultiAgentHandler::merged_with(const std::string& peer) const { return merged_peers_.count(peer) > 0; }
+
+void MultiAgentHandler::on_place_message(const flock_slam::FlockExchange::ConstPtr& msg) {
+  if (!places_) {
+    ROS_WARN_THROTTLE(10.0, "flock: %s: a place message from '%s' ignored: place recognition is off here "
+                      "(flock.yaml places.enabled, ~flock/place_recognition)", params_.agent_id.c_str(),
+                      msg->from_agent.c_str());
+    return;
+  }
+  switch (msg->kind) {
+    case flock_slam::FlockExchange::PLACE: {
+      flock::PlaceDescriptor d;
+      try {
+        d = decode_place(*msg, 4 * static_cast<std::size_t>(params_.flock.places.orb_features));
+      } catch (const std::exception& error) {
+        ROS_WARN_THROTTLE(5.0, "flock: %s: a bad place from '%s' ignored: %s", params_.agent_id.c_str(),
+                          msg->from_agent.c_str(), error.what());
+        return;
+      }
+      std::lock_guard<std::mutex> lock(places_mutex_);
+      if (merged_with(d.agent)) return;
+      const double clock = scan_stamp_s_.load();
+      places_->hear(std::move(d), std::isfinite(clock) ? clock : 0.0);
+      return;
+    }
+    case flock_slam::FlockExchange::PLACE_VERIFIED:
+      try {
+        const flock::VerifiedPlace v = decode_verified(*msg);
+        std::lock_guard<std::mutex> lock(places_mutex_);
+        places_->told(msg->from_agent, v);
+      } catch (const std::exception& error) {
+        ROS_WARN("flock: %s: a bad verification from '%s' ignored: %s", params_.agent_id.c_str(),
+                 msg->from_agent.c_str(), error.what());
+      }
+      return;
+    case flock_slam::FlockExchange::PLACE_REQUEST:
+      post([this, msg] { answer_place_request(msg); });
+      return;
+    case flock_slam::FlockExchange::PLACE_OFFER:
+      post([this, msg] { verify_place(msg); });
+      return;
+    case flock_slam::FlockExchange::PLACE_REPLY:
+      post([this, msg] { merge_place_reply(msg); });
+      return;
+  }
+}
+
+void MultiAgentHandler::place_step() {
+  place_step_pending_.store(false);
+  const double clock = scan_stamp_s_.load();
+  if (!std::isfinite(clock)) return;
+  flock_slam::FlockExchange request;
+  {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    const auto merged = [this](const std::string& peer) { return merged_with(peer); };
+    places_->compare(clock, merged);
+    // A peer that never answers a request holds nothing up: forgotten after exchange_timeout_s.
+    const double wall = ros::WallTime::now().toSec();
+    for (auto r = place_requests_.begin(); r != place_requests_.end();) {
+      if (wall - r->second.sent_wall_s <= params_.flock.protocol.exchange_timeout_s) {
+        ++r;
+        continue;
+      }
+      ROS_WARN("flock: %s: no answer from '%s' to its place #%d's request within %.1f s: dropped",
+               params_.agent_id.c_str(), r->second.candidate.peer.c_str(), r->second.candidate.peer_place,
+               params_.flock.protocol.exchange_timeout_s);
+      r = place_requests_.erase(r);
+    }
+    const std::optional<flock::PlaceRecognizer::Candidate> k = places_->next_verification(clock, merged);
+    if (!k) return;
+    request.kind = flock_slam::FlockExchange::PLACE_REQUEST;
+    request.from_agent = params_.agent_id;
+    request.to_agent = k->peer;
+    request.session = ++place_session_;
+    request.place_id = k->peer_place;
+    request.other_place = k->own_place;
+    place_requests_[request.session] = {*k, wall};
+    ROS_INFO("flock: %s: place %s#%d -> %s#%d (%d of %d matches agree): asking for its map", params_.agent_id.c_str(),
+             k->peer.c_str(), k->peer_place, params_.agent_id.c_str(), k->own_place, k->match.inliers, k->match.matches);
+  }
+  exchange_pub_.publish(request);
+}
+
+void MultiAgentHandler::answer_place_request(const flock_slam::FlockExchange::ConstPtr& msg) {
+  flock_slam::FlockExchange offer;
+  offer.kind = flock_slam::FlockExchange::PLACE_OFFER;
+  offer.from_agent = params_.agent_id;
+  offer.to_agent = msg->from_agent;
+  offer.session = msg->session;
+  offer.place_id = msg->place_id;
+  OwnPlaceScan scan;
+  geometry::StampNs stamp = 0;
+  geometry::Pose2 at;
+  {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    if (msg->place_id < 0 || static_cast<std::size_t>(msg->place_id) >= place_scans_.size()) {
+      offer.note = "no place #" + std::to_string(msg->place_id) + " here";
+    } else {
+      scan = place_scans_[static_cast<std::size_t>(msg->place_id)];
+      stamp = places_->own_stamp(msg->place_id);
+      at = places_->own()[static_cast<std::size_t>(msg->place_id)].pose;
+    }
+  }
+  FlockMapOwner::Snapshot own;
+  if (offer.note.empty() && !owner_->snapshot(&own, msg->from_agent)) offer.note = "no map yet";
+  if (offer.note.empty()) {
+    // The place where it is now: after the last optimisation (as flock offline).
+    owner_->optimised_pose(stamp, &at);
+    offer.map = to_map_msg(own.to_send(), params_.agent_id, own.map_version, params_.map_frame, scan.msg->header.stamp);
+    offer.scan.agent_id = params_.agent_id;
+    offer.scan.seq = own.map_version;
+    offer.scan.scan = *scan.msg;
+    offer.scan.pose = to_pose2d(at);
+    offer.scan.mount = to_pose2d(scan.mount);
+  }
+  exchange_pub_.publish(offer);
+}
+
+void MultiAgentHandler::verify_place(const flock_slam::FlockExchange::ConstPtr& offer) {
+  const std::string peer = offer->from_agent;
+  Request request;
+  geometry::StampNs own_stamp = 0;
+  geometry::Pose2 own_at;
+  {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    const auto r = place_requests_.find(offer->session);
+    if (r == place_requests_.end() || r->second.candidate.peer != peer ||
+        r->second.candidate.peer_place != offer->place_id) {
+      ROS_WARN("flock: %s: a place offer from '%s' that answers no request here (late, or not asked): ignored",
+               params_.agent_id.c_str(), peer.c_str());
+      return;
+    }
+    request = r->second;
+    place_requests_.erase(r);
+    const flock::PlaceRecognizer::Candidate& k = request.candidate;
+    own_stamp = places_->own_stamp(k.own_place);
+    own_at = places_->own()[static_cast<std::size_t>(k.own_place)].pose;
+    places_->counts().request_bytes += message_bytes(*offer);
+  }
+  const flock::PlaceRecognizer::Candidate& k = request.candidate;
+  flock_slam::MergeReport report = blank_report(peer);
+  report.peer_map_version = offer->map.map_version;
+  report.bytes_received = message_bytes(*offer);
+  char head[160];
+  std::snprintf(head, sizeof(head), "place %s#%d -> %s#%d (%d of %d matches agree): ", peer.c_str(), k.peer_place,
+                params_.agent_id.c_str(), k.own_place, k.match.inliers, k.match.matches);
+  std::optional<PeerOffer> theirs;
+  FlockMapOwner::Snapshot own;
+  if (!offer->note.empty()) {
+    report.reason = head + std::string("peer sent no map: ") + offer->note;
+  } else if (!owner_->snapshot(&own, peer)) {
+    report.reason = head + std::string("no map yet here");
+  } else {
+    try {
+      theirs.emplace(decode_offer(*offer, peer_limits_));
+    } catch (const std::exception& error) {
+      report.reason = head + std::string("bad data from '") + peer + "': " + error.what();
+    }
+  }
+  if (!theirs) {
+    publish_report(report);
+    return;
+  }
+  owner_->optimised_pose(own_stamp, &own_at);
+  // The search on the worker, outside the lock; the judgement (and the
+  // recognizer's state) under it.
+  flock::Alignment found =
+      flock::PlaceRecognizer::search(k, *own.map, theirs->map, theirs->scan, theirs->pose, params_.flock);
+  flock::PlaceRecognizer::Verdict v;
+  {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    v = places_->judge(k, std::move(found), theirs->pose, own_at);
+  }
+  if (v.verified) exchange_pub_.publish(verified_msg(*v.verified, params_.agent_id, peer));
+  const flock::Alignment& alignment = v.alignment;
+  fill_report(alignment, &report);
+  report.reason = head + alignment.reason;
+  if (alignment.accepted) {
+    const flock::CellRegions conflicts = params_.flock.detect_conflicts ? alignment.conflicts.cells() : flock::CellRegions();
+    const flock::MergeStats stats = owner_->merge_peer(peer, theirs->map, alignment.peer_map_in_this_map, conflicts, {});
+    report.excluded_fraction = excluded_fraction(stats);
+    report.merge_ms = stats.cpu_ms;
+    report.accepted = true;
+    const geometry_msgs::TransformStamped t =
+        map_frames_tf(params_, peer, offer->map.header.frame_id, alignment.peer_map_in_this_map);
+    static_tf_.sendTransform(t);
+    map_tfs_[peer] = t;
+    {
+      std::lock_guard<std::mutex> lock(places_mutex_);
+      merged_peers_.insert(peer);
+    }
+    // The peer merges this map as it was before: the same evidence both ways.
+    flock_slam::FlockExchange reply;
+    reply.kind = flock_slam::FlockExchange::PLACE_REPLY;
+    reply.from_agent = params_.agent_id;
+    reply.to_agent = peer;
+    reply.session = offer->session;
+    reply.map = to_map_msg(own.to_send(), params_.agent_id, own.map_version, params_.map_frame, report.header.stamp);
+    for (const map::CellBounds& box : conflicts.boxes) {
+      reply.conflict_boxes.insert(reply.conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
+    }
+    reply.report = report;
+    report.bytes_sent = reply.report.bytes_sent = message_bytes(reply);
+    exchange_pub_.publish(reply);
+  }
+  publish_report(report);
+}
+
+void MultiAgentHandler::merge_place_reply(const flock_slam::FlockExchange::ConstPtr& reply) {
+  Answer answer = take_reply(*reply, owner_, params_, peer_limits_);
+  if (answer.outcome == flock::Outcome::kMerged) {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    merged_peers_.insert(reply->from_agent);
+  }
+  answer.report.reason = "place: " + answer.report.reason;
+  publish_report(answer.report);
 }
 
 }  // namespace flock_slam::ros_bridge

@@ -1,5 +1,6 @@
 #include "flock_slam/ros/slam_node.h"
 
+#include <algorithm>
 #include <utility>
 
 #include <nav_msgs/MapMetaData.h>
@@ -404,6 +405,12 @@ void SlamNode::process(const sensor_msgs::LaserScan::ConstPtr& scan_msg) {
     map_to_odom = agent_->map_to_odom();
     if (layers_) layers_->observe(scan, step);  // the layers' relations refined from this scan (as flock offline)
     if (step.map_updated) map_dirty_ = true, ++map_version_;
+    // Place recognition describes the map after this scan (as flock offline).
+    if (flock_ && flock_->place_recognition() && step.status != slam::StepStatus::kSkipped) {
+      if (const flock::TbmGrid* map = std::as_const(*agent_).tbm_map()) {
+        flock_->scan_observed(*map, scan, scan_msg, *mount, step.pose);
+      }
+    }
   }
   if (step.loop_closed) {
     ROS_INFO("flock_slam: scan at %.3f: %s", msg.header.stamp.toSec(), step.reason.c_str());
@@ -538,6 +545,16 @@ bool SlamNode::layer_relation(const std::string& peer, geometry::Pose2* peer_map
   const flock::PeerLayer* layer = layers_ ? layers_->find(peer) : nullptr;
   if (!layer) return false;
   *peer_map_in_this_map = layer->peer_map_in_this_map;
+  return true;
+}
+
+bool SlamNode::optimised_pose(geometry::StampNs stamp, geometry::Pose2* pose) {
+  std::lock_guard<std::mutex> lock(agent_mutex_);
+  const std::vector<slam::TimedPose> t = agent_->optimized_trajectory();
+  const auto at = std::lower_bound(t.begin(), t.end(), stamp,
+                                   [](const slam::TimedPose& x, geometry::StampNs s) { return x.stamp_ns < s; });
+  if (at == t.end() || at->stamp_ns != stamp) return false;
+  *pose = at->pose;
   return true;
 }
 

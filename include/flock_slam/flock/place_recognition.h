@@ -87,8 +87,15 @@ struct PlaceDescriptor {
   std::size_t encoded_bytes() const { return 32 + keypoints.size() * 36; }
 };
 
+// A place's keypoints as they travel: two 16-bit offsets from its pose (cm)
+// each; describe_place rounds them so, so what a peer compares is what was
+// described.
+std::vector<std::int16_t> keypoint_offsets_cm(const PlaceDescriptor& place);
+std::vector<geometry::Point2> keypoints_from_offsets(const geometry::Pose2& pose, const std::vector<std::int16_t>& cm);
+
+
 // The place around `pose` in `map` (fewer than min_keypoints keypoints: an
-// empty descriptor).
+// empty descriptor), its keypoints rounded as they travel.
 PlaceDescriptor describe_place(const TbmGrid& map, const geometry::Pose2& pose, const PlaceConfig& config);
 
 struct PlaceMatch {

@@ -18,6 +18,7 @@
 #include "flock_slam/Rendezvous.h"
 #include <geometry_msgs/TransformStamped.h>
 #include <sensor_msgs/LaserScan.h>
+#include "flock_slam/flock/places.h"
 #include "flock_slam/flock/rendezvous.h"
 #include "flock_slam/ros/map_msg.h"
 
@@ -35,6 +36,9 @@ struct FlockNodeParams {
   std::vector<flock::Meeting> schedule;  // read from it
   double max_peer_map_mb = 256.0;
   std::string presence_topic = "/flock/presence";  // flock_slam/Presence heartbeats
+  // Place recognition (flock.places, flock::PlaceRecognizer) runs when
+  // flock.place_recognition is on: the config's places.enabled, or
+  // ~flock/place_recognition.
   double presence_period_s = 1.0;
 };
 
@@ -99,6 +103,14 @@ class FlockMapOwner {
     (void)peer, (void)peer_map_in_this_map;
     return false;
   }
+  // The pose of the scan processed at `stamp` after the agent's last
+  // optimisation (a loop closure may have moved it); false when the
+  // trajectory holds no pose of that stamp (place recognition then takes
+  // the pose the place was described at, as flock offline does).
+  virtual bool optimised_pose(geometry::StampNs stamp, geometry::Pose2* pose) {
+    (void)stamp, (void)pose;
+    return false;
+  }
 };
 
 // One step of a meeting, done: what to send, what to report, how it ended.
@@ -135,6 +147,13 @@ std::optional<geometry_msgs::TransformStamped> refined_map_tf(const geometry_msg
                                                               const std::string& map_frame,
                                                               const geometry::Pose2& peer_map_in_this_map,
                                                               const ros::Time& now);
+// The tf between the two map frames after a merge at `peer_map_in_this_map`
+// (the peer's frame: peer_frame_id, else "<peer>/map"), from the smaller
+// name's frame to the greater's.
+geometry_msgs::TransformStamped map_frames_tf(const FlockNodeParams& params, const std::string& peer,
+                                             const std::string& peer_frame_id,
+                                             const geometry::Pose2& peer_map_in_this_map);
+std::uint64_t message_bytes(const flock_slam::FlockExchange& msg);  // serialised
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);
@@ -154,6 +173,16 @@ void log_report(const flock_slam::MergeReport& report);  // ROS_INFO a merge, RO
 void fill_report(const flock::Alignment& alignment, flock_slam::MergeReport* report);
 // The excluded share of a merge.
 double excluded_fraction(const flock::MergeStats& stats);
+
+// Place recognition's messages (FlockExchange PLACE*): a described place
+// broadcast, and one decoded (throws std::runtime_error on bad data: a pose
+// beyond reach, keypoints and descriptors that do not pair, more keypoints
+// than `max_keypoints`).
+flock_slam::FlockExchange place_msg(const flock::PlaceDescriptor& place, const std::string& agent);
+flock::PlaceDescriptor decode_place(const flock_slam::FlockExchange& msg, std::size_t max_keypoints);
+// A verification borne out, from the sender's view (VerifiedPlace), and back.
+flock_slam::FlockExchange verified_msg(const flock::VerifiedPlace& v, const std::string& from, const std::string& to);
+flock::VerifiedPlace decode_verified(const flock_slam::FlockExchange& msg);
 
 geometry::Pose2 from_pose2d(const geometry_msgs::Pose2D& p);
 geometry_msgs::Pose2D to_pose2d(const geometry::Pose2& p);

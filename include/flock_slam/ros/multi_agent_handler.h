@@ -27,6 +27,7 @@
 #include <memory>
 #include <mutex>
 #include <optional>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -38,6 +39,7 @@
 #include "flock_slam/Proximity.h"
 #include "flock_slam/Rendezvous.h"
 #include "flock_slam/flock/exchange.h"
+#include "flock_slam/flock/places.h"
 #include "flock_slam/flock/rendezvous.h"
 #include "flock_slam/ros/flock_messages.h"
 #include "flock_slam/ros/map_msg.h"
@@ -53,6 +55,14 @@ class MultiAgentHandler {
   // clock, so that a meeting is announced once the map has reached it (as
   // flock offline does), then the protocol's timeouts and retries.
   void scan_processed(double stamp_s);
+  // With place recognition on: the agent's map after processing `scan`
+  // (msg: as received, mount: the laser in base_link), under the agent's
+  // lock. Every places.spacing_m driven it describes the place and sends
+  // it to the flock (flock offline: the same PlaceRecognizer).
+  void scan_observed(const flock::TbmGrid& map, const geometry::LaserScan& scan,
+                     const sensor_msgs::LaserScan::ConstPtr& msg, const geometry::Pose2& mount,
+                     const geometry::Pose2& pose);
+  bool place_recognition() const { return places_.has_value(); }
 
  private:
   void on_rendezvous(const flock_slam::Rendezvous::ConstPtr& msg);
@@ -107,6 +117,29 @@ class MultiAgentHandler {
   // Holds the owner's scans after the earliest live stamp of holds_ (holds mutex_); NaN ends `peer`'s.
   void hold(const std::string& peer, double stamp_s);
   std::atomic<double> scan_stamp_s_{std::numeric_limits<double>::quiet_NaN()};  // of the latest processed scan
+
+  // ---- place recognition (flock::PlaceRecognizer; FlockExchange PLACE*) ----
+  void on_place_message(const flock_slam::FlockExchange::ConstPtr& msg);
+  void place_step();  // worker: comparisons, then a verification's request when the budget allows
+  void answer_place_request(const flock_slam::FlockExchange::ConstPtr& msg);  // worker
+  void verify_place(const flock_slam::FlockExchange::ConstPtr& offer);         // worker
+  void merge_place_reply(const flock_slam::FlockExchange::ConstPtr& reply);    // worker
+  bool merged_with(const std::string& peer) const;  // holds places_mutex_
+  std::mutex places_mutex_;  // guards what follows
+  std::optional<flock::PlaceRecognizer> places_;
+  struct OwnPlaceScan {
+    sensor_msgs::LaserScan::ConstPtr msg;
+    geometry::Pose2 mount;
+  };
+  std::vector<OwnPlaceScan> place_scans_;  // by own place id
+  struct Request {
+    flock::PlaceRecognizer::Candidate candidate;
+    double sent_wall_s = 0.0;
+  };
+  std::map<std::uint32_t, Request> place_requests_;  // by session, until the peer's offer comes (or timeout)
+  std::uint32_t place_session_ = 0;
+  std::set<std::string> merged_peers_;  // by a meeting or a place: no more place comparisons with them
+  std::atomic<bool> place_step_pending_{false};
 
   std::mutex jobs_mutex_;
   std::condition_variable jobs_cv_;

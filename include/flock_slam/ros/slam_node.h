@@ -82,6 +82,7 @@ class SlamNode : public FlockMapOwner {
                                const flock::CellRegions& conflicts_in_peer) override;
   void hold_scans_after(double stamp_s, double max_s) override;
   bool layer_relation(const std::string& peer, geometry::Pose2* peer_map_in_this_map) override;
+  bool optimised_pose(geometry::StampNs stamp, geometry::Pose2* pose) override;
 
   std::size_t dropped() const { return dropped_; }
   // "N scans received: P processed (Q without odometry), D dropped ..., S skipped (...)".
