@@ -80,7 +80,7 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   block_m: 2.0                # ... in blocks of this size where they outnumber the walls in place (0: every displaced wall counts)
 
 places:                       # place recognition between agents, no meeting needed (place_recognition.h)
-  enabled: false              # flock offline: the scenario's place_recognition key too; the node: not yet
+  enabled: false              # flock offline: the scenario's place_recognition key too; the node: ~flock/place_recognition too
   spacing_m: 4.0              # a place every this many metres driven: ORB on this agent's walls ...
   radius_m: 8.0               # ... in a square of ± this around its pose (a descriptor: 32 B + 36 B a keypoint)
   orb_features: 200           # keypoints kept, the strongest

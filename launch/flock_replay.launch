@@ -28,6 +28,8 @@
   <arg name="ranges" default="true"/>
   <arg name="proximity_rate" default="10"/>
   <arg name="exit_with_bag" default="true"/>  <!-- false (tests): everything stays up after the bag ends -->
+  <!-- Place recognition between the agents, no meeting needed (flock.yaml places:; ~flock/place_recognition). -->
+  <arg name="place_recognition" default="false"/>
 
   <param name="/use_sim_time" value="true"/>
   <node if="$(eval float(arg('duration')) > 0)" pkg="rosbag" type="play" name="player" required="$(arg exit_with_bag)" output="screen"
@@ -71,6 +73,10 @@
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot4/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
+  <param if="$(arg place_recognition)" name="/robot1/flock_slam/flock/place_recognition" value="true"/>
+  <param if="$(arg place_recognition)" name="/robot2/flock_slam/flock/place_recognition" value="true"/>
+  <param if="$(arg place_recognition)" name="/robot3/flock_slam/flock/place_recognition" value="true"/>
+  <param if="$(arg place_recognition)" name="/robot4/flock_slam/flock/place_recognition" value="true"/>
   <node if="$(eval arg('proximity') or arg('ranges'))" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
     <param name="robots" value="$(eval ' '.join('robot%d' % (k + 1) for k in range(int(arg('agents')))))"/>
     <param name="rate" value="$(arg proximity_rate)"/>

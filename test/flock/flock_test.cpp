@@ -13,6 +13,7 @@
 #include "flock_slam/flock/map_merge.h"
 #include "flock_slam/flock/peer_layers.h"
 #include "flock_slam/flock/place_recognition.h"
+#include "flock_slam/flock/places.h"
 #include "flock_slam/flock/relative_pose.h"
 #include "flock_slam/flock/rendezvous.h"
 #include "flock_slam/map/scan_update.h"
@@ -939,6 +940,77 @@ TEST_F(TwoAgents, PlacesOfTheSameLoopGiveThePeersMapFrame) {
   EXPECT_EQ(self.inliers, std::min(self.matches, config.max_matches));
   EXPECT_GT(self.matches, static_cast<int>(own.keypoints.size()) * 9 / 10);
   expect_near(Pose2(), self.peer_map_in_this_map, 1e-6, 1e-6);
+}
+
+// What a place sends is what it compares: describe_place rounds each
+// keypoint to the centimetre offsets from its pose that travel; offsets
+// beyond 16 bits, or an odd count of them, are refused.
+TEST_F(TwoAgents, APlacesKeypointsAreWhatTravels) {
+  const PlaceConfig config;
+  const Pose2 here(5.0, 11.0, M_PI / 2);
+  const PlaceDescriptor place = describe_place(map_a_, here, config);
+  ASSERT_FALSE(place.keypoints.empty());
+  const std::vector<std::int16_t> cm = keypoint_offsets_cm(place);
+  ASSERT_EQ(cm.size(), 2 * place.keypoints.size());
+  const std::vector<geometry::Point2> back = keypoints_from_offsets(place.pose, cm);
+  for (std::size_t i = 0; i < back.size(); ++i) {
+    EXPECT_EQ(back[i].x, place.keypoints[i].x) << i;  // bit for bit: the same expression on both sides
+    EXPECT_EQ(back[i].y, place.keypoints[i].y) << i;
+    EXPECT_LE(std::abs(place.keypoints[i].x - here.x()), config.radius_m + 0.1);
+  }
+  PlaceDescriptor far = place;
+  far.keypoints[0].x += 400.0;
+  EXPECT_THROW(keypoint_offsets_cm(far), std::invalid_argument);
+  EXPECT_THROW(keypoints_from_offsets(here, {1, 2, 3}), std::invalid_argument);
+}
+
+// The judgement of a verification, and what the two recognizers tell each
+// other: A's first verified place waits; told to B, it confirms B's own
+// verification of another pair of places 12 m on, at the same relation seen
+// from B, so B merges. A search that lands away from the candidate, or
+// whose maps disagree, is refused whatever its score.
+TEST(PlaceRecognizer, AVerificationToldToThePeerConfirmsItsOwn) {
+  const PlaceConfig config;
+  PlaceRecognizer a("a", config), b("b", config);
+  const Pose2 b_in_a(3.0, -2.0, 1.0);  // b's map frame in a's
+  const auto found = [](const Pose2& relation, double flagged) {
+    Alignment x;
+    x.accepted = true;
+    x.reason = "merged";
+    x.peer_map_in_this_map = relation;
+    x.conflicts.flagged_share = flagged;
+    return x;
+  };
+  PlaceRecognizer::Candidate k{"b", 7, 2, PlaceMatch(), Pose2(1, 1, 0)};
+  k.match.inliers = 20;
+  k.match.peer_map_in_this_map = Pose2(0.1, 0.0, 0.01) * b_in_a;
+  const PlaceRecognizer::Verdict first = a.judge(k, found(b_in_a, 0.0), k.peer_place_pose, Pose2(4, 5, 0));
+  EXPECT_FALSE(first.alignment.accepted);
+  ASSERT_TRUE(first.to_confirm);
+  ASSERT_TRUE(first.verified.has_value());
+  EXPECT_EQ(a.earlier("b").size(), 1u);
+  b.told("a", *first.verified);
+  const std::vector<VerifiedPlace> seen = b.earlier("a");
+  ASSERT_EQ(seen.size(), 1u);
+  EXPECT_EQ(seen[0].own_place, 7);   // b's place
+  EXPECT_EQ(seen[0].peer_place, 2);  // a's
+  expect_near(b_in_a.inverse(), seen[0].relation, 1e-9, 1e-9);
+  // b verifies a's place 12 m from a's first: confirmed by what a told it.
+  const Pose2 a_place(16, 5, 0);
+  PlaceRecognizer::Candidate back{"a", 3, 9, PlaceMatch(), a_place};
+  back.match.peer_map_in_this_map = b_in_a.inverse();
+  const PlaceRecognizer::Verdict second = b.judge(back, found(b_in_a.inverse(), 0.0), a_place, Pose2());
+  EXPECT_TRUE(second.alignment.accepted) << second.alignment.reason;
+  EXPECT_NE(second.alignment.reason.find("confirmed by a#2 -> b#7"), std::string::npos) << second.alignment.reason;
+  EXPECT_EQ(b.counts().merges, 1);
+  // Refused: the search 1 m from the candidate; the maps flagged 5 %.
+  PlaceRecognizer c("c", config);
+  const PlaceRecognizer::Verdict away = c.judge(back, found(Pose2(1.0, 0, 0) * b_in_a.inverse(), 0.0), a_place, Pose2());
+  EXPECT_EQ(away.refused, "disagrees with the place match");
+  EXPECT_FALSE(away.alignment.accepted);
+  const PlaceRecognizer::Verdict flagged = c.judge(back, found(b_in_a.inverse(), 0.05), a_place, Pose2());
+  EXPECT_EQ(flagged.refused, "conflicting");
+  EXPECT_TRUE(c.earlier("a").empty()) << "a refused verification is not kept";
 }
 
 // A verified place merges when a second, independent one bears out the same

@@ -2,6 +2,7 @@
 // peer could send is rejected with its reason before anything is applied.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -157,6 +158,64 @@ TEST(FlockOffer, RecentPointsCrossAndBadOnesAreRejected) {
   // An agent that keeps none offers none.
   owner.recent.clear();
   EXPECT_TRUE(decode_offer(make_offer(&owner, params, "robot2", 5), MapMsgLimits()).recent.empty());
+}
+
+// A described place crosses the link as centimetre offsets and descriptor
+// bytes, and comes out as it was described; a verification too. Bad data
+// (bytes that do not pair with the offsets, too many keypoints, a pose
+// beyond reach, a negative id) is refused with its reason.
+TEST(FlockPlaces, APlaceAndAVerificationCrossTheLinkAndBadOnesAreRejected) {
+  flock::PlaceDescriptor place;
+  place.agent = "robot2";
+  place.id = 4;
+  place.pose = geometry::Pose2(10.0, -3.0, 0.7);
+  for (int i = 0; i < 40; ++i) {
+    place.keypoints.push_back({place.pose.x() + 0.37 * i - 7.0, place.pose.y() - 0.21 * i + 4.0});
+    std::array<std::uint8_t, 32> d;
+    for (std::size_t j = 0; j < d.size(); ++j) d[j] = static_cast<std::uint8_t>(i * 7 + j);
+    place.descriptors.push_back(d);
+  }
+  place.keypoints = flock::keypoints_from_offsets(place.pose, flock::keypoint_offsets_cm(place));  // as described
+  const flock_slam::FlockExchange msg = place_msg(place, "robot2");
+  EXPECT_EQ(msg.kind, flock_slam::FlockExchange::PLACE);
+  EXPECT_TRUE(msg.to_agent.empty()) << "to every agent";
+  EXPECT_EQ(msg.place_keypoints_cm.size() * 2 + msg.place_descriptors.size() + 32, place.encoded_bytes())
+      << "what encoded_bytes counts";
+  const flock::PlaceDescriptor back = decode_place(msg, 200);
+  EXPECT_EQ(back.agent, "robot2");
+  EXPECT_EQ(back.id, 4);
+  EXPECT_EQ(back.pose.x(), place.pose.x());
+  ASSERT_EQ(back.keypoints.size(), place.keypoints.size());
+  for (std::size_t i = 0; i < back.keypoints.size(); ++i) {
+    EXPECT_EQ(back.keypoints[i].x, place.keypoints[i].x);
+    EXPECT_EQ(back.keypoints[i].y, place.keypoints[i].y);
+    EXPECT_EQ(back.descriptors[i], place.descriptors[i]);
+  }
+  const auto rejected = [&](const std::function<void(flock_slam::FlockExchange*)>& spoil, const std::string& reason,
+                            std::size_t max_keypoints = 200) {
+    flock_slam::FlockExchange bad = msg;
+    spoil(&bad);
+    rejection([&] { decode_place(bad, max_keypoints); }, reason);
+  };
+  rejected([](flock_slam::FlockExchange* m) { m->place_descriptors.pop_back(); }, "32 bytes a keypoint");
+  rejected([](flock_slam::FlockExchange* m) { m->place_keypoints_cm.pop_back(); }, "2 offsets");
+  rejected([](flock_slam::FlockExchange*) {}, "at most 39 keypoints", 39);
+  rejected([](flock_slam::FlockExchange* m) { m->place_pose.x = NAN; }, "not finite");
+  rejected([](flock_slam::FlockExchange* m) { m->place_id = -1; }, "negative place id");
+  // A verification, from its sender's view, and back.
+  const flock::VerifiedPlace v{3, 8, geometry::Pose2(1, 2, 0.1), geometry::Pose2(5, -1, 2.0), geometry::Pose2(7, 7, 1)};
+  const flock_slam::FlockExchange told = verified_msg(v, "robot1", "robot2");
+  EXPECT_EQ(told.kind, flock_slam::FlockExchange::PLACE_VERIFIED);
+  EXPECT_EQ(told.place_id, 8) << "the receiver's place";
+  const flock::VerifiedPlace w = decode_verified(told);
+  EXPECT_EQ(w.own_place, 3);
+  EXPECT_EQ(w.peer_place, 8);
+  EXPECT_EQ(w.peer_place_pose.y(), 2.0);
+  EXPECT_EQ(w.relation.theta(), 2.0);
+  EXPECT_EQ(w.own_place_pose.x(), 7.0);
+  flock_slam::FlockExchange bad = told;
+  bad.relation.x = 1e9;
+  rejection([&] { decode_verified(bad); }, "beyond");
 }
 
 // The node keeps a peer's readings of the last seconds; an attempt takes the
