@@ -20,7 +20,11 @@
   <arg name="autosave_prefix" default=""/>
   <arg name="autosave_period_s" default="10.0"/>
   <arg name="resume" default="false"/>
+  <!-- true: place recognition with the other agents, no meeting needed (~flock/place_recognition);
+       false: as the flock config's places.enabled says -->
+  <arg name="place_recognition" default="false"/>
   <group ns="$(arg agent)">
+    <param if="$(arg place_recognition)" name="flock_slam/flock/place_recognition" value="true"/>
     <include file="$(find flock_slam)/launch/slam.launch">
       <arg name="config" value="$(arg config)"/>
       <arg name="node_config" value="$(arg node_config)"/>

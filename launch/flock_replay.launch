@@ -43,6 +43,7 @@
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(arg seed)"/>
+    <arg name="place_recognition" value="$(arg place_recognition)"/>
   </include>
   <include file="$(find flock_slam)/launch/flock_agent.launch">
     <arg name="agent" value="robot2"/>
@@ -51,6 +52,7 @@
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 1 if int(arg('seed')) >= 0 else -1)"/>
+    <arg name="place_recognition" value="$(arg place_recognition)"/>
   </include>
   <include if="$(eval int(arg('agents')) >= 3)" file="$(find flock_slam)/launch/flock_agent.launch">
     <arg name="agent" value="robot3"/>
@@ -59,6 +61,7 @@
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 2 if int(arg('seed')) >= 0 else -1)"/>
+    <arg name="place_recognition" value="$(arg place_recognition)"/>
   </include>
   <include if="$(eval int(arg('agents')) >= 4)" file="$(find flock_slam)/launch/flock_agent.launch">
     <arg name="agent" value="robot4"/>
@@ -67,16 +70,13 @@
     <arg name="flock_node_config" value="$(arg flock_node_config)"/>
     <arg name="rendezvous_file" value="$(eval '' if arg('proximity') else arg('rendezvous_file'))"/>
     <arg name="seed" value="$(eval int(arg('seed')) + 3 if int(arg('seed')) >= 0 else -1)"/>
+    <arg name="place_recognition" value="$(arg place_recognition)"/>
   </include>
   <arg name="near_m" value="$(eval arg('proximity_m') if arg('proximity') else 0.0)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot1/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot2/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot3/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
   <param if="$(eval arg('proximity') or arg('ranges'))" name="/robot4/flock_slam/flock/proximity_max_distance_m" value="$(arg near_m)"/>
-  <param if="$(arg place_recognition)" name="/robot1/flock_slam/flock/place_recognition" value="true"/>
-  <param if="$(arg place_recognition)" name="/robot2/flock_slam/flock/place_recognition" value="true"/>
-  <param if="$(arg place_recognition)" name="/robot3/flock_slam/flock/place_recognition" value="true"/>
-  <param if="$(arg place_recognition)" name="/robot4/flock_slam/flock/place_recognition" value="true"/>
   <node if="$(eval arg('proximity') or arg('ranges'))" pkg="flock_slam" type="flock_sim_proximity" name="proximity" output="screen">
     <param name="robots" value="$(eval ' '.join('robot%d' % (k + 1) for k in range(int(arg('agents')))))"/>
     <param name="rate" value="$(arg proximity_rate)"/>

@@ -44,6 +44,7 @@
   <arg name="security_dir" default=""/>
   <arg name="ros_ip" default="127.0.0.1"/>  <!-- what the nodes listen on and advertise -->
   <arg name="output" default="screen"/>
+  <arg name="place_recognition" default="false"/>  <!-- with agent: place recognition with the flock (flock_agent.launch) -->
 
   <env name="ROS_IP" value="$(arg ros_ip)"/>
   <env name="ROS_HOSTNAME" value="$(arg ros_ip)"/>
@@ -76,6 +77,7 @@
       <arg name="autosave_prefix" value="$(arg autosave_prefix)"/>
       <arg name="autosave_period_s" value="$(arg autosave_period_s)"/>
       <arg name="resume" value="$(arg resume)"/>
+      <arg name="place_recognition" value="$(arg place_recognition)"/>
     </include>
     <node if="$(arg dds)" pkg="flock_slam" type="flock_dds_link" name="flock_dds_link" ns="$(arg agent)"
           output="$(arg output)" respawn="false">

@@ -42,8 +42,8 @@ void PlaceRecognizer::hear(PlaceDescriptor place, double clock_s) {
   heard_.push_back({std::move(place), 0, own_.size(), clock_s, std::nullopt});
 }
 
-void PlaceRecognizer::compare(double clock_s, const MergedWith& merged) {
-  if (heard_.empty()) return;
+bool PlaceRecognizer::compare(double clock_s, const MergedWith& merged, long at_most) {
+  if (heard_.empty()) return false;
   const bool bounded = config_.max_comparisons_per_min > 0.0;
   // The budget is per minute of the agent's clock: a new minute allows
   // max_comparisons_per_min again, nothing carried over.
@@ -52,7 +52,9 @@ void PlaceRecognizer::compare(double clock_s, const MergedWith& merged) {
     in_minute_ = 0;
   }
   const double start = common::thread_cpu_ms();
-  while (!heard_.empty()) {
+  long done = 0;
+  bool paused = false;
+  while (!heard_.empty() && !paused) {
     Heard& h = heard_.front();
     if (merged(h.place.agent)) {
       heard_.pop_front();
@@ -60,6 +62,11 @@ void PlaceRecognizer::compare(double clock_s, const MergedWith& merged) {
     }
     for (; h.next < h.end; ++h.next) {
       if (bounded && static_cast<double>(in_minute_ + 1) > config_.max_comparisons_per_min) break;
+      if (at_most > 0 && done == at_most) {
+        paused = true;
+        break;
+      }
+      ++done;
       ++counts_.comparisons;
       counts_.peak_per_min = std::max(counts_.peak_per_min, ++in_minute_);
       const PlaceDescriptor& own = own_[h.next];
@@ -68,6 +75,7 @@ void PlaceRecognizer::compare(double clock_s, const MergedWith& merged) {
         h.best = Candidate{h.place.agent, h.place.id, own.id, m, h.place.pose};
       }
     }
+    if (paused) break;
     if (h.next < h.end) break;  // out of budget: the rest waits
     if (clock_s > h.heard_at_s) {
       ++counts_.waited;
@@ -80,6 +88,7 @@ void PlaceRecognizer::compare(double clock_s, const MergedWith& merged) {
     heard_.pop_front();
   }
   counts_.compare_ms += common::thread_cpu_ms() - start;
+  return paused;
 }
 
 std::optional<PlaceRecognizer::Candidate> PlaceRecognizer::next_verification(double clock_s, const MergedWith& merged) {

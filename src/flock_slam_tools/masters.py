@@ -167,7 +167,8 @@ class Robot:
              "participant_index:=%d" % self.index, "use_sim_time:=true", "rendezvous_file:=" + self.rendezvous,
              "seed:=%d" % seed, "autosave_prefix:=" + self.prefix, "autosave_period_s:=%g" % self.args.autosave_s,
              "max_message_bytes:=%d" % (lossy_datagram(self.args.secure) if self.netns else self.args.max_message_bytes),
-             "node_config:=" + self.args.node_config] +
+             "node_config:=" + self.args.node_config,
+             "place_recognition:=%s" % str(self.args.places).lower()] +
             (["security_dir:=" + os.path.join(self.args.keys, "robots", self.name)] if self.args.secure
              else ["security:=off"]),
             env=self.env, stdout=self._log("robot"), stderr=subprocess.STDOUT, start_new_session=True)
@@ -266,6 +267,8 @@ def main():
     ap.add_argument("--intruder", action="store_true",
                     help="strangers (no certificate, another flock's CA, a revoked robot) and a forging robot on the domain")
     ap.add_argument("--tamper", type=float, default=0.0, help="--netns: fraction of datagrams with a bit flipped")
+    ap.add_argument("--places", action="store_true",
+                    help="place recognition in every robot (robot.launch place_recognition:=true): merges without meeting")
     ap.add_argument("--check", action="store_true",
                     help="exit 1 unless every pair of the schedule merged on both sides and no link rejected anything")
     ap.add_argument("--ready-timeout", type=float, default=180.0,

@@ -393,10 +393,16 @@ void MultiAgentHandler::place_step() {
   const double clock = scan_stamp_s_.load();
   if (!std::isfinite(clock)) return;
   flock_slam::FlockExchange request;
+  const auto merged = [this](const std::string& peer) { return merged_with(peer); };
+  // A few comparisons at a time (~0.5 ms each here): the SLAM thread, which
+  // takes this lock to describe a place, never waits behind a minute's worth.
+  constexpr long kComparisonsAtOnce = 16;
+  for (bool more = true; more;) {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    more = places_->compare(clock, merged, kComparisonsAtOnce);
+  }
   {
     std::lock_guard<std::mutex> lock(places_mutex_);
-    const auto merged = [this](const std::string& peer) { return merged_with(peer); };
-    places_->compare(clock, merged);
     // A peer that never answers a request holds nothing up: forgotten after exchange_timeout_s.
     const double wall = ros::WallTime::now().toSec();
     for (auto r = place_requests_.begin(); r != place_requests_.end();) {

@@ -1013,6 +1013,68 @@ TEST(PlaceRecognizer, AVerificationToldToThePeerConfirmsItsOwn) {
   EXPECT_TRUE(c.earlier("a").empty()) << "a refused verification is not kept";
 }
 
+// The node compares a few pairs of places at a time (its SLAM thread takes
+// the same lock): in chunks, the recognizer makes the same comparisons in
+// the same order, the same candidates and the same verification as in one
+// go; and the budget of a minute binds either way.
+TEST_F(TwoAgents, ComparisonsInChunksAreTheComparisonsInOneGo) {
+  PlaceConfig config;
+  PlaceRecognizer whole("a", config), chunked("a", config), peer("b", config);
+  const geometry::LaserScan none;
+  geometry::StampNs stamp = 0;
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
+    whole.observe(map_a_, none, ++stamp, p);
+    chunked.observe(map_a_, none, stamp, p);
+  }
+  // The peer drives A's loop too, in its own frame.
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
+    peer.observe(map_a_, none, ++stamp, Pose2(2.0, 1.0, 0.3) * p);
+  }
+  ASSERT_GT(whole.own().size(), 5u);
+  ASSERT_GT(peer.own().size(), 5u);
+  for (const PlaceDescriptor& d : peer.own()) {
+    PlaceDescriptor moved = d;  // the peer's map: A's walls seen from 2 m, 1 m, 0.3 rad away
+    moved.agent = "b";
+    for (geometry::Point2& k : moved.keypoints) {
+      const Pose2 q = Pose2(2.0, 1.0, 0.3).inverse() * Pose2(k.x, k.y, 0.0);
+      k = {q.x(), q.y()};
+    }
+    moved.pose = Pose2(2.0, 1.0, 0.3).inverse() * d.pose;
+    whole.hear(moved, 1.0);
+    chunked.hear(moved, 1.0);
+  }
+  const auto never = [](const std::string&) { return false; };
+  EXPECT_FALSE(whole.compare(1.0, never));
+  int calls = 0;
+  while (chunked.compare(1.0, never, 3)) ++calls;
+  EXPECT_GT(calls, 10);
+  EXPECT_EQ(chunked.counts().comparisons, whole.counts().comparisons);
+  EXPECT_EQ(chunked.counts().candidates, whole.counts().candidates);
+  EXPECT_GT(whole.counts().candidates, 0);
+  const auto k1 = whole.next_verification(1.0, never), k2 = chunked.next_verification(1.0, never);
+  ASSERT_TRUE(k1 && k2);
+  EXPECT_EQ(k1->own_place, k2->own_place);
+  EXPECT_EQ(k1->peer_place, k2->peer_place);
+  EXPECT_EQ(k1->match.inliers, k2->match.inliers);
+  // A budget of 7 a minute: 7 now in either way, the rest the next minute.
+  config.max_comparisons_per_min = 7;
+  PlaceRecognizer tight("a", config), tight_chunked("a", config);
+  for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
+    tight.observe(map_a_, none, ++stamp, p);
+    tight_chunked.observe(map_a_, none, stamp, p);
+  }
+  ASSERT_GT(tight.own().size(), 7u);
+  PlaceDescriptor heard = peer.own().front();
+  heard.agent = "b";
+  tight.hear(heard, 1.0);
+  tight_chunked.hear(heard, 1.0);
+  tight.compare(1.0, never);
+  while (tight_chunked.compare(1.0, never, 2)) {
+  }
+  EXPECT_EQ(tight.counts().comparisons, 7);
+  EXPECT_EQ(tight_chunked.counts().comparisons, 7);
+}
+
 // A verified place merges when a second, independent one bears out the same
 // relation: another own place, a peer place 8 m away, within 2 m / 0.1 rad
 // at both peer places; the ghost of a corridor turned 180° does not.

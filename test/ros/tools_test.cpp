@@ -61,7 +61,8 @@ TEST(FlockSim, ShippedBagsRegenerateBitForBit) {
   const std::string dir = temp_dir();
   const std::string bags = source_dir() + "/bags";
   const std::vector<std::pair<std::string, std::string>> shipped = {
-      {"sim_single", "robot1"}, {"sim_two", "robot1"}, {"sim_three", "robot1"}, {"sim_stata", "pr2"}};
+      {"sim_single", "robot1"}, {"sim_two", "robot1"}, {"sim_three", "robot1"}, {"sim_stata", "pr2"},
+      {"sim_places", "robot2"}};
   for (const auto& [name, robot] : shipped) {
     SCOPED_TRACE(name);
     ASSERT_TRUE(exists(bags + "/" + name + ".bag"));
@@ -72,6 +73,7 @@ TEST(FlockSim, ShippedBagsRegenerateBitForBit) {
     EXPECT_EQ(read_file(dir + "/" + name + "." + robot + ".gt.tum"), read_file(bags + "/" + name + "." + robot + ".gt.tum"));
   }
   EXPECT_EQ(read_file(dir + "/sim_two.rendezvous.yaml"), read_file(bags + "/sim_two.rendezvous.yaml"));
+  EXPECT_EQ(read_file(dir + "/sim_places.rendezvous.yaml"), read_file(bags + "/sim_places.rendezvous.yaml"));
 }
 
 TEST(FlockOdom, WritesOnePosePerScan) {

@@ -61,8 +61,10 @@ class PlaceRecognizer {
   void hear(PlaceDescriptor place, double clock_s);
   // The heard places against the own places, as far as the budget allows at
   // clock_s; each heard place's best transform is a candidate when enough
-  // matches agree.
-  void compare(double clock_s, const MergedWith& merged);
+  // matches agree. With at_most > 0, stops after that many comparisons and
+  // returns true when it stopped for that (the node calls it again after
+  // letting its SLAM thread in: the same comparisons in the same order).
+  bool compare(double clock_s, const MergedWith& merged, long at_most = 0);
   // The candidate to verify now, when the verifications' budget allows:
   // first one that would confirm a verified place, then the most agreeing
   // matches (ties: the earliest). Counted as a verification.
