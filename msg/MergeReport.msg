@@ -18,3 +18,11 @@ float64 exchange_ms            # wall time from the start of this attempt here (
                                # offer) to this report: transfer both ways, matching and merging
 uint64 bytes_received
 uint64 bytes_sent
+# Place recognition's counts of the reporting agent so far (flock::PlaceRecognizer; all 0 without it)
+uint32 places_described        # places it described and broadcast
+uint64 place_bytes_sent        # those descriptors' bytes on the link (flock::PlaceDescriptor::encoded_bytes)
+uint32 places_heard            # the peers' places it heard
+uint64 place_comparisons       # pairs of places compared (at most places.max_comparisons_per_min a minute)
+uint32 place_candidates
+uint32 place_verifications     # requests for a peer's map and place scan (at most places.max_verifications_per_min)
+uint64 place_request_bytes     # what those requests brought (maps and scans)

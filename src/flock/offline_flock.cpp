@@ -723,7 +723,7 @@ void Run::write(const std::string& out) const {
       const PlaceRecognizer::Counts& p = a.places->counts();
       const double minutes = std::max(1e-9, (a.part_end_s - a.part_begin_s) / 60.0);
       places = {{"described", p.described}, {"featureless", p.featureless}, {"descriptor_bytes_sent", p.descriptor_bytes},
-                {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"comparisons", p.comparisons},
+                {"descriptor_kb_per_min", p.descriptor_bytes / 1000.0 / minutes}, {"heard", p.heard}, {"comparisons", p.comparisons},
                 {"peak_comparisons_per_min", p.peak_per_min}, {"comparisons_waited", p.waited},
                 {"max_comparison_wait_s", p.max_wait_s}, {"comparisons_left", a.places->comparisons_left()},
                 {"candidates", p.candidates}, {"verifications", p.verifications}, {"merges", p.merges},

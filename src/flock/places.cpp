@@ -39,6 +39,7 @@ const PlaceDescriptor* PlaceRecognizer::observe(const TbmGrid& map, const geomet
 }
 
 void PlaceRecognizer::hear(PlaceDescriptor place, double clock_s) {
+  ++counts_.heard;
   heard_.push_back({std::move(place), 0, own_.size(), clock_s, std::nullopt});
 }
 

@@ -228,7 +228,11 @@ def summarise(robots, out):
                                                 "exchange_ms": m.exchange_ms, "bytes_sent": m.bytes_sent,
                                                 "bytes_received": m.bytes_received, "stamp": m.header.stamp.to_sec(),
                                                 "relative_pose": [m.relative_pose.x, m.relative_pose.y,
-                                                                  m.relative_pose.theta]})
+                                                                  m.relative_pose.theta],
+                                                "places": {k: getattr(m, k) for k in (
+                                                    "places_described", "place_bytes_sent", "places_heard",
+                                                    "place_comparisons", "place_candidates",
+                                                    "place_verifications", "place_request_bytes")}})
                     elif topic.endswith("/saved"):
                         info["saves"].append({"version": m.map_version, "crc32": m.crc32, "bytes": m.bytes,
                                               "stamp": m.header.stamp.to_sec()})

@@ -319,6 +319,17 @@ void MultiAgentHandler::merge_reply(const flock_slam::FlockExchange::ConstPtr& r
 }
 
 void MultiAgentHandler::publish_report(flock_slam::MergeReport report) {
+  if (places_) {
+    std::lock_guard<std::mutex> lock(places_mutex_);
+    const flock::PlaceRecognizer::Counts& c = places_->counts();
+    report.places_described = static_cast<std::uint32_t>(c.described);
+    report.place_bytes_sent = c.descriptor_bytes;
+    report.places_heard = static_cast<std::uint32_t>(c.heard);
+    report.place_comparisons = static_cast<std::uint64_t>(c.comparisons);
+    report.place_candidates = static_cast<std::uint32_t>(c.candidates);
+    report.place_verifications = static_cast<std::uint32_t>(c.verifications);
+    report.place_request_bytes = c.request_bytes;
+  }
   log_report(report);
   report_pub_.publish(report);
 }
@@ -335,6 +346,11 @@ void MultiAgentHandler::scan_observed(const flock::TbmGrid& map, const geometry:
     const flock::PlaceDescriptor* d = places_->observe(map, scan, scan.stamp_ns, pose);
     if (!d) return;
     place_scans_.push_back({msg, mount});
+    // Sent while some agent may still want it: none heard of yet, or one not
+    // merged with (flock offline: to every agent not merged with).
+    const bool wanted = place_peers_.empty() || std::any_of(place_peers_.begin(), place_peers_.end(),
+                                                            [this](const std::string& p) { return !merged_with(p); });
+    if (!wanted) return;
     out = place_msg(*d, params_.agent_id);
     places_->counts().descriptor_bytes += d->encoded_bytes();  // one broadcast, whoever hears it
   }
@@ -361,6 +377,7 @@ void MultiAgentHandler::on_place_message(const flock_slam::FlockExchange::ConstP
         return;
       }
       std::lock_guard<std::mutex> lock(places_mutex_);
+      place_peers_.insert(d.agent);
       if (merged_with(d.agent)) return;
       const double clock = scan_stamp_s_.load();
       places_->hear(std::move(d), std::isfinite(clock) ? clock : 0.0);

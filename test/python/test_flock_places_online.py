@@ -124,3 +124,25 @@ def test_offline_relation_puts_the_peer_where_the_truth_does(rundir, runs):
     expected, found = compose(relation, place), compose(tuple(r["relative_pose"]), place)
     assert math.hypot(expected[0] - found[0], expected[1] - found[1]) <= 0.1
     assert math.degrees(angle_diff(expected[2], found[2])) <= 1.0
+
+
+def test_the_reports_count_the_places_traffic_as_offline_does(rundir, runs):
+    _, online = runs
+    agents = json.load(open(rundir / "offline" / "summary.json"))["agents"]
+    offline = {a["name"]: a["places"] for a in agents}
+    last = {}
+    for r in online["reports"]:
+        last[r["agent"]] = r["places"]  # the counts so far, at each report
+    assert set(last) == {"robot1", "robot2"}
+    for robot, c in last.items():
+        off = offline[robot]
+        assert c["places_described"] >= 5, (robot, c)
+        assert c["places_heard"] >= 5, (robot, c)
+        assert c["place_comparisons"] > 0, (robot, c)
+        # Descriptors go out until the two have merged, online and offline.
+        assert abs(c["place_bytes_sent"] - off["descriptor_bytes_sent"]) <= 0.1 * off["descriptor_bytes_sent"], (
+            robot, c, off)
+    computing = [r for r in online["reports"] if r["accepted"] and not r["reason"].startswith("place: ")][0]
+    assert computing["places"]["place_verifications"] >= 1
+    assert computing["places"]["place_request_bytes"] >= computing["bytes_received"] > 0
+

@@ -28,7 +28,7 @@ class PlaceRecognizer {
     geometry::Pose2 peer_place_pose;  // the peer's base at its place, as it described it (its map)
   };
   struct Counts {
-    int described = 0, featureless = 0, candidates = 0, verifications = 0, merges = 0;
+    int described = 0, featureless = 0, heard = 0, candidates = 0, verifications = 0, merges = 0;
     long comparisons = 0;
     long peak_per_min = 0;  // the most comparisons in one minute of the clock
     int waited = 0;         // heard places compared later than heard (the budget bound)

@@ -139,6 +139,7 @@ class MultiAgentHandler {
   std::map<std::uint32_t, Request> place_requests_;  // by session, until the peer's offer comes (or timeout)
   std::uint32_t place_session_ = 0;
   std::set<std::string> merged_peers_;  // by a meeting or a place: no more place comparisons with them
+  std::set<std::string> place_peers_;   // agents whose places it heard: its own go out while one is not merged
   std::atomic<bool> place_step_pending_{false};
 
   std::mutex jobs_mutex_;
