@@ -111,14 +111,16 @@ bench-experiments: build
 	  ./flock experiment $$e --dataset $$log --out out/bench/experiment$$e/$$log; rc=$$?; \
 	  [ $$rc -eq 0 -o $$rc -eq 3 ] || exit 1; done; done
 
-# The flock online: flock_replay.launch on the simulated bags at 1x (~7 min; a
-# four-robot bag is simulated into out/ from bench/sim_four.yaml),
+# The flock online: flock_replay.launch on the simulated bags at 1x (~10 min; a
+# four-robot bag is simulated into out/ from bench/sim_four.yaml; sim_places:
+# two robots that never meet, merged by place recognition),
 # every merge report against ground truth, CPU and memory per agent.
 bench-flock-online: build
 	@./flock online --bag bags/sim_three.bag --agents 3 --out out/bench/flock_online/sim_three
 	@./flock online --bag bags/sim_two.bag --agents 2 --out out/bench/flock_online/sim_two
 	@mkdir -p out/sim_four && ./flock sim --scenario bench/sim_four.yaml --out out/sim_four/sim_four
 	@./flock online --bag out/sim_four/sim_four.bag --agents 4 --out out/bench/flock_online/sim_four
+	@./flock online --bag bags/sim_places.bag --agents 2 --places --out out/bench/flock_online/sim_places
 
 # The masterless flock: three robots, three masters, DDS on loopback, robot2
 # killed mid-exchange and restarted from its saved map (~2 min; the same run
@@ -128,12 +130,13 @@ bench-flock-masters: build
 
 # Faults at length: the loopback flock with robot2 killed mid-exchange, the
 # flock in network namespaces (50 ms, 10 % loss) with robot3 killed
-# mid-exchange, the secure flock with strangers, and the exchange time against
+# mid-exchange, place recognition over that switch, the secure flock with strangers, and the exchange time against
 # map size: security off with 1400-byte datagrams at 50 ms / 10 %, off and on
 # with 8192 at 20 ms / 2 % (root; ~12 min).
 soak: build
 	@./flock masters --bag bags/sim_three.bag --agents 3 --kill robot2@exchange --check --out out/soak/loopback
 	@./flock masters --bag bags/sim_three.bag --agents 3 --netns --kill robot3@exchange --check --out out/soak/netns
+	@./flock masters --bag bags/sim_places.bag --agents 2 --netns --places --out out/soak/netns_places
 	@./flock masters --bag bags/sim_three.bag --agents 3 --secure --intruder --check --out out/soak/secure
 	@./flock dds_bench --security off --max-message-bytes 1400 --out out/soak/dds_exchange
 	@./flock dds_bench --delay-ms 20 --loss 0.02 --out out/soak/dds_security

@@ -357,6 +357,14 @@ void MultiAgentHandler::scan_observed(const flock::TbmGrid& map, const geometry:
   exchange_pub_.publish(out);
 }
 
+void MultiAgentHandler::map_reset() {
+  std::lock_guard<std::mutex> lock(places_mutex_);
+  if (places_) places_.emplace(params_.agent_id, params_.flock.places);
+  place_scans_.clear();
+  place_requests_.clear();
+  merged_peers_.clear();
+}
+
 bool MultiAgentHandler::merged_with(const std::string& peer) const { return merged_peers_.count(peer) > 0; }
 
 void MultiAgentHandler::on_place_message(const flock_slam::FlockExchange::ConstPtr& msg) {

@@ -710,6 +710,7 @@ bool SlamNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& r
   std::lock_guard<std::mutex> lock(agent_mutex_);
   agent_->reset();
   if (layers_) layers_ = std::make_unique<flock::PeerLayers>(merge_config_);  // the new map has no peers yet
+  if (flock_) flock_->map_reset();
   last_scan_.reset();
   if (recent_) recent_->clear();
   ++map_version_;

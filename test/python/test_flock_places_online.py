@@ -7,23 +7,12 @@ verify the same pairs of places in the same order, merge at relations within
 import json
 import math
 import os
-import subprocess
 
 import pytest
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.realpath(__file__))))
-FLOCK = os.path.join(ROOT, "flock")
+from test_flock_agreement import ROOT, angle_diff, run
+
 BAGS = os.path.join(ROOT, "bags")
-
-
-def run(args, out):
-    result = subprocess.run([FLOCK] + args + ["--out", out, "--seed", "1"], capture_output=True, text=True,
-                            timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-
-
-def angle_diff(a, b):
-    return abs(math.atan2(math.sin(a - b), math.cos(a - b)))
 
 
 def compose(a, b):

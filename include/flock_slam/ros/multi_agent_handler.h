@@ -63,6 +63,9 @@ class MultiAgentHandler {
                      const sensor_msgs::LaserScan::ConstPtr& msg, const geometry::Pose2& mount,
                      const geometry::Pose2& pose);
   bool place_recognition() const { return places_.has_value(); }
+  // The agent's map was reset (~reset, under its lock): its places, the
+  // requests under way and the merges it knew of belong to the old map.
+  void map_reset();
 
  private:
   void on_rendezvous(const flock_slam::Rendezvous::ConstPtr& msg);
