@@ -1,5 +1,5 @@
 """Place recognition online (issue 19): `flock online --bag bags/sim_places.bag
---places` (two flock_slam_node agents, the bag at 1x, no meeting: the robots
+--places` (two flock_slam_node agents, the bag at 2x, no meeting: the robots
 drive one loop half a loop apart) and `flock offline --scenario
 bags/sim_places.flock.yaml` run the same flock::PlaceRecognizer, so they
 verify the same pairs of places in the same order, merge at relations within
@@ -7,10 +7,11 @@ verify the same pairs of places in the same order, merge at relations within
 import json
 import math
 import os
+import subprocess
 
 import pytest
 
-from test_flock_agreement import ROOT, angle_diff, run
+from test_flock_agreement import FLOCK, ROOT, angle_diff, run
 
 BAGS = os.path.join(ROOT, "bags")
 
@@ -40,8 +41,15 @@ def rundir(tmp_path_factory):
     if not os.path.exists(os.path.join(ROOT, ".ws", "devel", "lib", "flock_slam", "flock_slam_node")):
         pytest.skip("the workspace is not built")
     d = tmp_path_factory.mktemp("places")
-    run(["offline", "--scenario", os.path.join(BAGS, "sim_places.flock.yaml")], str(d / "offline"))
-    run(["online", "--bag", os.path.join(BAGS, "sim_places.bag"), "--agents", "2", "--places"], str(d / "online"))
+    # At twice the bag's rate (the nodes use a seventh of a core at 1x), and
+    # the offline run meanwhile.
+    offline = subprocess.Popen([FLOCK, "offline", "--scenario", os.path.join(BAGS, "sim_places.flock.yaml"), "--out",
+                                str(d / "offline"), "--seed", "1"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                               text=True)
+    run(["online", "--bag", os.path.join(BAGS, "sim_places.bag"), "--agents", "2", "--places", "--rate", "2"],
+        str(d / "online"))
+    _, err = offline.communicate(timeout=600)
+    assert offline.returncode == 0, err[-3000:]
     return d
 
 
