@@ -515,6 +515,7 @@ void MultiAgentHandler::verify_place(const flock_slam::FlockExchange::ConstPtr& 
   flock_slam::MergeReport report = blank_report(peer);
   report.peer_map_version = offer->map.map_version;
   report.bytes_received = message_bytes(*offer);
+  report.exchange_ms = (ros::WallTime::now().toSec() - request.sent_wall_s) * 1e3;  // the request's round trip
   char head[160];
   std::snprintf(head, sizeof(head), "place %s#%d -> %s#%d (%d of %d matches agree): ", peer.c_str(), k.peer_place,
                 params_.agent_id.c_str(), k.own_place, k.match.inliers, k.match.matches);
