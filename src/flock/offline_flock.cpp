@@ -79,6 +79,7 @@ struct AgentState {
   io::Trajectory truth;  // part.ground_truth's poses, for proximity readings
   // Place recognition (places.h): what it described, heard, verified, counts.
   std::unique_ptr<PlaceRecognizer> places;
+  std::vector<geometry::LaserScan> place_scans;  // the scan at each own place (sent when a peer asks)
   // The bag stamp of a flock clock instant (clock_of's inverse).
   double bag_of(double clock_s) const {
     return part.reverse ? part_end_s - (clock_s - part.delay_s) : part_begin_s + (clock_s - part.delay_s);
@@ -276,8 +277,9 @@ class Run {
   // it has not merged with; each compares it with its own places.
   void describe(AgentState& a, const geometry::LaserScan& scan, geometry::StampNs stamp, const Pose2& pose,
                 double clock_s) {
-    const PlaceDescriptor* d = a.places->observe(*std::as_const(*a.agent).tbm_map(), scan, stamp, pose);
+    const PlaceDescriptor* d = a.places->observe(*std::as_const(*a.agent).tbm_map(), stamp, pose);
     if (!d) return;
+    a.place_scans.push_back(scan);
     for (AgentState& c : agents_) {
       if (&c == &a || merged(a.part.name, c.part.name)) continue;
       a.places->counts().descriptor_bytes += d->encoded_bytes();
@@ -308,7 +310,7 @@ class Run {
   void verify(AgentState& c, const PlaceRecognizer::Candidate& k, double clock_s) {
     const FlockConfig& config = scenario_.flock;
     AgentState& a = agents_[index_.at(k.peer)];
-    const geometry::LaserScan& scan = a.places->own_scan(k.peer_place);
+    const geometry::LaserScan& scan = a.place_scans.at(static_cast<std::size_t>(k.peer_place));
     const double start = common::thread_cpu_ms();
     const TbmGrid peer_map = map_for(a, c.part.name);
     const std::size_t request = map::encoded_size(peer_map) + scan.beams.size() * 4 + 64;

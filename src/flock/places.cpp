@@ -16,8 +16,7 @@ PlaceRecognizer::PlaceRecognizer(std::string agent, PlaceConfig config)
   validate(config_);
 }
 
-const PlaceDescriptor* PlaceRecognizer::observe(const TbmGrid& map, const geometry::LaserScan& scan,
-                                                geometry::StampNs stamp, const Pose2& pose) {
+const PlaceDescriptor* PlaceRecognizer::observe(const TbmGrid& map, geometry::StampNs stamp, const Pose2& pose) {
   if (last_pose_) driven_m_ += last_pose_->between(pose).translation_norm();
   last_pose_ = pose;
   if (driven_m_ - described_at_m_ < config_.spacing_m) return nullptr;
@@ -33,7 +32,6 @@ const PlaceDescriptor* PlaceRecognizer::observe(const TbmGrid& map, const geomet
   d.id = static_cast<int>(own_.size());
   ++counts_.described;
   own_.push_back(std::move(d));
-  own_scans_.push_back(scan);
   own_stamps_.push_back(stamp);
   return &own_.back();
 }

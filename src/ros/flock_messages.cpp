@@ -238,6 +238,24 @@ geometry_msgs::TransformStamped map_frames_tf(const FlockNodeParams& params, con
 
 std::uint64_t message_bytes(const flock_slam::FlockExchange& msg) { return wire_bytes(msg); }
 
+geometry_msgs::TransformStamped merge_accepted(const std::string& peer, const std::string& peer_frame_id,
+                                              const flock::TbmGrid& peer_map, const geometry::Pose2& peer_map_in_this_map,
+                                              const flock::CellRegions& conflicts, const FlockMapOwner::Snapshot& own,
+                                              FlockMapOwner* owner, const FlockNodeParams& params,
+                                              flock_slam::MergeReport* report, flock_slam::FlockExchange* reply) {
+  const flock::MergeStats stats = owner->merge_peer(peer, peer_map, peer_map_in_this_map, conflicts, {});
+  report->excluded_fraction = excluded_fraction(stats);
+  report->merge_ms = stats.cpu_ms;
+  report->accepted = true;
+  // The peer merges this map as it was before: the same evidence both ways
+  // (with layers, without the peer's own).
+  reply->map = to_map_msg(own.to_send(), params.agent_id, own.map_version, params.map_frame, report->header.stamp);
+  for (const map::CellBounds& box : conflicts.boxes) {
+    reply->conflict_boxes.insert(reply->conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
+  }
+  return map_frames_tf(params, peer, peer_frame_id, peer_map_in_this_map);
+}
+
 Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* owner, const FlockNodeParams& params,
                     const MapMsgLimits& peer_limits, flock::PeerHypotheses* memory,
                     const std::vector<RangeReading>* readings) {
@@ -279,18 +297,8 @@ Answer answer_offer(const flock_slam::FlockExchange& offer_msg, FlockMapOwner* o
   reply.to_agent = peer;
   reply.session = offer->session;
   if (alignment.accepted) {
-    const flock::CellRegions conflicts = alignment.conflicts.cells();
-    const flock::MergeStats stats = owner->merge_peer(peer, theirs->map, alignment.peer_map_in_this_map, conflicts, {});
-    report.excluded_fraction = excluded_fraction(stats);
-    report.merge_ms = stats.cpu_ms;
-    report.accepted = true;
-    out.tf = map_frames_tf(params, peer, offer->map.header.frame_id, alignment.peer_map_in_this_map);
-    // The peer merges this map as it was before: the same evidence both ways
-    // (with layers, without the peer's own).
-    reply.map = to_map_msg(own.to_send(), me, own.map_version, params.map_frame, report.header.stamp);
-    for (const map::CellBounds& box : conflicts.boxes) {
-      reply.conflict_boxes.insert(reply.conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
-    }
+    out.tf = merge_accepted(peer, offer->map.header.frame_id, theirs->map, alignment.peer_map_in_this_map,
+                            alignment.conflicts.cells(), own, owner, params, &report, &reply);
   }
   reply.report = report;
   report.bytes_sent = reply.report.bytes_sent = wire_bytes(reply);

@@ -343,7 +343,7 @@ void MultiAgentHandler::scan_observed(const flock::TbmGrid& map, const geometry:
   flock_slam::FlockExchange out;
   {
     std::lock_guard<std::mutex> lock(places_mutex_);
-    const flock::PlaceDescriptor* d = places_->observe(map, scan, scan.stamp_ns, pose);
+    const flock::PlaceDescriptor* d = places_->observe(map, scan.stamp_ns, pose);
     if (!d) return;
     place_scans_.push_back({msg, mount});
     // Sent while some agent may still want it: none heard of yet, or one not
@@ -551,28 +551,21 @@ void MultiAgentHandler::verify_place(const flock_slam::FlockExchange::ConstPtr& 
   fill_report(alignment, &report);
   report.reason = head + alignment.reason;
   if (alignment.accepted) {
-    const flock::CellRegions conflicts = params_.flock.detect_conflicts ? alignment.conflicts.cells() : flock::CellRegions();
-    const flock::MergeStats stats = owner_->merge_peer(peer, theirs->map, alignment.peer_map_in_this_map, conflicts, {});
-    report.excluded_fraction = excluded_fraction(stats);
-    report.merge_ms = stats.cpu_ms;
-    report.accepted = true;
-    const geometry_msgs::TransformStamped t =
-        map_frames_tf(params_, peer, offer->map.header.frame_id, alignment.peer_map_in_this_map);
-    static_tf_.sendTransform(t);
-    map_tfs_[peer] = t;
-    {
-      std::lock_guard<std::mutex> lock(places_mutex_);
-      merged_peers_.insert(peer);
-    }
-    // The peer merges this map as it was before: the same evidence both ways.
     flock_slam::FlockExchange reply;
     reply.kind = flock_slam::FlockExchange::PLACE_REPLY;
     reply.from_agent = params_.agent_id;
     reply.to_agent = peer;
     reply.session = offer->session;
-    reply.map = to_map_msg(own.to_send(), params_.agent_id, own.map_version, params_.map_frame, report.header.stamp);
-    for (const map::CellBounds& box : conflicts.boxes) {
-      reply.conflict_boxes.insert(reply.conflict_boxes.end(), {box.min_x, box.min_y, box.max_x, box.max_y});
+    // (The search always detects conflicts; a merge leaves them out only with conflicts.enabled, as offline.)
+    const geometry_msgs::TransformStamped t = merge_accepted(
+        peer, offer->map.header.frame_id, theirs->map, alignment.peer_map_in_this_map,
+        params_.flock.detect_conflicts ? alignment.conflicts.cells() : flock::CellRegions(), own, owner_, params_,
+        &report, &reply);
+    static_tf_.sendTransform(t);
+    map_tfs_[peer] = t;
+    {
+      std::lock_guard<std::mutex> lock(places_mutex_);
+      merged_peers_.insert(peer);
     }
     reply.report = report;
     report.bytes_sent = reply.report.bytes_sent = message_bytes(reply);

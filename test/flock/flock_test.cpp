@@ -1020,15 +1020,14 @@ TEST(PlaceRecognizer, AVerificationToldToThePeerConfirmsItsOwn) {
 TEST_F(TwoAgents, ComparisonsInChunksAreTheComparisonsInOneGo) {
   PlaceConfig config;
   PlaceRecognizer whole("a", config), chunked("a", config), peer("b", config);
-  const geometry::LaserScan none;
   geometry::StampNs stamp = 0;
   for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
-    whole.observe(map_a_, none, ++stamp, p);
-    chunked.observe(map_a_, none, stamp, p);
+    whole.observe(map_a_, ++stamp, p);
+    chunked.observe(map_a_, stamp, p);
   }
   // The peer drives A's loop too, in its own frame.
   for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
-    peer.observe(map_a_, none, ++stamp, Pose2(2.0, 1.0, 0.3) * p);
+    peer.observe(map_a_, ++stamp, Pose2(2.0, 1.0, 0.3) * p);
   }
   ASSERT_GT(whole.own().size(), 5u);
   ASSERT_GT(peer.own().size(), 5u);
@@ -1060,8 +1059,8 @@ TEST_F(TwoAgents, ComparisonsInChunksAreTheComparisonsInOneGo) {
   config.max_comparisons_per_min = 7;
   PlaceRecognizer tight("a", config), tight_chunked("a", config);
   for (const Pose2& p : route({{9, 5, 0}, {14.7, 5, 0}, {14.7, 15, 0}, {5, 15, 0}, {5, 5, 0}}, 0.5)) {
-    tight.observe(map_a_, none, ++stamp, p);
-    tight_chunked.observe(map_a_, none, stamp, p);
+    tight.observe(map_a_, ++stamp, p);
+    tight_chunked.observe(map_a_, stamp, p);
   }
   ASSERT_GT(tight.own().size(), 7u);
   PlaceDescriptor heard = peer.own().front();

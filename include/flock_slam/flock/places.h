@@ -51,11 +51,11 @@ class PlaceRecognizer {
   const PlaceConfig& config() const { return config_; }
 
   // After every processed scan (stamp: as processed, the pose graph's key):
-  // every spacing_m driven, the place around `pose` in `map`, kept with its
-  // scan; it is what goes to the peers. nullptr between places and for a
-  // featureless place.
-  const PlaceDescriptor* observe(const TbmGrid& map, const geometry::LaserScan& scan, geometry::StampNs stamp,
-                                 const geometry::Pose2& pose);
+  // every spacing_m driven, the place around `pose` in `map`; it is what
+  // goes to the peers. nullptr between places and for a featureless place.
+  // (The transport keeps the place's scan in its own form, for the peers'
+  // requests: flock offline the scan, the node the message.)
+  const PlaceDescriptor* observe(const TbmGrid& map, geometry::StampNs stamp, const geometry::Pose2& pose);
   // A peer's place, compared with the own places described so far (those
   // described later meet it on the peer's side).
   void hear(PlaceDescriptor place, double clock_s);
@@ -91,7 +91,6 @@ class PlaceRecognizer {
   std::vector<VerifiedPlace> earlier(const std::string& peer) const;
 
   const std::vector<PlaceDescriptor>& own() const { return own_; }
-  const geometry::LaserScan& own_scan(int id) const { return own_scans_.at(static_cast<std::size_t>(id)); }
   geometry::StampNs own_stamp(int id) const { return own_stamps_.at(static_cast<std::size_t>(id)); }
   Counts& counts() { return counts_; }
   const Counts& counts() const { return counts_; }
@@ -110,7 +109,6 @@ class PlaceRecognizer {
   double driven_m_ = 0.0, described_at_m_ = 0.0;
   std::optional<geometry::Pose2> last_pose_;
   std::vector<PlaceDescriptor> own_;
-  std::vector<geometry::LaserScan> own_scans_;
   std::vector<geometry::StampNs> own_stamps_;
   std::deque<Heard> heard_;
   std::vector<Candidate> pending_;

@@ -154,6 +154,16 @@ geometry_msgs::TransformStamped map_frames_tf(const FlockNodeParams& params, con
                                              const std::string& peer_frame_id,
                                              const geometry::Pose2& peer_map_in_this_map);
 std::uint64_t message_bytes(const flock_slam::FlockExchange& msg);  // serialised
+// The computing agent's side of an accepted match, a meeting's or a
+// place's: `peer`'s map merged into the owner's (`conflicts` left out), the
+// report's merge figures, the reply given this agent's map as it was before
+// (`own`, the snapshot matched against) and the conflict boxes; returns the
+// tf between the two map frames (map_frames_tf).
+geometry_msgs::TransformStamped merge_accepted(const std::string& peer, const std::string& peer_frame_id,
+                                              const flock::TbmGrid& peer_map, const geometry::Pose2& peer_map_in_this_map,
+                                              const flock::CellRegions& conflicts, const FlockMapOwner::Snapshot& own,
+                                              FlockMapOwner* owner, const FlockNodeParams& params,
+                                              flock_slam::MergeReport* report, flock_slam::FlockExchange* reply);
 // The other agent's step: merge an accepted reply.
 Answer take_reply(const flock_slam::FlockExchange& reply, FlockMapOwner* owner, const FlockNodeParams& params,
                   const MapMsgLimits& peer_limits);
