@@ -148,7 +148,7 @@ double residual(const RelationSample& s, const Pose2& relation, double sigma_m, 
 
 }  // namespace
 
-bool along_a_line(const RelativePoseResult& match, double max_ambiguity, double max_turn_rad, double max_spread_rad,
+bool along_a_line(const RelativePoseResult& match, double max_turn_rad, double max_spread_rad,
                   double* line_rad) {
   if (match.verdict != MatchVerdict::kAmbiguous || !match.contenders_complete) return false;
   // The rivals' directions from the best are axes (either way along the
@@ -156,7 +156,7 @@ bool along_a_line(const RelativePoseResult& match, double max_ambiguity, double 
   double c2 = 0.0, s2 = 0.0;
   std::vector<double> directions;
   for (const RelativePoseResult::Contender& k : match.contenders) {
-    if (k.share <= max_ambiguity) continue;
+    if (!k.competes) continue;
     if (std::abs(normalize_angle(k.pose.theta() - match.pose.theta())) > max_turn_rad) return false;
     const double dx = k.pose.x() - match.pose.x(), dy = k.pose.y() - match.pose.y();
     if (!(std::hypot(dx, dy) > 0.0)) return false;
@@ -370,7 +370,7 @@ bool PeerLayers::refine(PeerLayer* layer, const geometry::LaserScan& scan, const
   // still fixes the heading and the position across it. (A tenth of a
   // radian of turn, 10 degrees of spread: a corridor's rivals, not a
   // room's.)
-  const bool on_a_line = !match.accepted && along_a_line(match, estimator.config().max_ambiguity, 0.1, 0.17,
+  const bool on_a_line = !match.accepted && along_a_line(match, 0.1, 0.17,
                                                          &sample.line_rad);
   if (!match.accepted && !(config_.refine_line_samples && on_a_line)) {
     layer->weak_nothing += match.weak == WeakReason::kNothingInWindow;

@@ -1,7 +1,10 @@
 #include "flock_slam/flock/relative_pose.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
+#include <map>
 #include <stdexcept>
 #include <unordered_set>
 
@@ -13,9 +16,9 @@ namespace flock_slam::flock {
 namespace {
 
 
-std::string format(const char* pattern, double a, double b) {
+std::string format(const char* pattern, double a, double b, double c = 0.0) {
   char text[200];
-  std::snprintf(text, sizeof(text), pattern, a, b);
+  std::snprintf(text, sizeof(text), pattern, a, b, c);
   return text;
 }
 
@@ -50,6 +53,8 @@ void validate(const RelativePoseConfig& c) {
   require(c.refine_window_m >= 0.0 && c.refine_window_rad >= 0.0, "refine windows must be >= 0");
   require(c.min_score >= 0.0 && c.min_score <= 1.0, "min_score must be in [0, 1]");
   require(c.max_ambiguity > 0.0 && c.max_ambiguity <= 1.0, "max_ambiguity must be in (0, 1]");
+  require(c.ambiguity_min_t >= 0.0 && c.ambiguity_min_t <= 100.0, "ambiguity_min_t must be in [0, 100]");
+  require(c.ambiguity_block_m > 0.0 && c.ambiguity_block_m <= 10.0, "ambiguity_block_m must be in (0, 10]");
   require(c.coarse_share > 0.0 && c.coarse_share <= 1.0, "coarse_share must be in (0, 1]");
   require(c.max_candidates >= 1 && c.max_candidates <= 100, "max_candidates must be in [1, 100]");
   require(c.min_points >= 1, "min_points must be >= 1");
@@ -253,6 +258,33 @@ RelativePoseEstimator::Fit RelativePoseEstimator::fit_at(const matching::ScanPoi
   return fit;
 }
 
+double RelativePoseEstimator::lead_t(const matching::ScanPoints& points, const geometry::Pose2& best,
+                                     const geometry::Pose2& other) const {
+  // Blocks of the query (its own frame): each the weighted mean of its
+  // points' occupancy at `best` minus at `other`.
+  const double inv = 1.0 / fine_->cell_size_m(), block = 1.0 / config_.ambiguity_block_m;
+  std::map<std::pair<long, long>, std::pair<double, double>> blocks;  // sum of w * difference, sum of w
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const geometry::Point2& q = points.points[i];
+    const geometry::Point2 a = best * q, b = other * q;
+    const double sa = fine_->at(0, static_cast<int>(std::floor(a.x * inv)), static_cast<int>(std::floor(a.y * inv)));
+    const double sb = fine_->at(0, static_cast<int>(std::floor(b.x * inv)), static_cast<int>(std::floor(b.y * inv)));
+    auto& acc = blocks[{static_cast<long>(std::floor(q.x * block)), static_cast<long>(std::floor(q.y * block))}];
+    acc.first += points.weights[i] * (sa - sb);
+    acc.second += points.weights[i];
+  }
+  double n = 0.0, sum = 0.0, sum2 = 0.0;
+  for (const auto& [key, acc] : blocks) {
+    if (acc.second <= 0.0) continue;
+    const double d = acc.first / acc.second;
+    n += 1.0, sum += d, sum2 += d * d;
+  }
+  if (n < 2.0) return 0.0;
+  const double mean = sum / n, variance = std::max(0.0, (sum2 - sum * mean) / (n - 1.0));
+  if (variance <= 0.0) return mean > 0.0 ? std::numeric_limits<double>::infinity() : 0.0;
+  return mean / std::sqrt(variance / n);
+}
+
 double RelativePoseEstimator::score_at(const QueryPoints& query, const geometry::Pose2& pose) const {
   return fit_at(query.refine, pose).score;
 }
@@ -317,12 +349,28 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     if (apart && r.score > runner_up) runner_up = r.score, runner_up_pose = r.pose;
     refined.push_back(std::move(r));
   }
+  const bool paired = config_.ambiguity_min_t > 0.0;
+  result.distinct_t = std::numeric_limits<double>::infinity();
   for (const matching::BranchAndBoundResult& r : refined) {
     if (matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m, config_.runner_up_min_rotation_rad)) {
-      result.contenders.push_back({r.pose, best.score > 0.0 ? r.score / best.score : 1.0});
+      RelativePoseResult::Contender k;
+      k.pose = r.pose;
+      k.share = best.score > 0.0 ? r.score / best.score : 1.0;
+      if (paired) {
+        k.t = lead_t(refine_points, best.pose, r.pose);
+        k.competes = k.t < config_.ambiguity_min_t;
+        result.distinct_t = std::min(result.distinct_t, k.t);
+      } else {
+        k.competes = k.share > config_.max_ambiguity;
+      }
+      result.contenders.push_back(k);
     }
   }
   result.contenders_complete = static_cast<int>(coarse.candidates.size()) < config_.max_candidates;
+  if (!result.contenders_complete) result.distinct_t = 0.0;
+  const bool competing = !result.contenders_complete ||
+                         std::any_of(result.contenders.begin(), result.contenders.end(),
+                                     [](const RelativePoseResult::Contender& k) { return k.competes; });
   result.pose = best.pose;
   result.score = best.score;
   if (config_.polish_evaluations > 0) {
@@ -372,7 +420,15 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     result.verdict = MatchVerdict::kWeak;
     result.weak = WeakReason::kLowScore;
     result.reason = format("weak match: score %.3f below min_score %.3f", result.score, config_.min_score);
-  } else if (result.ambiguity > config_.max_ambiguity) {
+  } else if (paired && competing) {
+    result.verdict = MatchVerdict::kAmbiguous;
+    result.reason = result.contenders_complete
+                        ? format("ambiguous: a pose apart is told from the best by %.2f standard errors "
+                                 "(ambiguity_min_t %.2f; it scores %.3f of the best)",
+                                 result.distinct_t, config_.ambiguity_min_t, result.ambiguity)
+                        : format("ambiguous: more than %.0f poses apart score near the best (max_candidates %.0f)",
+                                 config_.max_candidates - 1, config_.max_candidates);
+  } else if (!paired && result.ambiguity > config_.max_ambiguity) {
     result.verdict = MatchVerdict::kAmbiguous;
     result.reason = format("ambiguous: a pose apart scores %.3f of the best or more (max_ambiguity %.3f)",
                            result.ambiguity, config_.max_ambiguity);

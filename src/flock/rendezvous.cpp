@@ -54,7 +54,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.check_keys(n, w,
                  {"window_translation_m", "window_rotation_rad", "coarsen", "levels", "search_point_spacing_m",
                   "search_max_range_m", "refine_window_m", "refine_window_rad", "refine_point_spacing_m", "polish_evaluations", "polish_sigma_rad", "polish_levels", "polish_max_turn_rad", "polish_seed", "min_score",
-                  "max_ambiguity", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
+                  "max_ambiguity", "ambiguity_min_t", "ambiguity_block_m", "coarse_share", "max_candidates", "runner_up_min_distance_m", "runner_up_min_rotation_rad", "min_points",
                   "unknown_score", "map_query_radius_m", "map_query_rays", "map_query_occupied",
                   "map_query_visible_only", "recent_scans", "recent_spacing_m", "recent_turn_rad", "score_observed_only", "min_observed_share",
                   "hypothesis_tolerance_m", "hypothesis_tolerance_rad", "range_tolerance_m", "range_speed_mps",
@@ -76,6 +76,8 @@ FlockConfig load_flock_config(const std::string& path) {
     r.get(n, "polish_seed", w, &p.polish_seed);
     p.min_score = r.in_range(n, "min_score", w, p.min_score, 0.0, 1.0);
     p.max_ambiguity = r.in_range(n, "max_ambiguity", w, p.max_ambiguity, 0.0, 1.0);
+    p.ambiguity_min_t = r.in_range(n, "ambiguity_min_t", w, p.ambiguity_min_t, 0.0, 100.0);
+    p.ambiguity_block_m = r.positive(n, "ambiguity_block_m", w, p.ambiguity_block_m);
     p.coarse_share = r.in_range(n, "coarse_share", w, p.coarse_share, 0.0, 1.0);
     r.get(n, "max_candidates", w, &p.max_candidates);
     p.runner_up_min_distance_m = r.positive(n, "runner_up_min_distance_m", w, p.runner_up_min_distance_m);
@@ -219,7 +221,7 @@ std::string settle_by_memory(const geometry::Pose2& peer_pose, const RelativePos
   std::vector<geometry::Pose2> now, competing;
   for (const RelativePoseResult::Contender& k : m.contenders) {
     now.push_back(k.pose * peer_pose.inverse());
-    if (k.share > c.max_ambiguity) competing.push_back(now.back());
+    if (k.competes) competing.push_back(now.back());
   }
   // A merge decided between the candidates of its day: after one, the
   // merged relation alone is what counts (the drift since stays within the

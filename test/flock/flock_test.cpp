@@ -319,6 +319,74 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   EXPECT_EQ(align_peer(map_a_, a_pose_, peer(), config, &off).verdict, AlignVerdict::kAmbiguous);
 }
 
+// relative_pose.ambiguity_min_t: a room that is its own mirror image (180°
+// about its centre) but for a partition standing out of one wall. Without
+// the partition the best pose and its mirror explain the scan alike: the
+// paired test finds no lead (ambiguous, as the ratio is). With it, most of
+// the walls still fit both poses — the ratio of their scores stays near 1
+// and calls the match ambiguous — but the blocks that differ, the
+// partition's, all favour the truth: the paired test accepts it.
+sim::World mirrored_room(bool partition) {
+  io::MapImage image;
+  image.width = 320;   // 16 x 10 m
+  image.height = 200;
+  image.resolution_m = 0.05;
+  image.pixels.assign(static_cast<std::size_t>(image.width) * image.height, 254);
+  const auto wall = [&](double x0, double y0, double x1, double y1) {
+    for (int row = 0; row < image.height; ++row) {
+      for (int col = 0; col < image.width; ++col) {
+        const double x = (col + 0.5) * 0.05, y = (image.height - row - 0.5) * 0.05;
+        if (x >= x0 && x <= x1 && y >= y0 && y <= y1) image.pixels[static_cast<std::size_t>(row) * image.width + col] = 0;
+      }
+    }
+  };
+  wall(1.0, 1.0, 15.0, 1.1);
+  wall(1.0, 8.9, 15.0, 9.0);
+  wall(1.0, 1.0, 1.1, 9.0);
+  wall(14.9, 1.0, 15.0, 9.0);
+  if (partition) wall(11.0, 6.8, 11.1, 9.0);  // 2.2 m out of the north wall, east of the centre
+  return sim::World(image);
+}
+
+TEST(PairedAmbiguity, ShareEvidenceDoesNotHideWhatTellsTwoPosesApart) {
+  sim::LidarConfig lidar;
+  lidar.beams = 541;
+  lidar.fov_rad = 1.5 * M_PI;
+  const Pose2 truth(9.0, 4.0, 0.9);  // facing the partition (north-east)
+  RelativePoseConfig ratio;
+  RelativePoseConfig paired = ratio;
+  paired.ambiguity_min_t = 2.0;
+  for (const bool partition : {false, true}) {
+    const sim::World world = mirrored_room(partition);
+    common::Random random(11);
+    TbmGrid map(0.05);
+    for (const Pose2& p : route({{3, 3, 0}, {13, 3, 0}, {13, 7, 0}, {3, 7, 0}, {3, 3, 0}}, 0.4)) {
+      map::add_scan(&map, flock_slam::testing::simulated_scan(world, lidar, p, &random), p, map::ScanUpdateConfig());
+    }
+    const geometry::LaserScan scan = flock_slam::testing::simulated_scan(world, lidar, truth, &random);
+    const Pose2 prior(truth.x() + 1.0, truth.y() - 0.5, truth.theta() + 0.5);
+    const RelativePoseResult by_ratio = RelativePoseEstimator(map, ratio).estimate(scan, prior);
+    const RelativePoseResult by_lead = RelativePoseEstimator(map, paired).estimate(scan, prior);
+    SCOPED_TRACE(partition ? "with the partition" : "a mirror image of itself");
+    // The mirror is found either way, and the ratio cannot tell it from the truth.
+    ASSERT_TRUE(by_ratio.contenders_complete);
+    const Pose2 mirror(16.0 - truth.x(), 10.0 - truth.y(), truth.theta() + M_PI);
+    EXPECT_TRUE(std::any_of(by_lead.contenders.begin(), by_lead.contenders.end(), [&](const auto& k) {
+      return std::hypot(k.pose.x() - mirror.x(), k.pose.y() - mirror.y()) < 0.2;
+    })) << "the mirror pose is a contender";
+    EXPECT_EQ(by_ratio.verdict, MatchVerdict::kAmbiguous) << by_ratio.reason;
+    if (!partition) {
+      EXPECT_EQ(by_lead.verdict, MatchVerdict::kAmbiguous) << by_lead.reason;
+      EXPECT_LT(by_lead.distinct_t, 1.0);
+    } else {
+      EXPECT_TRUE(by_lead.accepted) << by_lead.reason;
+      EXPECT_GE(by_lead.distinct_t, paired.ambiguity_min_t);
+      expect_near(truth, by_lead.pose, 0.05, 0.5);
+      EXPECT_GT(by_ratio.ambiguity, ratio.max_ambiguity);
+    }
+  }
+}
+
 // A proximity reading limits the search to the peer's bases at its
 // distance: at the true distance the ambiguous match above is found there
 // with every contender in the ring; at a distance 1.5 m off, whatever is
@@ -386,6 +454,7 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
   for (const char* bad : {"merge: {rule: max}\n", "relative_pose: {max_ambiguity: 2}\n", "relativ_pose: {}\n",
                                  "relative_pose: {hypothesis_tolerance_m: -1}\n", "relative_pose: {hypothesis_tolerance_rad: 4}\n",
                                  "relative_pose: {range_tolerance_m: -1}\n", "relative_pose: {range_max_age_s: 100}\n",
+                                 "relative_pose: {ambiguity_min_t: -1}\n", "relative_pose: {ambiguity_block_m: 0}\n",
                                  "conflicts: {min_cluster_matches: 1}\n", "places: {spacing_m: 0}\n",
                                  "places: {min_inliers: 2}\n", "places: {ratio: 1.5}\n", "places: {radius: 8}\n",
                                  "places: {radius_m: 60}\n", "places: {min_inliers: 120}\n",
@@ -732,27 +801,27 @@ TEST(LayerRelation, OnlyRivalsAlongOneLineAtTheSameHeadingMakeALine) {
   m.pose = Pose2(1.0, 2.0, 0.4);
   const auto rival = [&](double along, double dir, double turn, double share) {
     return RelativePoseResult::Contender{
-        Pose2(1.0 + along * std::cos(dir), 2.0 + along * std::sin(dir), 0.4 + turn), share};
+        Pose2(1.0 + along * std::cos(dir), 2.0 + along * std::sin(dir), 0.4 + turn), share, 0.0, share > 0.9};
   };
   m.contenders = {rival(0.8, 0.5, 0.01, 0.97), rival(-0.6, 0.52, -0.02, 0.95), rival(0.5, 2.0, 0.0, 0.5)};
   double line = 0.0;
-  ASSERT_TRUE(along_a_line(m, 0.9, 0.1, 0.17, &line));  // the third is below max_ambiguity: not a rival
+  ASSERT_TRUE(along_a_line(m, 0.1, 0.17, &line));  // the third does not compete (below max_ambiguity): not a rival
   EXPECT_NEAR(line, 0.51, 0.02);
   RelativePoseResult turned = m;
   turned.contenders[1] = rival(-0.6, 0.52, 0.3, 0.95);  // the corridor's far end seen turned: not a slide
-  EXPECT_FALSE(along_a_line(turned, 0.9, 0.1, 0.17, &line));
+  EXPECT_FALSE(along_a_line(turned, 0.1, 0.17, &line));
   RelativePoseResult corner = m;
   corner.contenders[1] = rival(0.7, 0.5 + M_PI / 2, 0.0, 0.95);  // two directions: a room, not a corridor
-  EXPECT_FALSE(along_a_line(corner, 0.9, 0.1, 0.17, &line));
+  EXPECT_FALSE(along_a_line(corner, 0.1, 0.17, &line));
   RelativePoseResult incomplete = m;
   incomplete.contenders_complete = false;
-  EXPECT_FALSE(along_a_line(incomplete, 0.9, 0.1, 0.17, &line));
+  EXPECT_FALSE(along_a_line(incomplete, 0.1, 0.17, &line));
   RelativePoseResult accepted = m;
   accepted.verdict = MatchVerdict::kAccepted;
-  EXPECT_FALSE(along_a_line(accepted, 0.9, 0.1, 0.17, &line));
+  EXPECT_FALSE(along_a_line(accepted, 0.1, 0.17, &line));
   RelativePoseResult weak = m;
   weak.verdict = MatchVerdict::kWeak;
-  EXPECT_FALSE(along_a_line(weak, 0.9, 0.1, 0.17, &line));
+  EXPECT_FALSE(along_a_line(weak, 0.1, 0.17, &line));
 }
 
 // merge.refine_local_m: two maps bent apart (the relation turns by 0.02 rad

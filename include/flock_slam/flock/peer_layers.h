@@ -59,11 +59,11 @@ struct RelationSample {
 };
 
 // Whether an ambiguous match is one along a line (a corridor): every pose
-// apart from the best that scores more than max_ambiguity of it has the
+// apart from the best that competes with it (Contender::competes) has the
 // best's heading (within max_turn_rad) and lies along one direction from it
 // (within max_spread_rad of their mean, either way along it), and the list
 // of such poses is complete. `line_rad`: that direction, in the match's map.
-bool along_a_line(const RelativePoseResult& match, double max_ambiguity, double max_turn_rad, double max_spread_rad,
+bool along_a_line(const RelativePoseResult& match, double max_turn_rad, double max_spread_rad,
                   double* line_rad);
 
 // The layer's map frame in this map that best puts the samples' layer

@@ -50,6 +50,16 @@ struct RelativePoseConfig {
   bool score_observed_only = false;
   double min_observed_share = 0.5;
   double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
+  // > 0: the ambiguity is judged on the evidence that tells two poses apart,
+  // not on their total scores. For the best and each pose apart, every
+  // refine point's occupancy at the one minus at the other, averaged over
+  // blocks of ambiguity_block_m of the query (a wall's neighbouring points
+  // are one observation); a pose apart competes unless the blocks' mean
+  // difference is at least ambiguity_min_t of its standard error (a one-
+  // sample t statistic: blocks both poses explain alike add nothing to it,
+  // where they dilute a ratio of scores). 0: the ratio max_ambiguity.
+  double ambiguity_min_t = 0.0;
+  double ambiguity_block_m = 0.5;
   double coarse_share = 0.8;    // poses apart above this share of the coarse best are refined as runner-ups
   int max_candidates = 8;       // ... at most this many; more: ambiguous
   double runner_up_min_distance_m = 0.5;  // what "clearly apart" means
@@ -168,12 +178,17 @@ struct RelativePoseResult {
   // reached max_candidates.
   struct Contender {
     geometry::Pose2 pose;
-    double share = 0.0;  // its score over the best's, as the ambiguity compares them
+    double share = 0.0;  // its score over the best's
+    double t = 0.0;      // with ambiguity_min_t > 0: the best's lead over it in standard errors (else 0)
+    bool competes = false;  // it makes the match ambiguous (share > max_ambiguity, or t < ambiguity_min_t)
   };
   std::vector<Contender> contenders;
   bool contenders_complete = true;
   int candidates = 0;            // refined runner-up candidates
   double ambiguity = 1.0;
+  // With ambiguity_min_t > 0: the least lead of the best over a pose apart,
+  // in standard errors (infinity when none is apart; 0 with an incomplete list).
+  double distinct_t = 0.0;
   int points = 0;
   bool ringed = false;  // searched only at a measured range (RangeRing)
   long nodes = 0;
@@ -213,6 +228,7 @@ class RelativePoseEstimator {
     double score = 0.0, observed_share = 0.0, observed_score = 0.0;
   };
   Fit fit_at(const matching::ScanPoints& points, const geometry::Pose2& pose) const;
+  double lead_t(const matching::ScanPoints& points, const geometry::Pose2& best, const geometry::Pose2& other) const;
   double build_ms_ = 0.0;
 };
 
