@@ -15,12 +15,14 @@
 // with a random heading; the estimator searches ±5 m, ±pi.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <numeric>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <sys/stat.h>
@@ -56,6 +58,8 @@ constexpr const char* kUsage =
     "                           [--coarsen N] [--levels N] [--search-range M] [--search-spacing M] [--refine-window M]\n"
     "                           [--recent-scans N (the query adds B's last N scans; 0: none)]\n"
     "                           [--observed-only yes|no] [--min-observed-share S] [--max-candidates N]\n"
+    "                           [--ambiguity-min-t T (0: the ratio --max-ambiguity)] [--ambiguity-block M]\n"
+    "                           [--answers final|step|relations (the Freiburg positives' answers, final by default; see the code)]\n"
     "  prints per seed: recovered share (accepted, <= 0.10 m and 1 deg), false acceptances, median time\n";
 
 using Grid = map::GridMap<map::TbmCell>;
@@ -229,25 +233,63 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
   return run;
 }
 
-Source freiburg_source(const std::string& name, const std::string& bag, const slam::SlamConfig& config) {
+// Where a Freiburg positive's answer comes from (--answers):
+//  final (the default): A's map, B's map and pose, and B's answer at a
+//             revisit within 1 m of A's poses, all at the run's last
+//             optimisation: one frame, so the two halves agree where the run
+//             closed its loops (a little optimistic: A's half is straightened
+//             by loops B's half closed);
+//  step:      the same at the poses the steps returned, as this bench had it
+//             until issue 19's twelfth step: a loop closed after the first half
+//             re-renders the live map but not A's, and B's answer there can be
+//             metres off A's map (aces: 42 of 150 positives "accepted but
+//             wrong" 0.43 m off, scoring 0.63 where the answer scores 0.33);
+//  relations: final poses, and B's answer from the log's reference relations
+//             (A's pose at t1 composed with the relation to a second-half t2):
+//             it carries the run's relative error between t1 and the scans
+//             that drew A's map around t2, about the 0.10 m criterion itself
+//             (fr079: median 0.12 m), so it is kept for inspection only.
+std::string g_answers = "final";
+
+struct Relation {
+  std::int64_t t1_ns, t2_ns;
+  Pose2 delta;  // the robot at t2 in its pose at t1
+};
+
+std::vector<Relation> read_relations(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path + " (--answers relations needs it)");
+  std::vector<Relation> out;
+  for (std::string line; std::getline(in, line);) {
+    std::istringstream fields(line);
+    double t1, t2, x, y, z, roll, pitch, yaw;
+    if (!(fields >> t1 >> t2 >> x >> y >> z >> roll >> pitch >> yaw)) continue;
+    out.push_back({std::llround(t1 * 1e9), std::llround(t2 * 1e9), Pose2(x, y, yaw)});
+  }
+  return out;
+}
+
+Source freiburg_source(const std::string& name, const std::string& bag, const std::string& relations_file,
+                       const slam::SlamConfig& config) {
   std::fprintf(stderr, "bench_relpose: %s: SLAM over the log ...\n", name.c_str());
   Source source;
   source.runs.push_back(std::make_unique<Run>(run_slam(bag, ros_bridge::BagReaderOptions(), config)));
   const Run& run = *source.runs.back();
+  const std::vector<Pose2>& poses = g_answers == "step" ? run.poses : run.final_poses;
   source.name = name;
   source.map = std::make_unique<map::GridMap<map::TbmCell>>(config.cell_size_m);
   const std::size_t half = run.records.size() / 2;
   Visited visited;
   for (std::size_t i = 0; i < half; ++i) {
-    map::add_scan(source.map.get(), run.records[i].scan, run.poses[i], config.map_update);
-    source.map_poses.push_back(run.poses[i]);
-    visited.add(run.poses[i]);
+    map::add_scan(source.map.get(), run.records[i].scan, poses[i], config.map_update);
+    source.map_poses.push_back(poses[i]);
+    visited.add(poses[i]);
   }
   // Agent B: the second half, its map from all of it (B's map at a meeting
   // would hold only its past: a little optimistic).
   source.own_maps.push_back(std::make_unique<Grid>(config.cell_size_m));
   for (std::size_t i = half; i < run.records.size(); ++i) {
-    map::add_scan(source.own_maps.back().get(), run.records[i].scan, run.poses[i], config.map_update);
+    map::add_scan(source.own_maps.back().get(), run.records[i].scan, poses[i], config.map_update);
   }
   source.final_a = std::make_unique<Grid>(config.cell_size_m);
   source.final_b = std::make_unique<Grid>(config.cell_size_m);
@@ -255,15 +297,40 @@ Source freiburg_source(const std::string& name, const std::string& bag, const sl
     map::add_scan(i < half ? source.final_a.get() : source.final_b.get(), run.records[i].scan, run.final_poses[i],
                   config.map_update);
   }
-  for (std::size_t i = half; i < run.records.size(); ++i) {
-    const Pose2& p = run.poses[i];
-    const Query query{run.records[i].scan, source.own_maps.back().get(), p, p, &run, i, half};
-    source.queries.push_back(query);
-    const bool near = visited.near(p, 1.0);
-    if (near && overlap(*source.map, run.records[i].scan, p) >= 0.5) source.positives.push_back(query);
+  // With reference relations: each second-half scan's answer, from the
+  // first relation that ties it to a first-half scan.
+  std::map<std::int64_t, std::size_t> index_of;
+  for (std::size_t i = 0; i < run.records.size(); ++i) index_of[run.records[i].scan.stamp_ns] = i;
+  const auto record_at = [&](std::int64_t stamp_ns) -> std::optional<std::size_t> {
+    auto it = index_of.lower_bound(stamp_ns - 1000000);  // the file's stamps: microseconds in decimal
+    if (it == index_of.end() || it->first > stamp_ns + 1000000) return std::nullopt;
+    return it->second;
+  };
+  std::map<std::size_t, Pose2> answers;
+  if (g_answers == "relations") {
+    for (const Relation& r : read_relations(relations_file)) {
+      const std::optional<std::size_t> i1 = record_at(r.t1_ns), i2 = record_at(r.t2_ns);
+      if (!i1 || !i2 || (*i1 < half) == (*i2 < half)) continue;
+      if (*i1 < half) answers.emplace(*i2, poses[*i1] * r.delta);
+      else answers.emplace(*i1, poses[*i2] * r.delta.inverse());
+    }
   }
-  std::fprintf(stderr, "bench_relpose: %s: %zu scans, %zu revisit candidates\n", name.c_str(), run.records.size(),
-               source.positives.size());
+  for (std::size_t i = half; i < run.records.size(); ++i) {
+    const Pose2& p = poses[i];
+    Query query{run.records[i].scan, source.own_maps.back().get(), p, p, &run, i, half};
+    if (g_answers == "relations") {
+      const auto a = answers.find(i);
+      source.queries.push_back(query);
+      if (a == answers.end()) continue;
+      query.truth = a->second;
+    } else {
+      source.queries.push_back(query);
+    }
+    const bool near = visited.near(query.truth, 1.0);
+    if (near && overlap(*source.map, run.records[i].scan, query.truth) >= 0.5) source.positives.push_back(query);
+  }
+  std::fprintf(stderr, "bench_relpose: %s: %zu scans, %zu revisit candidates (answers: %s)\n", name.c_str(),
+               run.records.size(), source.positives.size(), g_answers.c_str());
   return source;
 }
 
@@ -355,8 +422,12 @@ int main(int argc, char** argv) {
                                            "negatives-per-map", "config", "out", "min-score",
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
                                            "conflict-boxes", "merge-cost", "coarsen", "levels",
-                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates"});
+                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates", "ambiguity-min-t", "ambiguity-block", "answers"});
     g_cache = cli.get("cache", "");
+    g_answers = cli.get("answers", "final");
+    if (g_answers != "step" && g_answers != "final" && g_answers != "relations") {
+      throw std::invalid_argument("--answers must be step, final or relations, not " + g_answers);
+    }
     const int conflict_boxes = static_cast<int>(cli.get_int("conflict-boxes", 10));
     const bool merge_cost = cli.get("merge-cost", "yes") == "yes";
     if (!g_cache.empty()) io::make_dirs(g_cache);
@@ -389,7 +460,7 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "bench_relpose: %s absent: that log is left out\n", bag.c_str());
         continue;
       }
-      sources.push_back(freiburg_source(name, bag, config));
+      sources.push_back(freiburg_source(name, bag, datasets + "/freiburg/" + name + ".relations", config));
     }
     if (cli.get("sim", "yes") == "yes") {
       sources.push_back(sim_source(root, "sim_two", {"robot1", "robot2"}, config));
@@ -410,6 +481,8 @@ int main(int argc, char** argv) {
     relpose.score_observed_only = cli.get("observed-only", relpose.score_observed_only ? "yes" : "no") == "yes";
     relpose.min_observed_share = cli.get_double("min-observed-share", relpose.min_observed_share);
     relpose.max_candidates = static_cast<int>(cli.get_int("max-candidates", relpose.max_candidates));
+    relpose.ambiguity_min_t = cli.get_double("ambiguity-min-t", relpose.ambiguity_min_t);
+    relpose.ambiguity_block_m = cli.get_double("ambiguity-block", relpose.ambiguity_block_m);
     flock::validate(relpose);
     std::vector<std::unique_ptr<flock::RelativePoseEstimator>> estimators;
     for (const Source& s : sources) {
@@ -422,7 +495,7 @@ int main(int argc, char** argv) {
     if (!out.empty()) {
       io::make_dirs(out);
       csv.open(out + "/cases.csv");
-      csv << "seed,kind,map,query,accepted,reason,trans_err_m,rot_err_deg,score,ambiguity,ms,truth_score,points,runner_up_dx,runner_up_dy,runner_up_dth\n";
+      csv << "seed,kind,map,query,accepted,reason,trans_err_m,rot_err_deg,score,ambiguity,ms,truth_score,points,runner_up_dx,runner_up_dy,runner_up_dth,distinct_t,stamp_ns\n";
     }
     std::vector<double> recovered_share, false_share, medians;
     for (std::uint64_t seed : seeds) {
@@ -450,7 +523,7 @@ int main(int argc, char** argv) {
                 << "\"," << error.translation_norm() << "," << std::abs(error.theta()) * 180 / M_PI << "," << r.score
                 << "," << r.ambiguity << "," << r.cpu_ms << "," << truth_score << "," << query.search.size() << ","
                 << r.pose.between(r.runner_up).x() << "," << r.pose.between(r.runner_up).y() << ","
-                << r.pose.between(r.runner_up).theta() << "\n";
+                << r.pose.between(r.runner_up).theta() << "," << r.distinct_t << "," << q.scan.stamp_ns << "\n";
           }
         }
         for (int k = 0; k < negatives_per_map; ++k) {
@@ -469,7 +542,7 @@ int main(int argc, char** argv) {
           ms.push_back(r.cpu_ms);
           if (csv) {
             csv << seed << ",negative," << source.name << "," << from.name << "," << r.accepted << ",\"" << r.reason
-                << "\",,," << r.score << "," << r.ambiguity << "," << r.cpu_ms << ",,,,,\n";
+                << "\",,," << r.score << "," << r.ambiguity << "," << r.cpu_ms << ",,,,,," << r.distinct_t << "," << q.scan.stamp_ns << "\n";
           }
         }
       }
