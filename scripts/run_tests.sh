@@ -25,6 +25,7 @@ echo "== GoogleTest and rostest (catkin run_tests); full log: $log"
 # cores beside a CPU-heavy gtest fall behind the bag.
 (cd "$ws" && catkin_make run_tests -j1) >"$log" 2>&1
 build_status=$?
+echo "(catkin run_tests: ${SECONDS} s)"; phase_start=$SECONDS
 # Each gtest binary's own summary, and any failure it names.
 grep -E '^\[==========\] .* ran\.|^\[  (PASSED|FAILED|SKIPPED) +\]|: Failure$|rostest|^ERROR|error:' "$log" | grep -v '^-- ' || true
 if [[ $build_status -ne 0 ]]; then
@@ -33,13 +34,15 @@ if [[ $build_status -ne 0 ]]; then
 fi
 
 echo "== Python tests (pytest)"
-/usr/bin/python3 -m pytest "$root/test/python" -q -p no:cacheprovider \
+/usr/bin/python3 -m pytest "$root/test/python" -q -p no:cacheprovider --durations=8 \
   --junitxml="$results/flock_slam/pytest-python.xml"
 pytest_status=$?
+echo "(pytest: $((SECONDS - phase_start)) s)"; phase_start=$SECONDS
 
 echo "== The ROS-free core's unit tests cross-built for aarch64, under qemu-user (make test-arm64)"
 FLOCK_ARM64_RESULTS="$results/flock_slam" "$root/scripts/test_arm64.sh"
 arm64_status=$?
+echo "(test-arm64: $((SECONDS - phase_start)) s)"
 
 echo "== Results"
 catkin_test_results "$results"
