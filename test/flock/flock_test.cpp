@@ -121,7 +121,7 @@ TEST_F(TwoAgents, RelativePoseFromFarPriorsAnyHeading) {
     const RelativePoseResult r = estimator.estimate(query, prior);
     EXPECT_TRUE(r.accepted) << r.reason;
     expect_near(b_world_, r.pose, 0.10, 1.0);
-    EXPECT_LT(r.ambiguity, config.max_ambiguity);
+    for (const RelativePoseResult::Contender& k : r.contenders) EXPECT_FALSE(k.competes) << k.share << " " << k.t;
   }
 }
 
@@ -259,6 +259,7 @@ TEST_F(TwoAgents, BadPeerDataIsRejectedWithAReason) {
 // best pose alone agrees with it.
 TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) {
   FlockConfig config;
+  config.relative_pose.ambiguity_min_t = 0.0;  // the ratio's ambiguity, made strict: rivals to tell apart
   config.relative_pose.max_ambiguity = 0.7;
   config.relative_pose.coarse_share = 0.7;
   config.relative_pose.max_candidates = 100;
@@ -283,7 +284,7 @@ TEST_F(TwoAgents, AnAmbiguousMatchIsTakenWhenOnlyItsBestAgreesWithTheLastMerge) 
   // The last merge put the peer where a rival of the best does: that rival's.
   const Pose2 peer_pose = peer().pose;
   const auto rival = std::find_if(alone.match.contenders.begin(), alone.match.contenders.end(),
-                                  [&](const auto& k) { return k.share > config.relative_pose.max_ambiguity; });
+                                  [&](const auto& k) { return k.competes; });
   ASSERT_NE(rival, alone.match.contenders.end());
   PeerHypotheses merged_at_rival;
   merged_at_rival.merged = rival->pose * peer_pose.inverse();
@@ -354,6 +355,7 @@ TEST(PairedAmbiguity, ShareEvidenceDoesNotHideWhatTellsTwoPosesApart) {
   lidar.fov_rad = 1.5 * M_PI;
   const Pose2 truth(9.0, 4.0, 0.9);  // facing the partition (north-east)
   RelativePoseConfig ratio;
+  ratio.ambiguity_min_t = 0.0;
   RelativePoseConfig paired = ratio;
   paired.ambiguity_min_t = 2.0;
   for (const bool partition : {false, true}) {
@@ -393,6 +395,7 @@ TEST(PairedAmbiguity, ShareEvidenceDoesNotHideWhatTellsTwoPosesApart) {
 // found is in that ring, not at the truth.
 TEST_F(TwoAgents, AMeasuredRangeLimitsTheSearchToItsRing) {
   FlockConfig config;
+  config.relative_pose.ambiguity_min_t = 0.0;  // the ratio's ambiguity, made strict: rivals to tell apart
   config.relative_pose.max_ambiguity = 0.7;
   config.relative_pose.coarse_share = 0.7;
   config.relative_pose.max_candidates = 100;
