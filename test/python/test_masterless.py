@@ -5,9 +5,10 @@ flock_dds_link, DDS on loopback (scripts/flock_masters). robot2 is killed
 restarted 5 s later from its autosaved map. Every pair must merge, the two
 others must keep mapping through the fault, robot2 must resume from exactly
 its last saved map and merge again, nothing may be rejected on the links,
-and every map file left behind must be whole. The bags play at half speed
-(--rate 0.5), so that a machine twice as slow as this one keeps up: about
-three and a half minutes."""
+and every map file left behind must be whole. The bag plays at its own
+speed, as in test_netns and test_secure_flock (the three robots take about
+0.6 of a core here; at half speed this test took 3.5 minutes of the suite's
+budget for nothing they do not check): about two minutes."""
 import json
 import os
 import re
@@ -30,7 +31,7 @@ def run(tmp_path_factory):
         pytest.skip("the workspace is not sourced (scripts/run_tests.sh does it)")
     out = tmp_path_factory.mktemp("masters")
     proc = subprocess.run([os.path.join(ROOT, "scripts", "flock_masters"), "--bag", BAG, "--agents", "3",
-                           "--seed", "1", "--kill", "robot2@exchange", "--restart-after", "5", "--rate", "0.5",
+                           "--seed", "1", "--kill", "robot2@exchange", "--restart-after", "5", "--rate", "1",
                            "--out", str(out)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stdout + proc.stderr
