@@ -238,7 +238,8 @@ Run run_slam(const std::string& bag, const ros_bridge::BagReaderOptions& options
 //             revisit within 1 m of A's poses, all at the run's last
 //             optimisation: one frame, so the two halves agree where the run
 //             closed its loops (a little optimistic: A's half is straightened
-//             by loops B's half closed);
+//             by loops B's half closed; B's recent scans, with --recent-scans,
+//             keep their step poses: only their relative geometry is used);
 //  step:      the same at the poses the steps returned, as this bench had it
 //             until issue 19's twelfth step: a loop closed after the first half
 //             re-renders the live map but not A's, and B's answer there can be

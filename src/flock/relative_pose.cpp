@@ -350,7 +350,8 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     refined.push_back(std::move(r));
   }
   const bool paired = config_.ambiguity_min_t > 0.0;
-  result.distinct_t = std::numeric_limits<double>::infinity();
+  result.distinct_t = paired ? std::numeric_limits<double>::infinity() : 0.0;
+  double least_lead_share = 0.0;  // the share of the contender the best leads least
   for (const matching::BranchAndBoundResult& r : refined) {
     if (matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m, config_.runner_up_min_rotation_rad)) {
       RelativePoseResult::Contender k;
@@ -359,7 +360,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
       if (paired) {
         k.t = lead_t(refine_points, best.pose, r.pose);
         k.competes = k.t < config_.ambiguity_min_t;
-        result.distinct_t = std::min(result.distinct_t, k.t);
+        if (k.t < result.distinct_t) result.distinct_t = k.t, least_lead_share = k.share;
       } else {
         k.competes = k.share > config_.max_ambiguity;
       }
@@ -367,7 +368,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     }
   }
   result.contenders_complete = static_cast<int>(coarse.candidates.size()) < config_.max_candidates;
-  if (!result.contenders_complete) result.distinct_t = 0.0;
+  if (paired && !result.contenders_complete) result.distinct_t = 0.0;
   const bool competing = !result.contenders_complete ||
                          std::any_of(result.contenders.begin(), result.contenders.end(),
                                      [](const RelativePoseResult::Contender& k) { return k.competes; });
@@ -425,7 +426,7 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
     result.reason = result.contenders_complete
                         ? format("ambiguous: a pose apart is told from the best by %.2f standard errors "
                                  "(ambiguity_min_t %.2f; it scores %.3f of the best)",
-                                 result.distinct_t, config_.ambiguity_min_t, result.ambiguity)
+                                 result.distinct_t, config_.ambiguity_min_t, least_lead_share)
                         : format("ambiguous: more than %.0f poses apart score near the best (max_candidates %.0f)",
                                  config_.max_candidates - 1, config_.max_candidates);
   } else if (!paired && result.ambiguity > config_.max_ambiguity) {

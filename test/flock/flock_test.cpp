@@ -362,7 +362,7 @@ TEST(PairedAmbiguity, ShareEvidenceDoesNotHideWhatTellsTwoPosesApart) {
     const sim::World world = mirrored_room(partition);
     common::Random random(11);
     TbmGrid map(0.05);
-    for (const Pose2& p : route({{3, 3, 0}, {13, 3, 0}, {13, 7, 0}, {3, 7, 0}, {3, 3, 0}}, 0.4)) {
+    for (const Pose2& p : route({{3, 3.5, 0}, {13, 3.5, 0}, {13, 6.5, 0}, {3, 6.5, 0}, {3, 3.5, 0}}, 0.4)) {
       map::add_scan(&map, flock_slam::testing::simulated_scan(world, lidar, p, &random), p, map::ScanUpdateConfig());
     }
     const geometry::LaserScan scan = flock_slam::testing::simulated_scan(world, lidar, truth, &random);
@@ -370,16 +370,21 @@ TEST(PairedAmbiguity, ShareEvidenceDoesNotHideWhatTellsTwoPosesApart) {
     const RelativePoseResult by_ratio = RelativePoseEstimator(map, ratio).estimate(scan, prior);
     const RelativePoseResult by_lead = RelativePoseEstimator(map, paired).estimate(scan, prior);
     SCOPED_TRACE(partition ? "with the partition" : "a mirror image of itself");
-    // The mirror is found either way, and the ratio cannot tell it from the truth.
+    // The truth and its mirror are both found (either may come out best in
+    // the room without the partition), and the ratio cannot tell them apart.
     ASSERT_TRUE(by_ratio.contenders_complete);
     const Pose2 mirror(16.0 - truth.x(), 10.0 - truth.y(), truth.theta() + M_PI);
-    EXPECT_TRUE(std::any_of(by_lead.contenders.begin(), by_lead.contenders.end(), [&](const auto& k) {
-      return std::hypot(k.pose.x() - mirror.x(), k.pose.y() - mirror.y()) < 0.2;
-    })) << "the mirror pose is a contender";
+    const auto found = [&](const Pose2& where) {
+      return std::hypot(by_lead.pose.x() - where.x(), by_lead.pose.y() - where.y()) < 0.2 ||
+             std::any_of(by_lead.contenders.begin(), by_lead.contenders.end(), [&](const auto& k) {
+               return std::hypot(k.pose.x() - where.x(), k.pose.y() - where.y()) < 0.2;
+             });
+    };
+    EXPECT_TRUE(found(truth) && found(mirror)) << "the truth and its mirror are the best and a contender";
     EXPECT_EQ(by_ratio.verdict, MatchVerdict::kAmbiguous) << by_ratio.reason;
     if (!partition) {
       EXPECT_EQ(by_lead.verdict, MatchVerdict::kAmbiguous) << by_lead.reason;
-      EXPECT_LT(by_lead.distinct_t, 1.0);
+      EXPECT_LT(by_lead.distinct_t, paired.ambiguity_min_t);  // no lead beyond chance's (about 1 here)
     } else {
       EXPECT_TRUE(by_lead.accepted) << by_lead.reason;
       EXPECT_GE(by_lead.distinct_t, paired.ambiguity_min_t);

@@ -56,8 +56,11 @@ struct RelativePoseConfig {
   // blocks of ambiguity_block_m of the query (a wall's neighbouring points
   // are one observation); a pose apart competes unless the blocks' mean
   // difference is at least ambiguity_min_t of its standard error (a one-
-  // sample t statistic: blocks both poses explain alike add nothing to it,
-  // where they dilute a ratio of scores). 0: the ratio max_ambiguity.
+  // sample t statistic). With many blocks both poses explain alike it tends
+  // to sum(d) / sqrt(sum(d^2)) over the blocks that differ, at most the
+  // square root of their number: it counts the blocks that tell the two
+  // apart (t 2: about four of them all one way), where shared walls dilute
+  // a ratio of total scores. 0: the ratio max_ambiguity.
   double ambiguity_min_t = 0.0;
   double ambiguity_block_m = 0.5;
   double coarse_share = 0.8;    // poses apart above this share of the coarse best are refined as runner-ups
@@ -187,7 +190,8 @@ struct RelativePoseResult {
   int candidates = 0;            // refined runner-up candidates
   double ambiguity = 1.0;
   // With ambiguity_min_t > 0: the least lead of the best over a pose apart,
-  // in standard errors (infinity when none is apart; 0 with an incomplete list).
+  // in standard errors (infinity when none is apart; 0 with an incomplete
+  // list). 0 with the ratio.
   double distinct_t = 0.0;
   int points = 0;
   bool ringed = false;  // searched only at a measured range (RangeRing)
