@@ -258,23 +258,43 @@ RelativePoseEstimator::Fit RelativePoseEstimator::fit_at(const matching::ScanPoi
   return fit;
 }
 
-double RelativePoseEstimator::lead_t(const matching::ScanPoints& points, const geometry::Pose2& best,
-                                     const geometry::Pose2& other) const {
-  // Blocks of the query (its own frame): each the weighted mean of its
-  // points' occupancy at `best` minus at `other`.
+RelativePoseEstimator::PairedBase RelativePoseEstimator::paired_base(const matching::ScanPoints& points,
+                                                                    const geometry::Pose2& best) const {
+  // Blocks of the query (its own frame), numbered in the order of their keys.
   const double inv = 1.0 / fine_->cell_size_m(), block = 1.0 / config_.ambiguity_block_m;
-  std::map<std::pair<long, long>, std::pair<double, double>> blocks;  // sum of w * difference, sum of w
+  PairedBase base;
+  base.best.resize(points.size());
+  base.block.resize(points.size());
+  std::map<std::pair<long, long>, std::size_t> keys;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const geometry::Point2& q = points.points[i];
-    const geometry::Point2 a = best * q, b = other * q;
-    const double sa = fine_->at(0, static_cast<int>(std::floor(a.x * inv)), static_cast<int>(std::floor(a.y * inv)));
+    const geometry::Point2 a = best * q;
+    base.best[i] = fine_->at(0, static_cast<int>(std::floor(a.x * inv)), static_cast<int>(std::floor(a.y * inv)));
+    keys.emplace(std::make_pair(static_cast<long>(std::floor(q.x * block)), static_cast<long>(std::floor(q.y * block))), 0);
+  }
+  for (auto& [key, index] : keys) index = base.blocks++;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const geometry::Point2& q = points.points[i];
+    base.block[i] = keys.at({static_cast<long>(std::floor(q.x * block)), static_cast<long>(std::floor(q.y * block))});
+  }
+  return base;
+}
+
+double RelativePoseEstimator::lead_t(const matching::ScanPoints& points, const PairedBase& base,
+                                     const geometry::Pose2& other) const {
+  // Each block: the weighted mean of its points' occupancy at the best pose
+  // minus at `other`.
+  const double inv = 1.0 / fine_->cell_size_m();
+  std::vector<std::pair<double, double>> blocks(base.blocks, {0.0, 0.0});  // sum of w * difference, sum of w
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const geometry::Point2 b = other * points.points[i];
     const double sb = fine_->at(0, static_cast<int>(std::floor(b.x * inv)), static_cast<int>(std::floor(b.y * inv)));
-    auto& acc = blocks[{static_cast<long>(std::floor(q.x * block)), static_cast<long>(std::floor(q.y * block))}];
-    acc.first += points.weights[i] * (sa - sb);
+    auto& acc = blocks[base.block[i]];
+    acc.first += points.weights[i] * (base.best[i] - sb);
     acc.second += points.weights[i];
   }
   double n = 0.0, sum = 0.0, sum2 = 0.0;
-  for (const auto& [key, acc] : blocks) {
+  for (const auto& acc : blocks) {
     if (acc.second <= 0.0) continue;
     const double d = acc.first / acc.second;
     n += 1.0, sum += d, sum2 += d * d;
@@ -352,13 +372,14 @@ RelativePoseResult RelativePoseEstimator::estimate(const QueryPoints& query, con
   const bool paired = config_.ambiguity_min_t > 0.0;
   result.distinct_t = paired ? std::numeric_limits<double>::infinity() : 0.0;
   double least_lead_share = 0.0;  // the share of the contender the best leads least
+  const PairedBase base = paired ? paired_base(refine_points, best.pose) : PairedBase();
   for (const matching::BranchAndBoundResult& r : refined) {
     if (matching::poses_apart(r.pose, best.pose, config_.runner_up_min_distance_m, config_.runner_up_min_rotation_rad)) {
       RelativePoseResult::Contender k;
       k.pose = r.pose;
       k.share = best.score > 0.0 ? r.score / best.score : 1.0;
       if (paired) {
-        k.t = lead_t(refine_points, best.pose, r.pose);
+        k.t = lead_t(refine_points, base, r.pose);
         k.competes = k.t < config_.ambiguity_min_t;
         if (k.t < result.distinct_t) result.distinct_t = k.t, least_lead_share = k.share;
       } else {

@@ -232,7 +232,15 @@ class RelativePoseEstimator {
     double score = 0.0, observed_share = 0.0, observed_score = 0.0;
   };
   Fit fit_at(const matching::ScanPoints& points, const geometry::Pose2& pose) const;
-  double lead_t(const matching::ScanPoints& points, const geometry::Pose2& best, const geometry::Pose2& other) const;
+  // The paired test's view of the best pose, taken once a match: each refine
+  // point's occupancy at the best pose and its block of the query.
+  struct PairedBase {
+    std::vector<double> best;
+    std::vector<std::size_t> block;  // blocks numbered in the order of their keys
+    std::size_t blocks = 0;
+  };
+  PairedBase paired_base(const matching::ScanPoints& points, const geometry::Pose2& best) const;
+  double lead_t(const matching::ScanPoints& points, const PairedBase& base, const geometry::Pose2& other) const;
   double build_ms_ = 0.0;
 };
 
