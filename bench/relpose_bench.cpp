@@ -59,6 +59,7 @@ constexpr const char* kUsage =
     "                           [--recent-scans N (the query adds B's last N scans; 0: none)]\n"
     "                           [--observed-only yes|no] [--min-observed-share S] [--max-candidates N]\n"
     "                           [--ambiguity-min-t T (0: the ratio --max-ambiguity)] [--ambiguity-block M]\n"
+    "                           [--conflict-seed-walls N (0: ORB clusters only)] [--conflict-seed-explained F]\n"
     "                           [--answers final|step|relations (the Freiburg positives' answers, final by default; see the code)]\n"
     "  prints per seed: recovered share (accepted, <= 0.10 m and 1 deg), false acceptances, median time\n";
 
@@ -423,7 +424,8 @@ int main(int argc, char** argv) {
                                            "negatives-per-map", "config", "out", "min-score",
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
                                            "conflict-boxes", "merge-cost", "coarsen", "levels",
-                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates", "ambiguity-min-t", "ambiguity-block", "answers"});
+                                           "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates", "ambiguity-min-t", "ambiguity-block", "answers",
+                                           "conflict-seed-walls", "conflict-seed-explained"});
     g_cache = cli.get("cache", "");
     g_answers = cli.get("answers", "final");
     if (g_answers != "step" && g_answers != "final" && g_answers != "relations") {
@@ -572,7 +574,11 @@ int main(int argc, char** argv) {
       // and agree where the run is right; then a box of B's is displaced
       // 0.5-1.0 m, as a wrong match would leave it.
       std::vector<double> iou_means, detected_shares, clean_flags, excluded_shares;
-      const flock::ConflictConfig cc;
+      flock::ConflictConfig cc;
+      cc.seed_min_walls = static_cast<int>(cli.get_int("conflict-seed-walls", cc.seed_min_walls));
+      cc.seed_explained = cli.get_double("conflict-seed-explained", cc.seed_explained);
+      flock::validate(cc);
+      int seeded = 0, searched = 0;
       for (std::uint64_t seed : seeds) {
         common::Random random(seed * 7919);
         double iou_sum = 0.0, clean_sum = 0.0, excluded_sum = 0.0;
@@ -626,6 +632,8 @@ int main(int argc, char** argv) {
               for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x + sx, y + sy) = b.at(x, y);
             }
             const flock::ConflictReport report = flock::detect_conflicts(a, wrong, cc);
+            seeded += report.seeded_regions;
+            searched += report.seeds;
             const flock::CellRegions flagged = report.cells();
             flock::CellRegions truth;
             truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};
@@ -654,7 +662,7 @@ int main(int argc, char** argv) {
             excluded_sum += known ? static_cast<double>(left_out) / known : 0.0;
             if (csv) {
               csv << seed << ",conflict," << source.name << ",," << (iou >= 0.5) << ",\"" << report.regions.size()
-                  << " regions, offset " << length << " m\"," << iou << ",,,," << report.cpu_ms << ",,\n";
+                  << " regions (" << report.seeded_regions << " from contradicting walls), offset " << length << " m\"," << iou << ",,,," << report.cpu_ms << ",,\n";
             }
           }
         }
@@ -671,6 +679,9 @@ int main(int argc, char** argv) {
       std::printf("conflicts over %zu seeds: IoU %s, IoU >= 0.5 in %s %%, left out %s %%, clean flagged %s %%\n",
                   seeds.size(), mean_std(iou_means).c_str(), mean_std(detected_shares).c_str(),
                   mean_std(excluded_shares).c_str(), mean_std(clean_flags).c_str());
+      if (cc.seed_min_walls > 0) {
+        std::printf("conflicts: %d blocks of contradicting walls searched, %d regions found that way\n", searched, seeded);
+      }
     }
     if (merge_cost) {
       // The cost of one merge of the largest Freiburg map with its other half.

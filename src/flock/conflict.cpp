@@ -121,6 +121,108 @@ bool grow_region(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& confi
   return true;
 }
 
+
+// Where ORB finds no cluster: blocks whose walls in b contradict a are
+// searched for the offset that explains them (see ConflictConfig). Cells
+// are tested on bitmaps over `bounds`, dilated once: a's walls within one
+// cell (the reach grow_region's "moved" uses), within the tolerance (its
+// "in place"), and b's walls within one cell.
+void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bounds, const ConflictConfig& config,
+                  ConflictReport* report) {
+  const double cell = a.cell_size_m();
+  const int width = bounds.width(), height = bounds.height();
+  cv::Mat a_wall(height, width, CV_8UC1, cv::Scalar(0)), b_wall = a_wall.clone(), a_known = a_wall.clone();
+  for (int y = bounds.min_y; y <= bounds.max_y; ++y) {
+    unsigned char* ra = a_wall.ptr<unsigned char>(y - bounds.min_y);
+    unsigned char* rb = b_wall.ptr<unsigned char>(y - bounds.min_y);
+    unsigned char* rk = a_known.ptr<unsigned char>(y - bounds.min_y);
+    for (int x = bounds.min_x; x <= bounds.max_x; ++x) {
+      const map::TbmCell& ca = a.at(x, y);
+      ra[x - bounds.min_x] = ca.probability() > config.occupied;
+      rk[x - bounds.min_x] = ca.known();
+      rb[x - bounds.min_x] = b.at(x, y).probability() > config.occupied;
+    }
+  }
+  const int tolerance = std::max(1, static_cast<int>(std::ceil(config.consistent_tolerance_m / cell - 1e-9)));
+  cv::Mat a_near, a_in_place, b_near;
+  cv::dilate(a_wall, a_near, cv::Mat::ones(3, 3, CV_8UC1));
+  cv::dilate(a_wall, a_in_place, cv::Mat::ones(2 * tolerance + 1, 2 * tolerance + 1, CV_8UC1));
+  cv::dilate(b_wall, b_near, cv::Mat::ones(3, 3, CV_8UC1));
+  // "Moved there": a wall of a within a cell, and no wall of b (the content
+  // a holds there is what b misses). A door closed in b slides along its own
+  // wall onto a's, but b holds that wall too: not a move.
+  const cv::Mat target = a_near.mul(1 - b_near);  // 0 / 1
+  const auto contradicts = [&](int u, int v) {
+    return b_wall.at<unsigned char>(v, u) && a_known.at<unsigned char>(v, u) && !a_in_place.at<unsigned char>(v, u);
+  };
+  const int block = std::max(1, static_cast<int>(std::lround((config.block_m > 0.0 ? config.block_m : 2.0) / cell)));
+  const int blocks_x = (width + block - 1) / block, blocks_y = (height + block - 1) / block;
+  std::vector<std::pair<int, int>> seeds;  // (contradicting walls, block index)
+  for (int by = 0; by < blocks_y; ++by) {
+    for (int bx = 0; bx < blocks_x; ++bx) {
+      int count = 0;
+      for (int v = by * block; v < std::min(height, (by + 1) * block); ++v) {
+        for (int u = bx * block; u < std::min(width, (bx + 1) * block); ++u) count += contradicts(u, v);
+      }
+      if (count >= config.seed_min_walls) seeds.emplace_back(count, by * blocks_x + bx);
+    }
+  }
+  std::sort(seeds.begin(), seeds.end(), std::greater<>());
+  const int reach = static_cast<int>(std::floor(config.max_offset_m / cell));
+  const double min_sq = std::pow(config.min_offset_m / cell, 2), max_sq = std::pow(config.max_offset_m / cell, 2);
+  for (const auto& [count, index] : seeds) {
+    const int bx = index % blocks_x, by = index / blocks_x;
+    const int cx = bounds.min_x + bx * block + block / 2, cy = bounds.min_y + by * block + block / 2;
+    bool covered = false;
+    for (const ConflictRegion& r : report->regions) {
+      covered |= cx >= r.cells.min_x && cx <= r.cells.max_x && cy >= r.cells.min_y && cy <= r.cells.max_y;
+    }
+    if (covered) continue;
+    ++report->seeds;
+    // The block and half a block around it.
+    const int u0 = std::max(0, bx * block - block / 2), u1 = std::min(width - 1, (bx + 1) * block + block / 2 - 1);
+    const int v0 = std::max(0, by * block - block / 2), v1 = std::min(height - 1, (by + 1) * block + block / 2 - 1);
+    // The count of contradicting walls each offset puts on the target, as
+    // one correlation: the window's walls (template) over the target around
+    // it, zero outside the bounds. Sums of 0/1 in floats are exact integers.
+    const int ww = u1 - u0 + 1, wh = v1 - v0 + 1;
+    cv::Mat walls(wh, ww, CV_32FC1, cv::Scalar(0.0f));
+    int total = 0;
+    for (int v = v0; v <= v1; ++v) {
+      for (int u = u0; u <= u1; ++u) {
+        if (!contradicts(u, v)) continue;
+        walls.at<float>(v - v0, u - u0) = 1.0f;
+        ++total;
+      }
+    }
+    cv::Mat around(wh + 2 * reach, ww + 2 * reach, CV_32FC1, cv::Scalar(0.0f));
+    const cv::Rect inside = cv::Rect(u0 - reach, v0 - reach, around.cols, around.rows) & cv::Rect(0, 0, width, height);
+    target(inside).convertTo(around(cv::Rect(inside.x - (u0 - reach), inside.y - (v0 - reach), inside.width, inside.height)),
+                             CV_32FC1);
+    cv::Mat counts;
+    cv::matchTemplate(around, walls, counts, cv::TM_CCORR);
+    int best = -1, best_ox = 0, best_oy = 0;
+    for (int oy = -reach; oy <= reach; ++oy) {
+      for (int ox = -reach; ox <= reach; ++ox) {
+        const double sq = static_cast<double>(ox) * ox + static_cast<double>(oy) * oy;
+        if (sq < min_sq || sq > max_sq) continue;
+        const int explained = static_cast<int>(std::lround(counts.at<float>(reach - oy, reach - ox)));
+        if (explained > best) best = explained, best_ox = ox, best_oy = oy;
+      }
+    }
+    if (total == 0 || best < config.seed_explained * total) continue;
+    ConflictRegion region;
+    region.cells = {bounds.min_x + u0, bounds.min_y + v0, bounds.min_x + u1, bounds.min_y + v1};
+    region.offset_x_m = best_ox * cell;
+    region.offset_y_m = best_oy * cell;
+    region.matches = 0;
+    region.from_walls = true;
+    if (config.grow_m > 0.0 && !grow_region(a, b, config, &region)) continue;
+    report->regions.push_back(region);
+    ++report->seeded_regions;
+  }
+}
+
 }  // namespace
 
 CellRegions ConflictReport::cells() const {
@@ -143,6 +245,8 @@ void validate(const ConflictConfig& c) {
   require(c.region_margin_m >= 0.0, "region_margin_m must be >= 0");
   require(c.grow_m >= 0.0 && c.block_m >= 0.0, "grow_m and block_m must be >= 0");
   require(c.max_hamming > 0 && c.max_hamming <= 256, "max_hamming must be in (0, 256]");
+  require(c.seed_min_walls >= 0, "seed_min_walls must be >= 0 (0: off)");
+  require(c.seed_explained > 0.0 && c.seed_explained <= 1.0, "seed_explained must be in (0, 1]");
 }
 
 ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const ConflictConfig& config) {
@@ -260,17 +364,24 @@ ConflictReport detect_conflicts(const TbmGrid& a, const TbmGrid& b, const Confli
     if (config.grow_m > 0.0 && !grow_region(a, b, config, &region)) continue;
     report.regions.push_back(region);
   }
+  if (config.seed_min_walls > 0) seed_regions(a, b, bounds, config, &report);
   if (!report.regions.empty()) {
-    const CellRegions regions = report.cells();
-    std::size_t known = 0, flagged = 0;
+    CellRegions regions, clusters;
+    for (const ConflictRegion& r : report.regions) {
+      regions.boxes.push_back(r.cells);
+      if (!r.from_walls) clusters.boxes.push_back(r.cells);
+    }
+    std::size_t known = 0, flagged = 0, by_clusters = 0;
     for (int y = bounds.min_y; y <= bounds.max_y; ++y) {
       for (int x = bounds.min_x; x <= bounds.max_x; ++x) {
         if (!a.at(x, y).known() && !b.at(x, y).known()) continue;
         ++known;
         flagged += regions.contains(x, y);
+        by_clusters += clusters.contains(x, y);
       }
     }
     report.flagged_share = known ? static_cast<double>(flagged) / known : 0.0;
+    report.cluster_flagged_share = known ? static_cast<double>(by_clusters) / known : 0.0;
   }
   report.cpu_ms = common::thread_cpu_ms() - start;
   return report;

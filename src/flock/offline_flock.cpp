@@ -551,6 +551,8 @@ class Run {
     j["runner_up_from_best"] = {runner_up.x(), runner_up.y(), runner_up.theta()};
     j["conflict_regions"] = alignment.conflicts.regions.size();
     j["flagged_share"] = alignment.conflicts.flagged_share;
+    j["cluster_flagged_share"] = alignment.conflicts.cluster_flagged_share;  // what a place verification refuses on
+    j["conflict_regions_from_walls"] = alignment.conflicts.seeded_regions;
     j["excluded_fraction"] = offered ? static_cast<double>(merged.cells_excluded) / offered : 0.0;
     j["cells_combined"] = merged.cells_combined;
     j["cells_added"] = merged.cells_added;

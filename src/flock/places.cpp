@@ -139,10 +139,11 @@ PlaceRecognizer::Verdict PlaceRecognizer::judge(const Candidate& k, Alignment fo
     alignment.reason = why;
     v.refused = "disagrees with the place match";
   }
-  if (alignment.accepted && alignment.conflicts.flagged_share > config_.max_flagged_share) {
+  // ORB's clusters only (ConflictReport::cluster_flagged_share): what a relation off by their offset leaves.
+  if (alignment.accepted && alignment.conflicts.cluster_flagged_share > config_.max_flagged_share) {
     char why[200];
     std::snprintf(why, sizeof(why), "the maps disagree at that relation: %.1f %% of them flagged (max_flagged_share %.1f %%)",
-                  100.0 * alignment.conflicts.flagged_share, 100.0 * config_.max_flagged_share);
+                  100.0 * alignment.conflicts.cluster_flagged_share, 100.0 * config_.max_flagged_share);
     alignment.accepted = false;
     alignment.reason = why;
     v.refused = "conflicting";

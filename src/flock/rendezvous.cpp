@@ -124,7 +124,7 @@ FlockConfig load_flock_config(const std::string& path) {
     r.check_keys(n, w,
                  {"enabled", "orb_features", "occupied", "consistent_tolerance_m", "min_offset_m", "max_offset_m",
                   "cluster_tolerance_m", "cluster_radius_m", "min_cluster_matches", "region_margin_m", "max_hamming",
-                  "ratio", "grow_m", "block_m"});
+                  "ratio", "grow_m", "block_m", "seed_min_walls", "seed_explained"});
     ConflictConfig& k = c.conflicts;
     r.get(n, "enabled", w, &c.detect_conflicts);
     r.get(n, "orb_features", w, &k.orb_features);
@@ -140,6 +140,8 @@ FlockConfig load_flock_config(const std::string& path) {
     k.ratio = r.in_range(n, "ratio", w, k.ratio, 0.0, 1.0);
     k.grow_m = r.non_negative(n, "grow_m", w, k.grow_m);
     k.block_m = r.non_negative(n, "block_m", w, k.block_m);
+    r.get(n, "seed_min_walls", w, &k.seed_min_walls);
+    k.seed_explained = r.in_range(n, "seed_explained", w, k.seed_explained, 0.0, 1.0);
   }
   if (const YAML::Node n = root["protocol"]) {
     const std::string w = "protocol";

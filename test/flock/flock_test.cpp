@@ -976,6 +976,75 @@ TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   EXPECT_GT(detect_conflicts(map_a_, off, one_cell).flagged_share, 0.02);
 }
 
+// Regions found from the walls alone (ORB's clusters switched off): b's
+// walls that contradict what a observed are searched for the offset that
+// puts them on a's walls where b holds none.
+TEST_F(TwoAgents, DisplacedRegionIsFoundByTheWallsThatContradictTheMap) {
+  ConflictConfig walls_only;
+  walls_only.min_cluster_matches = 1000000;  // no cluster of ORB matches is ever this large
+  walls_only.seed_min_walls = 20;
+  const map::CellBounds box{static_cast<int>(4.0 / 0.05), static_cast<int>(11.0 / 0.05), static_cast<int>(10.0 / 0.05),
+                            static_cast<int>(16.0 / 0.05)};
+  const int sx = static_cast<int>(0.5 / 0.05), sy = static_cast<int>(-0.4 / 0.05);
+  TbmGrid wrong = copy_map(map_a_);
+  for (int y = box.min_y; y <= box.max_y; ++y) {
+    for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x, y) = map::TbmCell();
+  }
+  for (int y = box.min_y; y <= box.max_y; ++y) {
+    for (int x = box.min_x; x <= box.max_x; ++x) wrong.mutable_at(x + sx, y + sy) = map_a_.at(x, y);
+  }
+  ConflictConfig off = walls_only;
+  off.seed_min_walls = 0;
+  ASSERT_TRUE(detect_conflicts(map_a_, wrong, off).regions.empty()) << "ORB's clusters are off";
+  const ConflictReport report = detect_conflicts(map_a_, wrong, walls_only);
+  ASSERT_FALSE(report.regions.empty()) << report.seeds << " blocks searched";
+  EXPECT_EQ(report.seeded_regions, static_cast<int>(report.regions.size()));
+  const CellRegions flagged = report.cells();
+  CellRegions truth;
+  truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};
+  std::size_t inter = 0, uni = 0;
+  for (int y = box.min_y - 200; y <= box.max_y + 200; ++y) {
+    for (int x = box.min_x - 200; x <= box.max_x + 200; ++x) {
+      const bool f = flagged.contains(x, y), t = truth.contains(x, y);
+      inter += f && t;
+      uni += f || t;
+    }
+  }
+  EXPECT_GE(static_cast<double>(inter) / uni, 0.5) << report.regions.size() << " regions";
+  for (const ConflictRegion& r : report.regions) {
+    EXPECT_NEAR(r.offset_x_m, 0.5, 0.1);
+    EXPECT_NEAR(r.offset_y_m, -0.4, 0.1);
+  }
+  // New content is not displaced content: a wall 2 m long where a saw free
+  // space (a door closed, a cupboard moved in) contradicts a, and no offset
+  // puts it where a holds a wall that b lacks.
+  TbmGrid closed = copy_map(map_a_);
+  int contradicting = 0;
+  map::TbmCell wall;
+  map::Masses solid;
+  solid.occupied = 0.9, solid.empty = 0.0, solid.unknown = 0.1;
+  wall.set(solid);
+  for (int y = static_cast<int>(4.0 / 0.05); y < static_cast<int>(6.0 / 0.05); ++y) {  // across a's route at x = 12
+    for (int x = 240; x <= 241; ++x) {  // two cells thick at x = 12 m
+      contradicting += map_a_.at(x, y).known() && map_a_.at(x, y).probability() < 0.35;
+      closed.mutable_at(x, y) = wall;
+    }
+  }
+  ASSERT_GE(contradicting, 2 * walls_only.seed_min_walls) << "the new wall stands where a saw free space";
+  const ConflictReport new_wall = detect_conflicts(map_a_, closed, walls_only);
+  EXPECT_TRUE(new_wall.regions.empty()) << new_wall.seeds << " blocks searched";
+  // Clean copies: in place, and 0.1 m off as a merge's relation leaves them.
+  EXPECT_LT(detect_conflicts(map_a_, copy_map(map_a_), walls_only).flagged_share, 0.02);
+  TbmGrid slightly(0.05);
+  const map::CellBounds all = map_a_.bounds();
+  for (int y = all.min_y; y <= all.max_y; ++y) {
+    for (int x = all.min_x; x <= all.max_x; ++x) {
+      if (map_a_.at(x, y).known()) slightly.mutable_at(x + 2, y - 1) = map_a_.at(x, y);
+    }
+  }
+  EXPECT_LT(detect_conflicts(map_a_, slightly, walls_only).flagged_share, 0.02);
+}
+
 // Place recognition: B has driven A's loop too, an hour later (its own
 // noise, its own map frame). The place each describes on the loop, in its
 // own map frame and a metre apart, gives B's map frame in A's from the
@@ -1056,6 +1125,7 @@ TEST(PlaceRecognizer, AVerificationToldToThePeerConfirmsItsOwn) {
     x.reason = "merged";
     x.peer_map_in_this_map = relation;
     x.conflicts.flagged_share = flagged;
+    x.conflicts.cluster_flagged_share = flagged;  // flagged by ORB's clusters
     return x;
   };
   PlaceRecognizer::Candidate k{"b", 7, 2, PlaceMatch(), Pose2(1, 1, 0)};
@@ -1088,6 +1158,12 @@ TEST(PlaceRecognizer, AVerificationToldToThePeerConfirmsItsOwn) {
   const PlaceRecognizer::Verdict flagged = c.judge(back, found(b_in_a.inverse(), 0.05), a_place, Pose2());
   EXPECT_EQ(flagged.refused, "conflicting");
   EXPECT_TRUE(c.earlier("a").empty()) << "a refused verification is not kept";
+  // ... but not 5 % found by contradicting walls alone (where either map bends): kept, to confirm.
+  Alignment local = found(b_in_a.inverse(), 0.05);
+  local.conflicts.cluster_flagged_share = 0.0;
+  const PlaceRecognizer::Verdict bent = c.judge(back, local, a_place, Pose2());
+  EXPECT_TRUE(bent.refused.empty()) << bent.refused;
+  EXPECT_TRUE(bent.to_confirm);
 }
 
 // The node compares a few pairs of places at a time (its SLAM thread takes

@@ -27,6 +27,15 @@ struct ConflictConfig {
                                       // (0: every displaced wall counts; the region test is unchanged by it)
   int max_hamming = 64;               // descriptor distance of an accepted match
   double ratio = 1.0;                 // ... at most this share of the next best one within reach (1: any)
+  // Regions ORB finds no cluster for: a block (block_m) where at least
+  // seed_min_walls of b's walls contradict a (a observed the cell, no wall of
+  // a within consistent_tolerance_m) is searched for one offset within
+  // [min_offset_m, max_offset_m] that puts at least seed_explained of the
+  // contradicting walls around it on a's walls, where b holds none. That
+  // offset then goes to the same walls test and fitting as a cluster's.
+  // 0: off (ORB clusters only).
+  int seed_min_walls = 20;
+  double seed_explained = 0.8;
 };
 
 struct ConflictRegion {
@@ -34,6 +43,7 @@ struct ConflictRegion {
   double offset_x_m = 0.0;   // b's content there sits this far from a's
   double offset_y_m = 0.0;
   int matches = 0;
+  bool from_walls = false;   // found by its contradicting walls (seed_min_walls), not an ORB cluster
 };
 
 struct ConflictReport {
@@ -42,7 +52,14 @@ struct ConflictReport {
   int keypoints_a = 0, keypoints_b = 0;
   int matches = 0;      // after cross-check and the Hamming limit
   int consistent = 0;   // displaced less than consistent_tolerance_m
+  int seeds = 0;        // blocks of contradicting walls searched for an offset (seed_min_walls)
+  int seeded_regions = 0;  // regions found that way
   double flagged_share = 0.0;  // of the cells known in either map, inside a region
+  // ... inside a region of an ORB cluster: the repeated structure of a relation
+  // off by that offset. A place verification refuses on this share: regions
+  // found by contradicting walls are local (where either map bends), as on
+  // long parts at a true relation.
+  double cluster_flagged_share = 0.0;
   double cpu_ms = 0.0;
 };
 
