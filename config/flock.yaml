@@ -80,8 +80,8 @@ conflicts:                    # ORB on the two maps' walls, clusters of displace
   ratio: 1.0                  # ... and this share of the next best within reach (1: no ratio test; the walls decide)
   grow_m: 3.0                 # a region is fitted to the displaced walls this far around its keypoints ...
   block_m: 2.0                # ... in blocks of this size where they outnumber the walls in place (0: every displaced wall counts)
-  seed_min_walls: 20          # > 0: a block of block_m with this many walls of the peer's that contradict this map ...
-  seed_explained: 0.8         # ... is searched for one offset that puts this share of them on this map's walls (0: ORB only)
+  seed_min_walls: 20          # a block of block_m with this many walls of the peer's that contradict this map (0: off, ORB only) ...
+  seed_explained: 0.8         # ... is searched for one offset that puts this share of them on this map's walls, in (0, 1]
 
 places:                       # place recognition between agents, no meeting needed (place_recognition.h)
   enabled: false              # flock offline: the scenario's place_recognition key too; the node: ~flock/place_recognition too

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <stdexcept>
 
@@ -152,6 +153,10 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
   // a holds there is what b misses). A door closed in b slides along its own
   // wall onto a's, but b holds that wall too: not a move.
   const cv::Mat target = a_near.mul(1 - b_near);  // 0 / 1
+  // Within a cell every offset next to the true one lands too: ties are
+  // broken by the walls each puts exactly on a's (no reach), not by the order
+  // of the search.
+  const cv::Mat exact = a_wall.mul(1 - b_near);
   const auto contradicts = [&](int u, int v) {
     return b_wall.at<unsigned char>(v, u) && a_known.at<unsigned char>(v, u) && !a_in_place.at<unsigned char>(v, u);
   };
@@ -168,7 +173,7 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
     }
   }
   std::sort(seeds.begin(), seeds.end(), std::greater<>());
-  const int reach = static_cast<int>(std::floor(config.max_offset_m / cell));
+  const int reach = static_cast<int>(std::floor(config.max_offset_m / cell + 1e-9));
   const double min_sq = std::pow(config.min_offset_m / cell, 2), max_sq = std::pow(config.max_offset_m / cell, 2);
   for (const auto& [count, index] : seeds) {
     const int bx = index % blocks_x, by = index / blocks_x;
@@ -184,7 +189,9 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
     const int v0 = std::max(0, by * block - block / 2), v1 = std::min(height - 1, (by + 1) * block + block / 2 - 1);
     // The count of contradicting walls each offset puts on the target, as
     // one correlation: the window's walls (template) over the target around
-    // it, zero outside the bounds. Sums of 0/1 in floats are exact integers.
+    // it, zero outside the bounds. The counts are integers (at most the
+    // window's cells); the correlation's floating point (a DFT) is far within
+    // the rounding to them.
     const int ww = u1 - u0 + 1, wh = v1 - v0 + 1;
     cv::Mat walls(wh, ww, CV_32FC1, cv::Scalar(0.0f));
     int total = 0;
@@ -195,22 +202,29 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
         ++total;
       }
     }
-    cv::Mat around(wh + 2 * reach, ww + 2 * reach, CV_32FC1, cv::Scalar(0.0f));
-    const cv::Rect inside = cv::Rect(u0 - reach, v0 - reach, around.cols, around.rows) & cv::Rect(0, 0, width, height);
-    target(inside).convertTo(around(cv::Rect(inside.x - (u0 - reach), inside.y - (v0 - reach), inside.width, inside.height)),
-                             CV_32FC1);
-    cv::Mat counts;
-    cv::matchTemplate(around, walls, counts, cv::TM_CCORR);
-    int best = -1, best_ox = 0, best_oy = 0;
+    if (total == 0) continue;
+    const cv::Rect inside = cv::Rect(u0 - reach, v0 - reach, ww + 2 * reach, wh + 2 * reach) & cv::Rect(0, 0, width, height);
+    const auto correlate = [&](const cv::Mat& image) {
+      cv::Mat around(wh + 2 * reach, ww + 2 * reach, CV_32FC1, cv::Scalar(0.0f)), counts;
+      image(inside).convertTo(around(cv::Rect(inside.x - (u0 - reach), inside.y - (v0 - reach), inside.width, inside.height)),
+                              CV_32FC1);
+      cv::matchTemplate(around, walls, counts, cv::TM_CCORR);
+      return counts;
+    };
+    const cv::Mat counts = correlate(target), exact_counts = correlate(exact);
+    int best = -1, best_exact = -1, best_ox = 0, best_oy = 0;
     for (int oy = -reach; oy <= reach; ++oy) {
       for (int ox = -reach; ox <= reach; ++ox) {
         const double sq = static_cast<double>(ox) * ox + static_cast<double>(oy) * oy;
         if (sq < min_sq || sq > max_sq) continue;
         const int explained = static_cast<int>(std::lround(counts.at<float>(reach - oy, reach - ox)));
-        if (explained > best) best = explained, best_ox = ox, best_oy = oy;
+        const int on_walls = static_cast<int>(std::lround(exact_counts.at<float>(reach - oy, reach - ox)));
+        if (explained > best || (explained == best && on_walls > best_exact)) {
+          best = explained, best_exact = on_walls, best_ox = ox, best_oy = oy;
+        }
       }
     }
-    if (total == 0 || best < config.seed_explained * total) continue;
+    if (best < config.seed_explained * total) continue;
     ConflictRegion region;
     region.cells = {bounds.min_x + u0, bounds.min_y + v0, bounds.min_x + u1, bounds.min_y + v1};
     region.offset_x_m = best_ox * cell;

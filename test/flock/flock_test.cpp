@@ -937,6 +937,17 @@ TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   }
   const ConflictReport report = detect_conflicts(map_a_, wrong, ConflictConfig());
   ASSERT_FALSE(report.regions.empty()) << report.matches << " matches, " << report.consistent << " consistent";
+  // The regions of ORB's clusters come first and are those found without the walls' search.
+  ConflictConfig clusters_only;
+  clusters_only.seed_min_walls = 0;
+  const ConflictReport orb = detect_conflicts(map_a_, wrong, clusters_only);
+  ASSERT_EQ(orb.regions.size() + report.seeded_regions, report.regions.size());
+  for (std::size_t i = 0; i < orb.regions.size(); ++i) {
+    EXPECT_FALSE(report.regions[i].from_walls);
+    EXPECT_EQ(report.regions[i].cells.min_x, orb.regions[i].cells.min_x);
+    EXPECT_EQ(report.regions[i].cells.max_y, orb.regions[i].cells.max_y);
+  }
+  EXPECT_EQ(orb.cluster_flagged_share, orb.flagged_share);
   // IoU of the flagged cells with the displaced region (where it was and where it went).
   const CellRegions flagged = report.cells();
   CellRegions truth;
@@ -1011,10 +1022,13 @@ TEST_F(TwoAgents, DisplacedRegionIsFoundByTheWallsThatContradictTheMap) {
     }
   }
   EXPECT_GE(static_cast<double>(inter) / uni, 0.5) << report.regions.size() << " regions";
-  for (const ConflictRegion& r : report.regions) {
-    EXPECT_NEAR(r.offset_x_m, 0.5, 0.1);
-    EXPECT_NEAR(r.offset_y_m, -0.4, 0.1);
+  for (const ConflictRegion& r : report.regions) {  // the offset itself, within less than a cell
+    EXPECT_NEAR(r.offset_x_m, 0.5, 0.03);
+    EXPECT_NEAR(r.offset_y_m, -0.4, 0.03);
   }
+  // A place verification refuses on ORB's clusters' share only: none here.
+  EXPECT_GT(report.flagged_share, 0.02);
+  EXPECT_EQ(report.cluster_flagged_share, 0.0);
   // New content is not displaced content: a wall 2 m long where a saw free
   // space (a door closed, a cupboard moved in) contradicts a, and no offset
   // puts it where a holds a wall that b lacks.

@@ -27,13 +27,13 @@ struct ConflictConfig {
                                       // (0: every displaced wall counts; the region test is unchanged by it)
   int max_hamming = 64;               // descriptor distance of an accepted match
   double ratio = 1.0;                 // ... at most this share of the next best one within reach (1: any)
-  // Regions ORB finds no cluster for: a block (block_m) where at least
-  // seed_min_walls of b's walls contradict a (a observed the cell, no wall of
-  // a within consistent_tolerance_m) is searched for one offset within
-  // [min_offset_m, max_offset_m] that puts at least seed_explained of the
-  // contradicting walls around it on a's walls, where b holds none. That
-  // offset then goes to the same walls test and fitting as a cluster's.
-  // 0: off (ORB clusters only).
+  // Regions ORB finds no cluster for: a block of block_m (2 m when block_m
+  // is 0) where at least seed_min_walls of b's walls contradict a (a observed
+  // the cell, no wall of a within consistent_tolerance_m) is searched for one
+  // offset within [min_offset_m, max_offset_m] that puts at least
+  // seed_explained of the contradicting walls around it on a's walls, where b
+  // holds none. That offset then goes to the same walls test and fitting as a
+  // cluster's. 0: off (ORB clusters only).
   int seed_min_walls = 20;
   double seed_explained = 0.8;
 };
@@ -55,10 +55,10 @@ struct ConflictReport {
   int seeds = 0;        // blocks of contradicting walls searched for an offset (seed_min_walls)
   int seeded_regions = 0;  // regions found that way
   double flagged_share = 0.0;  // of the cells known in either map, inside a region
-  // ... inside a region of an ORB cluster: the repeated structure of a relation
-  // off by that offset. A place verification refuses on this share: regions
-  // found by contradicting walls are local (where either map bends), as on
-  // long parts at a true relation.
+  // ... inside a region of an ORB cluster. A place verification refuses on
+  // this share: a relation off by an offset displaces repeated structure that
+  // ORB's clusters find, while the regions found by contradicting walls are
+  // local, where either of two long parts bends even at a true relation.
   double cluster_flagged_share = 0.0;
   double cpu_ms = 0.0;
 };
