@@ -924,6 +924,22 @@ TEST_F(TwoAgents, AFieldOfOneRelationMergesAsTheRigidOne) {
   EXPECT_EQ(cells_differing(rigid, placed), 0);
 }
 
+// IoU of the flagged cells with a box displaced by (sx, sy) cells: where it
+// was and where it went.
+double displaced_iou(const CellRegions& flagged, const map::CellBounds& box, int sx, int sy) {
+  CellRegions truth;
+  truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};
+  std::size_t inter = 0, uni = 0;
+  for (int y = box.min_y - 200; y <= box.max_y + 200; ++y) {
+    for (int x = box.min_x - 200; x <= box.max_x + 200; ++x) {
+      const bool f = flagged.contains(x, y), t = truth.contains(x, y);
+      inter += f && t;
+      uni += f || t;
+    }
+  }
+  return uni ? static_cast<double>(inter) / uni : 0.0;
+}
+
 TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
   const map::CellBounds box{static_cast<int>(4.0 / 0.05), static_cast<int>(11.0 / 0.05), static_cast<int>(10.0 / 0.05),
                             static_cast<int>(16.0 / 0.05)};
@@ -948,19 +964,8 @@ TEST_F(TwoAgents, DisplacedRegionIsDetectedAndExcluded) {
     EXPECT_EQ(report.regions[i].cells.max_y, orb.regions[i].cells.max_y);
   }
   EXPECT_EQ(orb.cluster_flagged_share, orb.flagged_share);
-  // IoU of the flagged cells with the displaced region (where it was and where it went).
   const CellRegions flagged = report.cells();
-  CellRegions truth;
-  truth.boxes = {box, {box.min_x + shift, box.min_y, box.max_x + shift, box.max_y}};
-  std::size_t inter = 0, uni = 0;
-  for (int y = box.min_y - 200; y <= box.max_y + 200; ++y) {
-    for (int x = box.min_x - 200; x <= box.max_x + 200; ++x) {
-      const bool f = flagged.contains(x, y), t = truth.contains(x, y);
-      inter += f && t;
-      uni += f || t;
-    }
-  }
-  EXPECT_GE(static_cast<double>(inter) / uni, 0.5) << report.regions.size() << " regions";
+  EXPECT_GE(displaced_iou(flagged, box, shift, 0), 0.5) << report.regions.size() << " regions";
   EXPECT_NEAR(report.regions[0].offset_x_m, 0.6, 0.1);
   // The merge leaves the wrong map's region out.
   TbmGrid merged = copy_map(map_a_);
@@ -1011,17 +1016,7 @@ TEST_F(TwoAgents, DisplacedRegionIsFoundByTheWallsThatContradictTheMap) {
   ASSERT_FALSE(report.regions.empty()) << report.seeds << " blocks searched";
   EXPECT_EQ(report.seeded_regions, static_cast<int>(report.regions.size()));
   const CellRegions flagged = report.cells();
-  CellRegions truth;
-  truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};
-  std::size_t inter = 0, uni = 0;
-  for (int y = box.min_y - 200; y <= box.max_y + 200; ++y) {
-    for (int x = box.min_x - 200; x <= box.max_x + 200; ++x) {
-      const bool f = flagged.contains(x, y), t = truth.contains(x, y);
-      inter += f && t;
-      uni += f || t;
-    }
-  }
-  EXPECT_GE(static_cast<double>(inter) / uni, 0.5) << report.regions.size() << " regions";
+  EXPECT_GE(displaced_iou(flagged, box, sx, sy), 0.5) << report.regions.size() << " regions";
   for (const ConflictRegion& r : report.regions) {  // the offset itself, within less than a cell
     EXPECT_NEAR(r.offset_x_m, 0.5, 0.03);
     EXPECT_NEAR(r.offset_y_m, -0.4, 0.03);
