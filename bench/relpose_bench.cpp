@@ -573,7 +573,7 @@ int main(int argc, char** argv) {
       // B's (second half), both at the run's final poses, are in one frame
       // and agree where the run is right; then a box of B's is displaced
       // 0.5-1.0 m, as a wrong match would leave it.
-      std::vector<double> iou_means, detected_shares, clean_flags, excluded_shares;
+      std::vector<double> iou_means, detected_shares, clean_flags, excluded_shares, own_means;
       flock::ConflictConfig cc;
       cc.seed_min_walls = static_cast<int>(cli.get_int("conflict-seed-walls", cc.seed_min_walls));
       cc.seed_explained = cli.get_double("conflict-seed-explained", cc.seed_explained);
@@ -581,13 +581,14 @@ int main(int argc, char** argv) {
       int seeded = 0, searched = 0;
       for (std::uint64_t seed : seeds) {
         common::Random random(seed * 7919);
-        double iou_sum = 0.0, clean_sum = 0.0, excluded_sum = 0.0;
+        double iou_sum = 0.0, clean_sum = 0.0, excluded_sum = 0.0, own_sum = 0.0;
         int boxes = 0, detected = 0, cleans = 0;
         for (const Source& source : sources) {
           if (source.name.rfind("sim_", 0) == 0) continue;
           const Grid& a = *source.final_a;
           const Grid& b = *source.final_b;
           const flock::ConflictReport clean = flock::detect_conflicts(a, b, cc);
+          const flock::CellRegions clean_cells = clean.cells();
           clean_sum += clean.flagged_share;
           if (seed == seeds.front()) {
             std::fprintf(stderr, "bench_relpose: conflicts: %s's clean halves: %zu regions, %.2f %% of the map flagged\n",
@@ -637,17 +638,20 @@ int main(int argc, char** argv) {
             const flock::CellRegions flagged = report.cells();
             flock::CellRegions truth;
             truth.boxes = {box, {box.min_x + sx, box.min_y + sy, box.max_x + sx, box.max_y + sy}};
-            std::size_t inter = 0, uni = 0;
+            std::size_t inter = 0, uni = 0, uni_own = 0;
             const int pad = 300;
             for (int y = box.min_y - pad; y <= box.max_y + pad; ++y) {
               for (int x = box.min_x - pad; x <= box.max_x + pad; ++x) {
                 const bool f = flagged.contains(x, y), t = truth.contains(x, y);
                 inter += f && t;
                 uni += f || t;
+                // The same, not counting what the clean halves flag themselves (their own disagreement).
+                uni_own += t || (f && !clean_cells.contains(x, y));
               }
             }
             const double iou = uni ? static_cast<double>(inter) / uni : 0.0;
             iou_sum += iou;
+            own_sum += uni_own ? static_cast<double>(inter) / uni_own : 0.0;
             detected += iou >= 0.5;
             ++boxes;
             // What the merge leaves out of the displaced content.
@@ -667,6 +671,7 @@ int main(int argc, char** argv) {
           }
         }
         iou_means.push_back(iou_sum / std::max(1, boxes));
+        own_means.push_back(own_sum / std::max(1, boxes));
         detected_shares.push_back(100.0 * detected / std::max(1, boxes));
         clean_flags.push_back(100.0 * clean_sum / std::max(1, cleans));
         excluded_shares.push_back(100.0 * excluded_sum / std::max(1, boxes));
@@ -679,6 +684,7 @@ int main(int argc, char** argv) {
       std::printf("conflicts over %zu seeds: IoU %s, IoU >= 0.5 in %s %%, left out %s %%, clean flagged %s %%\n",
                   seeds.size(), mean_std(iou_means).c_str(), mean_std(detected_shares).c_str(),
                   mean_std(excluded_shares).c_str(), mean_std(clean_flags).c_str());
+      std::printf("conflicts: IoU not counting the clean halves' own regions %s\n", mean_std(own_means).c_str());
       if (cc.seed_min_walls > 0) {
         std::printf("conflicts: %d blocks of contradicting walls searched, %d regions found that way\n", searched, seeded);
       }
