@@ -157,18 +157,15 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
   // broken by the walls each puts exactly on a's (no reach), not by the order
   // of the search.
   const cv::Mat exact = a_wall.mul(1 - b_near);
-  const auto contradicts = [&](int u, int v) {
-    return b_wall.at<unsigned char>(v, u) && a_known.at<unsigned char>(v, u) && !a_in_place.at<unsigned char>(v, u);
-  };
+  // b's walls that contradict a: a observed the cell and has no wall within the tolerance (0 / 1).
+  const cv::Mat contradicting = b_wall.mul(a_known).mul(1 - a_in_place);
   const int block = std::max(1, static_cast<int>(std::lround((config.block_m > 0.0 ? config.block_m : 2.0) / cell)));
   const int blocks_x = (width + block - 1) / block, blocks_y = (height + block - 1) / block;
   std::vector<std::pair<int, int>> seeds;  // (contradicting walls, block index)
   for (int by = 0; by < blocks_y; ++by) {
     for (int bx = 0; bx < blocks_x; ++bx) {
-      int count = 0;
-      for (int v = by * block; v < std::min(height, (by + 1) * block); ++v) {
-        for (int u = bx * block; u < std::min(width, (bx + 1) * block); ++u) count += contradicts(u, v);
-      }
+      const cv::Rect cells(bx * block, by * block, std::min(block, width - bx * block), std::min(block, height - by * block));
+      const int count = cv::countNonZero(contradicting(cells));
       if (count >= config.seed_min_walls) seeds.emplace_back(count, by * blocks_x + bx);
     }
   }
@@ -178,11 +175,7 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
   for (const auto& [count, index] : seeds) {
     const int bx = index % blocks_x, by = index / blocks_x;
     const int cx = bounds.min_x + bx * block + block / 2, cy = bounds.min_y + by * block + block / 2;
-    bool covered = false;
-    for (const ConflictRegion& r : report->regions) {
-      covered |= cx >= r.cells.min_x && cx <= r.cells.max_x && cy >= r.cells.min_y && cy <= r.cells.max_y;
-    }
-    if (covered) continue;
+    if (report->cells().contains(cx, cy)) continue;
     ++report->seeds;
     // The block and half a block around it.
     const int u0 = std::max(0, bx * block - block / 2), u1 = std::min(width - 1, (bx + 1) * block + block / 2 - 1);
@@ -193,15 +186,9 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
     // window's cells); the correlation's floating point (a DFT) is far within
     // the rounding to them.
     const int ww = u1 - u0 + 1, wh = v1 - v0 + 1;
-    cv::Mat walls(wh, ww, CV_32FC1, cv::Scalar(0.0f));
-    int total = 0;
-    for (int v = v0; v <= v1; ++v) {
-      for (int u = u0; u <= u1; ++u) {
-        if (!contradicts(u, v)) continue;
-        walls.at<float>(v - v0, u - u0) = 1.0f;
-        ++total;
-      }
-    }
+    cv::Mat walls;
+    contradicting(cv::Rect(u0, v0, ww, wh)).convertTo(walls, CV_32FC1);
+    const int total = cv::countNonZero(walls);
     if (total == 0) continue;
     const cv::Rect inside = cv::Rect(u0 - reach, v0 - reach, ww + 2 * reach, wh + 2 * reach) & cv::Rect(0, 0, width, height);
     const auto correlate = [&](const cv::Mat& image) {
