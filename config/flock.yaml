@@ -20,13 +20,13 @@ relative_pose:                # branch and bound over the whole window, then a f
   polish_max_turn_rad: 0.02   # a polish moving more than a cell or turning more than this is not taken
   polish_seed: 1              # fixed: the same query always gives the same pose
   min_score: 0.45             # accept: fine score (mean occupancy at the points) at least this ...
-  score_observed_only: false  # ... over every point (true: over those on cells this map observed) ...
+  score_observed_only: true   # ... over every point (true: over those on cells this map observed) ...
   min_observed_share: 0.5     # ... (true: when at least this share of the points is on such cells)
   max_ambiguity: 0.9          # ... and no pose apart scoring more than this share of the best (fine scores)
-  ambiguity_min_t: 0.0        # > 0: instead a pose apart competes unless the best leads it by this many standard
+  ambiguity_min_t: 2.0        # > 0: instead a pose apart competes unless the best leads it by this many standard
   ambiguity_block_m: 0.5      # errors, per-point score differences averaged over blocks this size (0: the ratio above)
   coarse_share: 0.8           # poses apart above this share of the coarse best are refined as runner-ups ...
-  max_candidates: 8           # ... at most this many (more: ambiguous)
+  max_candidates: 16          # ... at most this many (more: ambiguous)
   runner_up_min_distance_m: 0.5   # "apart": this far ...
   runner_up_min_rotation_rad: 0.2 # ... or turned this much
   min_points: 30

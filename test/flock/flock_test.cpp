@@ -97,6 +97,18 @@ class TwoAgents : public ::testing::Test {
     return walls ? static_cast<double>(on_walls) / walls : 0.0;
   }
   PeerView peer() const { return {"b", &map_b_, &b_scan_, b_frame_.inverse() * b_world_}; }
+  // The office's halves are each other's image turned 180° about the cross
+  // corridor's centre (15, 10), and this meeting's range cannot tell B from
+  // its mirror (5.3 m from A to the truth, 5.2 m to the mirror): the paired
+  // ambiguity test (the default) calls it ambiguous
+  // (AMeetingInTheMirroredOfficeIsAmbiguousByThePairedTest); the ratio takes
+  // the truth, which puts more of the query on walls this map holds. Tests
+  // about what follows a match take the ratio.
+  static FlockConfig ratio_config() {
+    FlockConfig config;
+    config.relative_pose.ambiguity_min_t = 0.0;
+    return config;
+  }
 
   sim::World world_ = sim::World::load(flock_slam::testing::source_dir() + "/bags/worlds/office.yaml");
   sim::LidarConfig lidar_;
@@ -126,11 +138,43 @@ TEST_F(TwoAgents, RelativePoseFromFarPriorsAnyHeading) {
 }
 
 TEST_F(TwoAgents, AlignPeerGivesThePeersMapFrame) {
-  const Alignment a = align_peer(map_a_, a_pose_, peer(), FlockConfig());
+  const Alignment a = align_peer(map_a_, a_pose_, peer(), ratio_config());
   ASSERT_TRUE(a.accepted) << a.reason;
   EXPECT_EQ(a.reason, "merged");
   expect_near(b_frame_, a.peer_map_in_this_map, 0.10, 1.0);
   EXPECT_LT(a.conflicts.flagged_share, 0.02) << "clean maps: almost nothing flagged";
+}
+
+// The default ambiguity test on the office's mirror (see ratio_config):
+// the best is the truth and the one rival is B's mirror image, which the
+// truth leads by less than two standard errors, so the meeting is
+// ambiguous (retryable); with B's range from A it stays ambiguous, as the
+// mirror is at that range too.
+TEST_F(TwoAgents, AMeetingInTheMirroredOfficeIsAmbiguousByThePairedTest) {
+  const FlockConfig config;
+  ASSERT_GT(config.relative_pose.ambiguity_min_t, 0.0) << "the paired test is the default";
+  const Pose2 mirror(30.0 - b_world_.x(), 20.0 - b_world_.y(), b_world_.theta() + M_PI);
+  const double range = std::hypot(b_world_.x() - a_pose_.x(), b_world_.y() - a_pose_.y());
+  EXPECT_LT(std::abs(std::hypot(mirror.x() - a_pose_.x(), mirror.y() - a_pose_.y()) - range),
+            config.relative_pose.range_tolerance_m);
+  const PeerRange reading = range_reading(range, 0.0, 0.0, 0.0);
+  for (const PeerRange* r : {static_cast<const PeerRange*>(nullptr), &reading}) {
+    SCOPED_TRACE(r ? "with the range" : "without a range");
+    const Alignment a = align_peer(map_a_, a_pose_, peer(), config, nullptr, r);
+    EXPECT_EQ(a.verdict, AlignVerdict::kAmbiguous) << a.reason;
+    EXPECT_TRUE(retryable(a.verdict));
+    expect_near(b_world_, a.match.pose, 0.10, 1.0);  // the best is the truth ...
+    ASSERT_FALSE(a.match.contenders.empty());
+    bool mirror_competes = false;
+    for (const RelativePoseResult::Contender& k : a.match.contenders) {
+      if (k.competes) {
+        EXPECT_LT(k.t, config.relative_pose.ambiguity_min_t);
+        mirror_competes |= std::hypot(k.pose.x() - mirror.x(), k.pose.y() - mirror.y()) < 0.3 &&
+                           std::abs(geometry::normalize_angle(k.pose.theta() - mirror.theta())) < 0.05;
+      }
+    }
+    EXPECT_TRUE(mirror_competes) << "... and its mirror image is the rival";
+  }
 }
 
 TEST_F(TwoAgents, AScanFromAnotherWorldIsRejected) {
@@ -476,7 +520,7 @@ TEST(FlockConfig, ShippedFileLoadsAndBadValuesAreErrors) {
 }
 
 TEST_F(TwoAgents, MergedMapAgreesWithOneBuiltFromBothRoutes) {
-  const Alignment a = align_peer(map_a_, a_pose_, peer(), FlockConfig());
+  const Alignment a = align_peer(map_a_, a_pose_, peer(), ratio_config());
   ASSERT_TRUE(a.accepted) << a.reason;
   TbmGrid merged = copy_map(map_a_);
   const MergeStats stats = merge_maps(&merged, map_b_, a.peer_map_in_this_map, MergeConfig());

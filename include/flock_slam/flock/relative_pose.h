@@ -9,7 +9,9 @@
 // With score_observed_only, "scores well" is asked of the query points on
 // cells this map observed: the peer's last scans (recent_scans) bring
 // evidence from where this agent never was, which can neither confirm nor
-// contradict a pose. Both are opt-in (docs/benchmarks.md, issue 19).
+// contradict a pose. score_observed_only is the default, with the paired
+// ambiguity test below; the recent scans are opt-in (docs/benchmarks.md,
+// issue 19's fourteenth step).
 #pragma once
 
 #include <cstdint>
@@ -47,7 +49,7 @@ struct RelativePoseConfig {
   // (free or occupied: the ones that can confirm or contradict), and at
   // least min_observed_share of the points must be on such cells; false:
   // of every point (a point on a cell never observed scores unknown_score).
-  bool score_observed_only = false;
+  bool score_observed_only = true;
   double min_observed_share = 0.5;
   double max_ambiguity = 0.9;   // runner-up / best, fine scores, at most
   // > 0: the ambiguity is judged on the evidence that tells two poses apart,
@@ -61,10 +63,10 @@ struct RelativePoseConfig {
   // square root of their number: it counts the blocks that tell the two
   // apart (t 2: about four of them all one way), where shared walls dilute
   // a ratio of total scores. 0: the ratio max_ambiguity.
-  double ambiguity_min_t = 0.0;
+  double ambiguity_min_t = 2.0;
   double ambiguity_block_m = 0.5;
   double coarse_share = 0.8;    // poses apart above this share of the coarse best are refined as runner-ups
-  int max_candidates = 8;       // ... at most this many; more: ambiguous
+  int max_candidates = 16;      // ... at most this many; more: ambiguous
   double runner_up_min_distance_m = 0.5;  // what "clearly apart" means
   double runner_up_min_rotation_rad = 0.2;
   int min_points = 30;          // fewer usable points: rejected
