@@ -59,6 +59,7 @@ constexpr const char* kUsage =
     "                           [--recent-scans N (the query adds B's last N scans; 0: none)]\n"
     "                           [--observed-only yes|no] [--min-observed-share S] [--max-candidates N]\n"
     "                           [--ambiguity-min-t T (0: the ratio --max-ambiguity)] [--ambiguity-block M]\n"
+    "                           [--polish-evaluations N] [--polish-max-turn RAD] (relative_pose.polish_*)\n"
     "                           [--conflict-seed-walls N (0: ORB clusters only)] [--conflict-seed-explained F]\n"
     "                           [--answers final|step|relations (the Freiburg positives' answers, final by default; see the code)]\n"
     "  prints per seed: recovered share (accepted, <= 0.10 m and 1 deg), false acceptances, median time\n";
@@ -425,7 +426,8 @@ int main(int argc, char** argv) {
                                            "max-ambiguity", "map-radius", "unknown-score", "cache",
                                            "conflict-boxes", "merge-cost", "coarsen", "levels",
                                            "search-range", "search-spacing", "refine-window", "recent-scans", "observed-only", "min-observed-share", "max-candidates", "ambiguity-min-t", "ambiguity-block", "answers",
-                                           "conflict-seed-walls", "conflict-seed-explained"});
+                                           "conflict-seed-walls", "conflict-seed-explained", "polish-evaluations",
+                                           "polish-max-turn"});
     g_cache = cli.get("cache", "");
     g_answers = cli.get("answers", "final");
     if (g_answers != "step" && g_answers != "final" && g_answers != "relations") {
@@ -486,6 +488,8 @@ int main(int argc, char** argv) {
     relpose.max_candidates = static_cast<int>(cli.get_int("max-candidates", relpose.max_candidates));
     relpose.ambiguity_min_t = cli.get_double("ambiguity-min-t", relpose.ambiguity_min_t);
     relpose.ambiguity_block_m = cli.get_double("ambiguity-block", relpose.ambiguity_block_m);
+    relpose.polish_evaluations = static_cast<int>(cli.get_int("polish-evaluations", relpose.polish_evaluations));
+    relpose.polish_max_turn_rad = cli.get_double("polish-max-turn", relpose.polish_max_turn_rad);
     flock::validate(relpose);
     std::vector<std::unique_ptr<flock::RelativePoseEstimator>> estimators;
     for (const Source& s : sources) {
