@@ -99,7 +99,7 @@ class TwoAgents : public ::testing::Test {
   PeerView peer() const { return {"b", &map_b_, &b_scan_, b_frame_.inverse() * b_world_}; }
   // The office's halves are each other's image turned 180° about the cross
   // corridor's centre (15, 10), and this meeting's range cannot tell B from
-  // its mirror (5.3 m from A to the truth, 5.2 m to the mirror): the paired
+  // its mirror (5.3 m from A to the truth, 5.1 m to the mirror): the paired
   // ambiguity test (the default) calls it ambiguous
   // (AMeetingInTheMirroredOfficeIsAmbiguousByThePairedTest); the ratio takes
   // the truth, which puts more of the query on walls this map holds. Tests
