@@ -153,10 +153,6 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
   // a holds there is what b misses). A door closed in b slides along its own
   // wall onto a's, but b holds that wall too: not a move.
   const cv::Mat target = a_near.mul(1 - b_near);  // 0 / 1
-  // Within a cell every offset next to the true one lands too: ties are
-  // broken by the walls each puts exactly on a's (no reach), not by the order
-  // of the search.
-  const cv::Mat exact = a_wall.mul(1 - b_near);
   // b's walls that contradict a: a observed the cell and has no wall within the tolerance (0 / 1).
   const cv::Mat contradicting = b_wall.mul(a_known).mul(1 - a_in_place);
   const int block = std::max(1, static_cast<int>(std::lround((config.block_m > 0.0 ? config.block_m : 2.0) / cell)));
@@ -191,27 +187,42 @@ void seed_regions(const TbmGrid& a, const TbmGrid& b, const map::CellBounds& bou
     const int total = cv::countNonZero(walls);
     if (total == 0) continue;
     const cv::Rect inside = cv::Rect(u0 - reach, v0 - reach, ww + 2 * reach, wh + 2 * reach) & cv::Rect(0, 0, width, height);
-    const auto correlate = [&](const cv::Mat& image) {
-      cv::Mat around(wh + 2 * reach, ww + 2 * reach, CV_32FC1, cv::Scalar(0.0f)), counts;
-      image(inside).convertTo(around(cv::Rect(inside.x - (u0 - reach), inside.y - (v0 - reach), inside.width, inside.height)),
-                              CV_32FC1);
-      cv::matchTemplate(around, walls, counts, cv::TM_CCORR);
-      return counts;
-    };
-    const cv::Mat counts = correlate(target), exact_counts = correlate(exact);
-    int best = -1, best_exact = -1, best_ox = 0, best_oy = 0;
+    cv::Mat around(wh + 2 * reach, ww + 2 * reach, CV_32FC1, cv::Scalar(0.0f)), counts;
+    target(inside).convertTo(around(cv::Rect(inside.x - (u0 - reach), inside.y - (v0 - reach), inside.width, inside.height)),
+                             CV_32FC1);
+    cv::matchTemplate(around, walls, counts, cv::TM_CCORR);
+    // An offset (ox, oy) puts the wall at window cell (u, v) on target cell (u - ox, v - oy).
+    int best = -1;
+    std::vector<std::pair<int, int>> tied;  // the offsets that explain `best`, in the search's order
     for (int oy = -reach; oy <= reach; ++oy) {
       for (int ox = -reach; ox <= reach; ++ox) {
         const double sq = static_cast<double>(ox) * ox + static_cast<double>(oy) * oy;
         if (sq < min_sq || sq > max_sq) continue;
         const int explained = static_cast<int>(std::lround(counts.at<float>(reach - oy, reach - ox)));
-        const int on_walls = static_cast<int>(std::lround(exact_counts.at<float>(reach - oy, reach - ox)));
-        if (explained > best || (explained == best && on_walls > best_exact)) {
-          best = explained, best_exact = on_walls, best_ox = ox, best_oy = oy;
-        }
+        if (explained > best) best = explained, tied.clear();
+        if (explained == best) tied.emplace_back(ox, oy);
       }
     }
-    if (best < config.seed_explained * total) continue;
+    if (tied.empty() || best < config.seed_explained * total) continue;
+    // Within a cell every offset next to the true one lands too: ties are
+    // broken by the walls each puts exactly on a's where b holds none (no
+    // reach), not by the order of the search. Counted only for the few
+    // offsets tied, of a seed that is taken.
+    int best_ox = tied.front().first, best_oy = tied.front().second;
+    if (tied.size() > 1) {
+      std::vector<cv::Point> wall_cells;
+      cv::findNonZero(contradicting(cv::Rect(u0, v0, ww, wh)), wall_cells);
+      int best_exact = -1;
+      for (const auto& [ox, oy] : tied) {
+        int on_walls = 0;
+        for (const cv::Point& w : wall_cells) {
+          const int u = u0 + w.x - ox, v = v0 + w.y - oy;
+          on_walls += u >= 0 && v >= 0 && u < width && v < height && a_wall.at<unsigned char>(v, u) &&
+                      !b_near.at<unsigned char>(v, u);
+        }
+        if (on_walls > best_exact) best_exact = on_walls, best_ox = ox, best_oy = oy;
+      }
+    }
     ConflictRegion region;
     region.cells = {bounds.min_x + u0, bounds.min_y + v0, bounds.min_x + u1, bounds.min_y + v1};
     region.offset_x_m = best_ox * cell;
